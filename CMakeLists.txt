@@ -1,0 +1,101 @@
+# pfsph: a LAMMPS plugin for the stabilised Total Lagrangian p-F JST-CSPH method.
+#
+# Builds pfsphplugin.so against the pinned PyPI wheel lammps==2025.7.22.4.0.
+# The wheel's own LAMMPSConfig.cmake and liblammps.pc point to wrong folders, so the wheel is
+# located from Python and an imported target is declared here by hand. MPI comes from the mpich
+# wheel only (a plugin compiled against another MPI's mpi.h cannot run inside this LAMMPS).
+cmake_minimum_required(VERSION 3.18)
+project(pfsph VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+
+# ---- the LAMMPS wheel -------------------------------------------------------------------------
+execute_process(
+  COMMAND "${Python3_EXECUTABLE}" -c
+    "import importlib.util, os; s = importlib.util.find_spec('lammps'); print(os.path.dirname(s.origin))"
+  OUTPUT_VARIABLE PFSPH_LAMMPS_DIR OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+if(NOT _rc EQUAL 0 OR NOT EXISTS "${PFSPH_LAMMPS_DIR}/include/lammps/pair.h")
+  message(FATAL_ERROR "pfsph: the Python package 'lammps' (pip install lammps==2025.7.22.4.0) "
+                      "was not found by ${Python3_EXECUTABLE}")
+endif()
+execute_process(
+  COMMAND "${Python3_EXECUTABLE}" -c "import lammps; print(lammps.__version__)"
+  OUTPUT_VARIABLE PFSPH_LAMMPS_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(NOT PFSPH_LAMMPS_VERSION STREQUAL "20250722")
+  message(FATAL_ERROR "pfsph: needs LAMMPS 22 Jul 2025 (lammps==2025.7.22.4.0), found ${PFSPH_LAMMPS_VERSION}")
+endif()
+message(STATUS "pfsph: LAMMPS wheel in ${PFSPH_LAMMPS_DIR}")
+
+# ---- MPI headers from the mpich wheel ---------------------------------------------------------
+execute_process(
+  COMMAND "${Python3_EXECUTABLE}" -c
+    "from importlib import metadata; print([str(p.locate().parent) for p in metadata.files('mpich') if str(p).endswith('include/mpi.h')][0])"
+  OUTPUT_VARIABLE PFSPH_MPI_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE _rc)
+if(NOT _rc EQUAL 0 OR NOT EXISTS "${PFSPH_MPI_INCLUDE}/mpi.h")
+  message(FATAL_ERROR "pfsph: mpi.h of the 'mpich' wheel not found (pip install mpich)")
+endif()
+message(STATUS "pfsph: MPI headers in ${PFSPH_MPI_INCLUDE}")
+
+add_library(LAMMPS::headers INTERFACE IMPORTED)
+target_include_directories(LAMMPS::headers SYSTEM INTERFACE
+  "${PFSPH_LAMMPS_DIR}/include/lammps" "${PFSPH_MPI_INCLUDE}")
+target_compile_definitions(LAMMPS::headers INTERFACE LAMMPS_SMALLBIG)
+
+# ---- Eigen 3.4 (cmeel-eigen from PyPI, or a system Eigen) --------------------------------------
+execute_process(COMMAND "${Python3_EXECUTABLE}" -m cmeel cmake
+  OUTPUT_VARIABLE _cmeel_prefix OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(_cmeel_prefix)
+  string(REPLACE ":" ";" _cmeel_prefix "${_cmeel_prefix}")
+  list(APPEND CMAKE_PREFIX_PATH ${_cmeel_prefix})
+endif()
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# ---- OpenMP: compile with it, link the wheel's own libgomp (one runtime per process) -------------
+file(GLOB PFSPH_GOMP "${PFSPH_LAMMPS_DIR}/../lammps.libs/libgomp*.so*")
+option(PFSPH_OPENMP "thread the /omp styles with OpenMP" ON)
+
+# ---- the LAMMPS-free numerics core and the plugin ----------------------------------------------
+set(PFSPH_WARN -Wall -Wextra -Wno-unused-parameter)
+add_library(pfsphplugin MODULE
+  src/pfsphplugin.cpp
+  src/fix_pfsph_state.cpp
+  src/pair_pfsph.cpp
+  src/fix_pfsph_integrate.cpp
+  src/fix_pfsph_velocity.cpp
+  src/fix_pfsph_symmetry.cpp
+  src/compute_pfsph_global.cpp
+  src/compute_pfsph_atom.cpp)
+set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen)
+target_compile_options(pfsphplugin PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
+target_compile_definitions(pfsphplugin PRIVATE EIGEN_NO_DEBUG)
+if(PFSPH_OPENMP AND PFSPH_GOMP)
+  list(GET PFSPH_GOMP 0 _gomp)
+  target_compile_options(pfsphplugin PRIVATE -fopenmp)
+  target_link_libraries(pfsphplugin PRIVATE "${_gomp}")
+  set_target_properties(pfsphplugin PROPERTIES INSTALL_RPATH "$ORIGIN/../lammps.libs")
+  target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_OPENMP)
+endif()
+# only lammpsplugin_init is exported
+target_link_options(pfsphplugin PRIVATE "-Wl,--exclude-libs,ALL")
+
+# a tiny C API over the LAMMPS-free core, for unit tests of kernels and materials through ctypes
+add_library(pfsphcore MODULE src/core_capi.cpp)
+set_target_properties(pfsphcore PROPERTIES PREFIX "" SUFFIX ".so" CXX_VISIBILITY_PRESET hidden)
+target_link_libraries(pfsphcore PRIVATE Eigen3::Eigen)
+target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN})
+
+if(SKBUILD)
+  install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION pfsph)
+else()
+  install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION lib/pfsph)
+endif()

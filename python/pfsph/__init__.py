@@ -1,0 +1,93 @@
+"""pfsph: the stabilised Total Lagrangian p-F JST-CSPH method as a LAMMPS plugin.
+
+Importing this package makes ``from lammps import lammps`` work in a plain Python process:
+it preloads the ``mpich`` wheel's ``libmpi.so.12`` (the ``lmp`` launcher sets
+``LD_LIBRARY_PATH`` for that, an interpreter cannot).  The styles themselves are loaded by
+LAMMPS through the ``lammps.plugins`` entry point, which points at :func:`plugin_dir`.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from importlib import metadata
+from pathlib import Path
+
+__all__ = ["plugin_dir", "plugin_path", "core_path", "STYLES", "preload_mpi"]
+__version__ = "0.1.0"
+
+PLUGIN_NAME = "pfsphplugin.so"
+CORE_NAME = "pfsphcore.so"
+
+#: every style the plugin registers, as (category, name) in the form ``lammps.has_style`` takes
+STYLES = (
+    ("pair", "pfsph"),
+    ("fix", "pfsph/integrate"),
+    ("fix", "pfsph/velocity"),
+    ("fix", "pfsph/symmetry"),
+    ("fix", "PFSPH_STATE"),
+    ("compute", "pfsph/global"),
+    ("compute", "pfsph/atom"),
+)
+
+
+def _installed_file(name: str) -> Path | None:
+    """The installed copy of ``name``: beside this file, else from the distribution's record
+    (an editable install keeps compiled files apart from the Python sources)."""
+    here = Path(__file__).resolve().parent / name
+    if here.exists():
+        return here
+    try:
+        files = metadata.files("pfsph") or []
+    except metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == name:
+            p = Path(f.locate()).resolve()
+            if p.exists():
+                return p
+    return None
+
+
+def plugin_path() -> Path:
+    """Full path of ``pfsphplugin.so``; raises FileNotFoundError when the package is not built."""
+    p = _installed_file(PLUGIN_NAME)
+    if p is None:
+        raise FileNotFoundError(f"pfsph: {PLUGIN_NAME} is not installed; run 'pip install .'")
+    return p
+
+
+def core_path() -> Path:
+    """Full path of the LAMMPS-free numerics library used by the unit tests."""
+    p = _installed_file(CORE_NAME)
+    if p is None:
+        raise FileNotFoundError(f"pfsph: {CORE_NAME} is not installed; run 'pip install .'")
+    return p
+
+
+def plugin_dir() -> str:
+    """Entry point of the ``lammps.plugins`` group: the folder that holds ``pfsphplugin.so``."""
+    try:
+        return str(plugin_path().parent)
+    except FileNotFoundError:
+        return str(Path(__file__).resolve().parent)
+
+
+def preload_mpi() -> None:
+    """Load the mpich wheel's ``libmpi.so.12`` with RTLD_GLOBAL so that LAMMPS's shared
+    library resolves it without ``LD_LIBRARY_PATH``.  Harmless when already loaded."""
+    try:
+        libs = [p for p in (metadata.files("mpich") or []) if p.name == "libmpi.so.12"]
+    except metadata.PackageNotFoundError:
+        return
+    for p in libs:
+        path = Path(p.locate())
+        if path.exists():
+            ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+            # the lmp launcher and subprocesses started from here find it too
+            ld = os.environ.get("LD_LIBRARY_PATH", "")
+            if str(path.parent) not in ld.split(":"):
+                os.environ["LD_LIBRARY_PATH"] = f"{ld}:{path.parent}" if ld else str(path.parent)
+            return
+
+
+preload_mpi()

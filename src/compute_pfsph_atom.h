@@ -1,0 +1,46 @@
+/* pfsph -- compute pfsph/atom: per-particle diagnostics.
+ *
+ *   compute ID group pfsph/atom keyword ...
+ *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0
+ *             Fxx Fxy Fxz Fyx Fyy Fyz Fzx Fzy Fzz  Pxx Pxy ... Pzz
+ *
+ * pressure = -tr(sigma)/3 (positive in compression), J = det F, vonmises of the Cauchy stress,
+ * energy = strain energy density psi(F), vol = reference volume, dx dy dz = displacement
+ * x - X0, x0 y0 z0 = reference position, F.. and P.. = deformation gradient and first
+ * Piola-Kirchhoff stress components.  One keyword gives a per-atom vector, several an array. */
+#ifdef COMPUTE_CLASS
+#else
+#ifndef PFSPH_COMPUTE_PFSPH_ATOM_H
+#define PFSPH_COMPUTE_PFSPH_ATOM_H
+
+#include "compute.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class ComputePfsphAtom : public Compute {
+ public:
+  ComputePfsphAtom(class LAMMPS *, int, char **);
+  ~ComputePfsphAtom() override;
+  void init() override;
+  void compute_peratom() override;
+  double memory_usage() override;
+
+ private:
+  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP };
+  struct Column {
+    Kind kind;
+    int index;
+  };
+  std::vector<Column> cols;
+  int nmax = 0;
+  double *vec = nullptr;
+  double **arr = nullptr;
+  class PairPfsph *pair = nullptr;
+  class FixPfsphState *state = nullptr;
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif

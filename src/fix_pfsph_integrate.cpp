@@ -1,0 +1,309 @@
+/* pfsph -- fix pfsph/integrate, see fix_pfsph_integrate.h */
+#include "fix_pfsph_integrate.h"
+
+#include "fix_pfsph_state.h"
+#include "fix_pfsph_velocity.h"
+#include "pair_pfsph.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+#include "utils.h"
+
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+// default dissipation of formulation pF: above the TVD-RK2 stability minimum
+// (alpha h/dx)^3/8 = 1/135 of formulation.md §C1 at cfl 0.3, hratio 1.3
+constexpr double kKappa4Default = 1.0 / 32.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+{
+  if (igroup != 0)
+    error->all(FLERR, "fix pfsph/integrate: integrates the whole body; use group all, not {} "
+               "(hold particles with fix pfsph/velocity)", arg[1]);
+  time_integrate = 1;
+  scalar_flag = 1;
+  vector_flag = 1;
+  size_vector = 3;
+  extscalar = 0;
+  extvector = 0;
+  int iarg = 3;
+  while (iarg < narg) {
+    const std::string key = arg[iarg];
+    if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate " + key, error);
+    const std::string val = arg[iarg + 1];
+    if (key == "scheme") {
+      if (val == "rk2") scheme = RK2;
+      else if (val == "rk3") scheme = RK3;
+      else if (val == "verlet") scheme = VERLET;
+      else error->all(FLERR, "fix pfsph/integrate: scheme must be rk2, rk3 or verlet, got {}", val);
+    } else if (key == "cfl") {
+      cfl = utils::numeric(FLERR, val, false, lmp);
+      if (!(cfl > 0.0)) error->all(FLERR, "fix pfsph/integrate: cfl must be > 0, got {}", val);
+      cfl_set = 1;
+    } else if (key == "kappa4") {
+      kappa4 = utils::numeric(FLERR, val, false, lmp);
+      if (!(kappa4 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa4 must be >= 0, got {}", val);
+      kappa4_set = 1;
+    } else {
+      error->all(FLERR, "fix pfsph/integrate: unknown keyword {}", key);
+    }
+    iarg += 2;
+  }
+  if (cfl_set && cfl > max_cfl(scheme))
+    error->all(FLERR, "fix pfsph/integrate: cfl {} is above the stability limit {} of scheme {}", cfl,
+               max_cfl(scheme), scheme == RK2 ? "rk2" : scheme == RK3 ? "rk3" : "verlet");
+}
+
+FixPfsphIntegrate::~FixPfsphIntegrate()
+{
+  memory->destroy(vstage);
+}
+
+int FixPfsphIntegrate::setmask()
+{
+  return INITIAL_INTEGRATE | FINAL_INTEGRATE;
+}
+
+/* ----------------------------------------------------------------------
+   stability limits of dt c_p / h (measured on the rod and the cube, benchmarks/)
+------------------------------------------------------------------------- */
+
+double FixPfsphIntegrate::max_cfl(int s)
+{
+  if (s == RK2) return 0.6;
+  if (s == RK3) return 1.0;
+  return 1.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::init()
+{
+  if (strcmp(update->integrate_style, "verlet") != 0)
+    error->all(FLERR, "fix pfsph/integrate works inside run_style verlet, not {}", update->integrate_style);
+  pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
+  if (!pair) error->all(FLERR, "fix pfsph/integrate needs pair_style pfsph");
+  state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
+  if (!state) error->all(FLERR, "fix pfsph/integrate: fix PFSPH_STATE is missing");
+  int count = 0;
+  for (auto f : modify->get_fix_list())
+    if (f->time_integrate) {
+      count++;
+      if (f != this)
+        error->all(FLERR, "fix pfsph/integrate: fix {} ({}) also integrates the particles; "
+                   "use exactly one time integrator", f->id, f->style);
+    }
+  (void) count;
+  bcs.clear();
+  for (auto f : modify->get_fix_by_style("^pfsph/velocity")) bcs.push_back(dynamic_cast<FixPfsphVelocity *>(f));
+  dim = pair->dim;
+
+  if (!kappa4_set) kappa4 = (pair->formulation == PairPfsph::PF) ? kKappa4Default : 0.0;
+  pair->set_dissipation(kappa4);
+  pair->energy_in_compute = (scheme == VERLET);
+
+  // time step: from cfl, unless the user set 'timestep' and no cfl keyword
+  dt_stable = cfl * pair->h / pair->cmax;
+  if (dt_mode_cfl < 0) dt_mode_cfl = (cfl_set || update->dt_default) ? 1 : 0;
+  if (dt_mode_cfl) {
+    if (update->dt != dt_stable) {
+      update->update_time();
+      update->dt = dt_stable;
+      update->dt_default = 0;
+      if (force->pair) force->pair->reset_dt();
+      for (auto f : modify->get_fix_list()) f->reset_dt();
+    }
+  } else {
+    const double alpha = update->dt * pair->cmax / pair->h;
+    if (alpha > max_cfl(scheme) && comm->me == 0)
+      error->warning(FLERR, "fix pfsph/integrate: timestep {} gives dt c_p / h = {:.3g}, above the "
+                     "stability limit {} of this scheme; the largest stable timestep is about {:.4g}",
+                     update->dt, alpha, max_cfl(scheme), max_cfl(scheme) * pair->h / pair->cmax);
+  }
+  if (comm->me == 0)
+    utils::logmesg(lmp, "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
+                   "kappa4 = {:.6g}, c_p = {:.6g}, h = {:.6g}\n",
+                   scheme == RK2 ? "rk2" : scheme == RK3 ? "rk3" : "verlet", update->dt,
+                   update->dt * pair->cmax / pair->h, update->dt * pair->cmax / pair->dx, kappa4,
+                   pair->cmax, pair->h);
+}
+
+void FixPfsphIntegrate::reset_dt()
+{
+  if (dt_mode_cfl == 1 && update->dt != dt_stable && comm->me == 0)
+    error->warning(FLERR, "fix pfsph/integrate: the timestep was changed to {} by another command", update->dt);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::apply_bc()
+{
+  for (auto bc : bcs) bc->apply(atom->v, dim);
+}
+
+void FixPfsphIntegrate::evaluate_end_of_step()
+{
+  pair->evaluate(update->eflag_global == update->ntimestep);
+}
+
+/* ----------------------------------------------------------------------
+   prescribed velocities at t, then R(U) for the first step
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::setup(int /*vflag*/)
+{
+  for (auto bc : bcs) bc->prepare();
+  apply_bc();
+  pair->evaluate(true);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double **F = state->F;
+  double **dF = state->dF;
+  double **vn = state->vn;
+  double **Fn = state->Fn;
+  const double dt = update->dt;
+  const bool pF = (pair->formulation == PairPfsph::PF);
+  for (auto bc : bcs) bc->prepare();
+
+  if (scheme == VERLET) {
+    for (int i = 0; i < nlocal; i++) {
+      const double dtm = 0.5 * dt / (state->vol[i] * pair->rho0(atom->type[i]));
+      for (int a = 0; a < dim; a++) v[i][a] += dtm * f[i][a];
+    }
+    apply_bc();
+    for (int i = 0; i < nlocal; i++)
+      for (int a = 0; a < dim; a++) x[i][a] += dt * v[i][a];
+    if (pF) {
+      pair->defgrad_rate();
+      for (int i = 0; i < nlocal; i++)
+        for (int a = 0; a < 9; a++) F[i][a] += dt * dF[i][a];
+    }
+    return;
+  }
+
+  // rk2 and rk3 share the first stage U1 = U^n + dt R(U^n)
+  for (int i = 0; i < nlocal; i++) {
+    const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
+    for (int a = 0; a < dim; a++) {
+      vn[i][a] = v[i][a];
+      x[i][a] += dt * v[i][a];
+      v[i][a] += dtm * f[i][a];
+    }
+    if (pF)
+      for (int a = 0; a < 9; a++) {
+        Fn[i][a] = F[i][a];
+        F[i][a] += dt * dF[i][a];
+      }
+  }
+  apply_bc();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::final_integrate()
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double **F = state->F;
+  double **dF = state->dF;
+  double **vn = state->vn;
+  double **Fn = state->Fn;
+  const double dt = update->dt;
+  const bool pF = (pair->formulation == PairPfsph::PF);
+
+  if (scheme == VERLET) {
+    for (int i = 0; i < nlocal; i++) {
+      const double dtm = 0.5 * dt / (state->vol[i] * pair->rho0(atom->type[i]));
+      for (int a = 0; a < dim; a++) v[i][a] += dtm * f[i][a];
+    }
+    apply_bc();
+    return;
+  }
+
+  if (scheme == RK2) {
+    // U^{n+1} = (U^n + U* + dt R(U*)) / 2;  x^{n+1} = x* + dt/2 (v* - v^n)
+    for (int i = 0; i < nlocal; i++) {
+      const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
+      for (int a = 0; a < dim; a++) {
+        const double vs = v[i][a];
+        x[i][a] += 0.5 * dt * (vs - vn[i][a]);
+        v[i][a] = 0.5 * (vn[i][a] + vs + dtm * f[i][a]);
+      }
+      if (pF)
+        for (int a = 0; a < 9; a++) F[i][a] = 0.5 * (Fn[i][a] + F[i][a] + dt * dF[i][a]);
+    }
+    apply_bc();
+    evaluate_end_of_step();
+    return;
+  }
+
+  // rk3: U2 = 3/4 U^n + 1/4 (U1 + dt R(U1))
+  if (atom->nmax > nmax_stage) {
+    nmax_stage = atom->nmax;
+    memory->destroy(vstage);
+    memory->create(vstage, nmax_stage, 3, "pfsph:vstage");
+  }
+  for (int i = 0; i < nlocal; i++) {
+    const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
+    for (int a = 0; a < dim; a++) {
+      const double v1 = v[i][a];
+      vstage[i][a] = v1;
+      x[i][a] += 0.25 * dt * (v1 - 3.0 * vn[i][a]);
+      v[i][a] = 0.75 * vn[i][a] + 0.25 * (v1 + dtm * f[i][a]);
+    }
+    if (pF)
+      for (int a = 0; a < 9; a++) F[i][a] = 0.75 * Fn[i][a] + 0.25 * (F[i][a] + dt * dF[i][a]);
+  }
+  apply_bc();
+  pair->evaluate(false);
+  // U^{n+1} = 1/3 U^n + 2/3 (U2 + dt R(U2));  x^{n+1} = x2 - dt (v^n + v1)/12 + 2/3 dt v2
+  for (int i = 0; i < nlocal; i++) {
+    const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
+    for (int a = 0; a < dim; a++) {
+      const double v2 = v[i][a];
+      x[i][a] += dt * (2.0 * v2 / 3.0 - (vn[i][a] + vstage[i][a]) / 12.0);
+      v[i][a] = vn[i][a] / 3.0 + 2.0 / 3.0 * (v2 + dtm * f[i][a]);
+    }
+    if (pF)
+      for (int a = 0; a < 9; a++) F[i][a] = Fn[i][a] / 3.0 + 2.0 / 3.0 * (F[i][a] + dt * dF[i][a]);
+  }
+  apply_bc();
+  evaluate_end_of_step();
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixPfsphIntegrate::compute_scalar()
+{
+  return update->dt;
+}
+
+double FixPfsphIntegrate::compute_vector(int n)
+{
+  if (n == 0) return update->dt;
+  if (n == 1) return update->dt * pair->cmax / pair->h;
+  return kappa4;
+}

@@ -1,0 +1,84 @@
+/* pfsph -- fix PFSPH_STATE: the per-particle state of the method (internal, created by
+ * pair_style pfsph).  The LAMMPS plugin loader cannot register atom styles, so the state that
+ * must travel with a particle lives here and implements the whole migration contract of a fix:
+ * grow, copy, exchange (variable-length bond lists), restart and memory usage.
+ *
+ * Per particle:
+ *   X0[3]   reference position          vol     reference volume V = m / rho0
+ *   F[9]    deformation gradient, row-major F[i][3*a+b] (2D keeps F33 = 1, 1D uses F11)
+ *   vn[3], Fn[9]                        the U^n backup of the Runge-Kutta schemes
+ *   dF[9]   dF/dt of the last evaluation (not migrated: consumed before any exchange)
+ *   npartner, partner[k] (tag), pcode[k] (mirror-image code, 0 = the particle itself),
+ *   bond[k*nbv + ...] the reference-configuration operators of the bond, layout BondSlot
+ *   plocal[k] the local index of partner k (rebuilt at every reneighbouring, not migrated) */
+#ifdef FIX_CLASS
+#else
+#ifndef PFSPH_FIX_PFSPH_STATE_H
+#define PFSPH_FIX_PFSPH_STATE_H
+
+#include "fix.h"
+
+namespace LAMMPS_NS {
+
+class FixPfsphState : public Fix {
+ public:
+  // per-bond layout of bond[i][k*nbv + ...] for dimension D:
+  //   [0, D)   V_b G_ab            (gradient of b's kernel at a, corrected)
+  //   [D, 2D)  V_b T G_b'a         (gradient of a's kernel at b's image, mapped back by T)
+  //   2D       V_b Lambda_ab       (corrected Laplacian weight of b at a)
+  //   2D+1     V_b Lambda_b'a      (weight of a at b's image, for the adjoint Laplacian)
+  static int bond_width(int dim) { return 2 * dim + 2; }
+
+  FixPfsphState(class LAMMPS *, int, char **);
+  ~FixPfsphState() override;
+  int setmask() override;
+  void init() override;
+  void setup_post_neighbor() override;
+  void post_neighbor() override;
+
+  void grow_arrays(int) override;
+  void copy_arrays(int, int, int) override;
+  void set_arrays(int) override;
+  int pack_exchange(int, double *) override;
+  int unpack_exchange(int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+  double memory_usage() override;
+
+  // (re)allocate the bond arrays for maxpartner bonds per particle, nbv values per bond
+  void allocate_bonds(int maxpartner_new, int dim_new);
+  // map partner tags to local indices; a missing partner is an error naming both particles
+  void map_partners();
+  // reference-configuration quantities fixed when the bonds were built
+  int built = 0;               // 1 once bonds exist
+  int dim = 0;                 // dimension the operators were built for
+  int maxpartner = 0;
+  int nbv = 0;
+  double h_built = 0.0;        // smoothing length the operators were built with
+  bigint natoms_built = 0;
+
+  double **X0 = nullptr;
+  double *vol = nullptr;
+  double **F = nullptr;
+  double **vn = nullptr;
+  double **Fn = nullptr;
+  double **dF = nullptr;
+  int *npartner = nullptr;
+  tagint **partner = nullptr;
+  int **pcode = nullptr;
+  double **bond = nullptr;
+  int **plocal = nullptr;
+
+ private:
+  static constexpr int kAtomValues = 3 + 1 + 9 + 3 + 9;    // X0, vol, F, vn, Fn
+  void init_atom(int i);
+  void update_maxexchange();
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif

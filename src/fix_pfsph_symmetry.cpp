@@ -1,0 +1,52 @@
+/* pfsph -- fix pfsph/symmetry, see fix_pfsph_symmetry.h */
+#include "fix_pfsph_symmetry.h"
+
+#include "domain.h"
+#include "error.h"
+#include "fix_pfsph_state.h"
+#include "modify.h"
+#include "utils.h"
+
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+{
+  if (narg < 5) utils::missing_cmd_args(FLERR, "fix pfsph/symmetry", error);
+  if (igroup != 0)
+    error->all(FLERR, "fix pfsph/symmetry: mirror images are built for the whole body; use group all, not {}", arg[1]);
+  const std::string ax = arg[3];
+  if (ax == "x") axis = 0;
+  else if (ax == "y") axis = 1;
+  else if (ax == "z") axis = 2;
+  else error->all(FLERR, "fix pfsph/symmetry: axis must be x, y or z, got {}", ax);
+  if (axis >= domain->dimension)
+    error->all(FLERR, "fix pfsph/symmetry: axis {} does not exist in a {}D simulation", ax, domain->dimension);
+  coord = utils::numeric(FLERR, arg[4], false, lmp);
+  type = SYMMETRIC;
+  int iarg = 5;
+  while (iarg < narg) {
+    if (strcmp(arg[iarg], "type") == 0) {
+      if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/symmetry type", error);
+      const std::string t = arg[iarg + 1];
+      if (t == "symmetric") type = SYMMETRIC;
+      else if (t == "skew") type = SKEW;
+      else if (t == "antisymmetric") type = ANTISYMMETRIC;
+      else error->all(FLERR, "fix pfsph/symmetry: type must be symmetric, skew or antisymmetric, got {}", t);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "fix pfsph/symmetry: unknown keyword {}", arg[iarg]);
+    }
+  }
+  if (domain->periodicity[axis])
+    error->all(FLERR, "fix pfsph/symmetry: the box is periodic along {}; a mirror plane needs a non-periodic boundary", ax);
+}
+
+void FixPfsphSymmetry::init()
+{
+  auto state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
+  if (state && state->built && !used)
+    error->all(FLERR, "fix {} pfsph/symmetry was defined after the reference bonds were built; "
+               "mirror planes must exist before the first run", id);
+}

@@ -1,0 +1,63 @@
+/* pfsph -- fix pfsph/velocity, see fix_pfsph_velocity.h */
+#include "fix_pfsph_velocity.h"
+
+#include "atom.h"
+#include "error.h"
+#include "input.h"
+#include "modify.h"
+#include "utils.h"
+#include "variable.h"
+
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+FixPfsphVelocity::FixPfsphVelocity(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+{
+  if (narg < 6) utils::missing_cmd_args(FLERR, "fix pfsph/velocity", error);
+  if (narg > 6) error->all(FLERR, "fix pfsph/velocity: unknown keyword {}", arg[6]);
+  for (int a = 0; a < 3; a++) {
+    const char *s = arg[3 + a];
+    value[a] = 0.0;
+    ivar[a] = -1;
+    if (strcmp(s, "NULL") == 0) {
+      mode[a] = FREE;
+    } else if (strncmp(s, "v_", 2) == 0) {
+      mode[a] = EQUAL;
+      varname[a] = s + 2;
+    } else {
+      mode[a] = CONSTANT;
+      value[a] = utils::numeric(FLERR, s, false, lmp);
+    }
+  }
+}
+
+void FixPfsphVelocity::init()
+{
+  for (int a = 0; a < 3; a++) {
+    if (mode[a] != EQUAL) continue;
+    ivar[a] = input->variable->find(varname[a].c_str());
+    if (ivar[a] < 0) error->all(FLERR, "fix pfsph/velocity: variable {} does not exist", varname[a]);
+    if (!input->variable->equalstyle(ivar[a]))
+      error->all(FLERR, "fix pfsph/velocity: variable {} must be equal-style", varname[a]);
+  }
+  if (modify->get_fix_by_style("^pfsph/integrate").empty())
+    error->all(FLERR, "fix pfsph/velocity needs fix pfsph/integrate, which applies it");
+}
+
+void FixPfsphVelocity::prepare()
+{
+  for (int a = 0; a < 3; a++)
+    if (mode[a] == EQUAL) value[a] = input->variable->compute_equal(ivar[a]);
+}
+
+void FixPfsphVelocity::apply(double **v, int dim)
+{
+  const int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int a = 0; a < dim; a++)
+      if (mode[a] != FREE) v[i][a] = value[a];
+  }
+}

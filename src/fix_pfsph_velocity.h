@@ -1,0 +1,40 @@
+/* pfsph -- fix pfsph/velocity: prescribed velocity (Dirichlet condition on the momentum),
+ * applied by fix pfsph/integrate after every Runge-Kutta stage.
+ *
+ *   fix ID group pfsph/velocity vx vy vz
+ *
+ * Each component is a number, NULL (free) or v_name of an equal-style variable (evaluated once
+ * per step at the end time of the step).  0 0 0 clamps the group.  The deformation gradient of a
+ * prescribed particle keeps evolving (formulation.md §6). */
+#ifdef FIX_CLASS
+#else
+#ifndef PFSPH_FIX_PFSPH_VELOCITY_H
+#define PFSPH_FIX_PFSPH_VELOCITY_H
+
+#include "fix.h"
+
+#include <string>
+
+namespace LAMMPS_NS {
+
+class FixPfsphVelocity : public Fix {
+ public:
+  FixPfsphVelocity(class LAMMPS *, int, char **);
+  int setmask() override { return 0; }
+  void init() override;
+  // evaluate the prescribed values for the current step
+  void prepare();
+  // overwrite the prescribed components of v for the owned particles of the group
+  void apply(double **v, int dim);
+
+ private:
+  enum { FREE = 0, CONSTANT = 1, EQUAL = 2 };
+  int mode[3];
+  double value[3];
+  std::string varname[3];
+  int ivar[3];
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif

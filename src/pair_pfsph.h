@@ -1,0 +1,116 @@
+/* pfsph -- pair_style pfsph: the corrected-kernel operators of the Total Lagrangian p-F CSPH
+ * method (formulation.md §3, §4) and the classical displacement-based TL-CSPH baseline (§8).
+ *
+ *   pair_style pfsph [hratio X | h X] [correction mixed|gradient] [formulation pF|disp]
+ *                    [dim 1|2|3] [stretch X]
+ *   pair_coeff I J linear|neohookean [file FILE] [rho R] [E E nu NU | mu MU kappa K]
+ *
+ * Everything geometric is computed once, in the reference configuration, and stored per bond in
+ * fix PFSPH_STATE: the corrected kernel gradients G_ab and G_ba and the corrected Laplacian
+ * weights Lambda_ab and Lambda_ba (§3.2, §4.3).  An evaluation of the right-hand side is then
+ * a pure gather over the stored bonds (owner computes, no reverse communication):
+ *   dp_a/dt = sum_b V_b (P_a G_ab - P_b G_ba) - kappa4 c_p hmin^3 (L* (rho0 L v))_a    (M1, §C2)
+ *   dF_a/dt = sum_b V_b (v_b - v_a) (x) G_ab                                            (§4.2)
+ * stored as atom->f = V_a dp_a/dt and FixPfsphState::dF. */
+#ifdef PAIR_CLASS
+#else
+#ifndef PFSPH_PAIR_PFSPH_H
+#define PFSPH_PAIR_PFSPH_H
+
+#include "pair.h"
+
+#include "material.h"
+
+#include <string>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixPfsphState;
+
+class PairPfsph : public Pair {
+ public:
+  enum Formulation { PF = 0, DISP = 1 };
+  enum Correction { MIXED = 0, GRADIENT = 1 };
+
+  PairPfsph(class LAMMPS *);
+  ~PairPfsph() override;
+  void compute(int, int) override;
+  void settings(int, char **) override;
+  void coeff(int, char **) override;
+  void init_style() override;
+  double init_one(int, int) override;
+  void init_list(int, class NeighList *) override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
+  double memory_usage() override;
+  void *extract(const char *, int &) override;
+
+  // called by fix PFSPH_STATE at the first setup: build partner lists and operators
+  void build_bonds(FixPfsphState *);
+  // right-hand side of every owned particle into atom->f (= V dp/dt) and state->dF;
+  // with energy = true also the strain energy into eng_vdwl
+  void evaluate(bool energy = false);
+
+  // dF/dt from the current velocities only (the leapfrog drift of F)
+  void defgrad_rate();
+  // 1 when the state verlet's force call sees is the end-of-step state (leapfrog)
+  int energy_in_compute = 1;
+
+  // JST settings, owned by fix pfsph/integrate
+  void set_dissipation(double kappa4_in) { kappa4 = kappa4_in; }
+
+  const pfsph::Material &material(int itype) const { return mat[itype]; }
+  double rho0(int itype) const { return mat[itype].rho0(); }
+  double particle_volume(int i) const;
+
+  int dim = 0;                 // dimension of the model (1, 2 or 3)
+  int formulation = PF;
+  int correction = MIXED;
+  double h = 0.0;              // smoothing length (support 2h)
+  double dx = 0.0;             // particle spacing: max V^(1/dim)
+  double hmin = 0.0;           // min V^(1/dim), the JST length scale
+  double cmax = 0.0;           // largest p-wave speed of the materials in use
+  double kappa4 = 0.0;
+
+  double **pk1 = nullptr;      // per-atom P (dim x dim row-major), owned + ghosts
+  double **wlap = nullptr;     // per-atom rho0 (L v), owned + ghosts
+  double **uvec = nullptr;     // per-atom displacement x - X0 (disp), owned + ghosts
+
+ protected:
+  FixPfsphState *state = nullptr;
+  class NeighList *list = nullptr;
+  std::vector<pfsph::Material> mat;
+  std::vector<int> have_mat;
+  double hratio = 1.3;
+  double h_user = 0.0;
+  double stretch = 1.5;
+  int dim_user = 0;
+  int nmax_scratch = 0;
+  int comm_mode = 0;
+  double **corr = nullptr;     // per-particle correction data during build_bonds
+
+  // mirror images: code = sum_k choice_k 3^k, choice 0 = none, 1/2 = first/second plane on axis k
+  struct Plane {
+    int axis;
+    double coord;
+    int type;
+  };
+  std::vector<Plane> planes;
+  static constexpr int kCodes = 27;
+  double img_sign[kCodes][3];     // state sign per component
+  double img_geom[kCodes][3];     // reflection sign of the reference position
+  double img_off[kCodes][3];      // offset: X' = geom * X + off
+  int img_valid[kCodes];
+  void setup_images();
+
+  void grow_scratch();
+  template <int D> void build_bonds_t();
+  template <int D> void evaluate_t(bool energy);
+  template <int D> void defgrad_rate_t();
+  [[noreturn]] void particle_error(const std::string &what, tagint id);
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif

@@ -1,0 +1,65 @@
+/* pfsph -- plugin registration only.  LAMMPS calls lammpsplugin_init() when it loads
+ * pfsphplugin.so (through LAMMPS_PLUGIN_PATH, which the lammps.plugins entry point of the
+ * Python package fills in). */
+#include "lammpsplugin_abi.h"
+
+#include "compute_pfsph_atom.h"
+#include "compute_pfsph_global.h"
+#include "fix_pfsph_integrate.h"
+#include "fix_pfsph_state.h"
+#include "fix_pfsph_symmetry.h"
+#include "fix_pfsph_velocity.h"
+#include "pair_pfsph.h"
+
+using namespace LAMMPS_NS;
+
+namespace {
+// the version string of the LAMMPS build this plugin is compiled for (lammps==2025.7.22.4.0)
+constexpr const char *kLammpsVersion = "22 Jul 2025";
+constexpr const char *kAuthor = "pfsph developers";
+
+void *pair_pfsph_creator(LAMMPS *lmp) { return new PairPfsph(lmp); }
+template <class T> void *fix_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new T(lmp, argc, argv);
+}
+template <class T> void *compute_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new T(lmp, argc, argv);
+}
+
+void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, const char *name,
+         const char *info, lammpsplugin_factory1 *v1, lammpsplugin_factory2 *v2)
+{
+  lammpsplugin_t p;
+  p.version = kLammpsVersion;
+  p.style = style;
+  p.name = name;
+  p.info = info;
+  p.author = kAuthor;
+  if (v1) p.creator.v1 = v1;
+  else p.creator.v2 = v2;
+  p.handle = handle;
+  reg(&p, lmp);
+}
+}    // namespace
+
+extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle,
+                                                                         void *regfunc)
+{
+  auto reg = (lammpsplugin_regfunc) regfunc;
+  add(reg, lmp, handle, "pair", "pfsph", "p-F JST-CSPH corrected-kernel solid pair style",
+      (lammpsplugin_factory1 *) &pair_pfsph_creator, nullptr);
+  add(reg, lmp, handle, "fix", "PFSPH_STATE", "pfsph per-particle state (internal)", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphState>);
+  add(reg, lmp, handle, "fix", "pfsph/integrate", "pfsph time integration (TVD-RK2, SSP-RK3, leapfrog)",
+      nullptr, (lammpsplugin_factory2 *) &fix_creator<FixPfsphIntegrate>);
+  add(reg, lmp, handle, "fix", "pfsph/velocity", "pfsph prescribed velocity", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphVelocity>);
+  add(reg, lmp, handle, "fix", "pfsph/symmetry", "pfsph mirror-ghost symmetry planes", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphSymmetry>);
+  add(reg, lmp, handle, "compute", "pfsph/global", "pfsph energies, momenta, min J", nullptr,
+      (lammpsplugin_factory2 *) &compute_creator<ComputePfsphGlobal>);
+  add(reg, lmp, handle, "compute", "pfsph/atom", "pfsph per-particle diagnostics", nullptr,
+      (lammpsplugin_factory2 *) &compute_creator<ComputePfsphAtom>);
+}
