@@ -72,7 +72,8 @@ add_library(pfsphplugin MODULE
   src/fix_pfsph_velocity.cpp
   src/fix_pfsph_symmetry.cpp
   src/compute_pfsph_global.cpp
-  src/compute_pfsph_atom.cpp)
+  src/compute_pfsph_atom.cpp
+  src/command_pfsph_set.cpp)
 set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen)

@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 using namespace LAMMPS_NS;
@@ -28,6 +29,8 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
     else if (k == "vonmises") cols.push_back({VONMISES, 0});
     else if (k == "energy") cols.push_back({ENERGY, 0});
     else if (k == "vol") cols.push_back({VOL, 0});
+    else if (k == "npartner") cols.push_back({NPARTNER, 0});
+    else if (k == "bondhash") cols.push_back({BONDHASH, 0});
     else if (k.size() == 2 && k[0] == 'd' && std::string(xyz).find(k[1]) != std::string::npos)
       cols.push_back({DISP, (int) std::string(xyz).find(k[1])});
     else if (k.size() == 2 && k[1] == '0' && std::string(xyz).find(k[0]) != std::string::npos)
@@ -128,6 +131,17 @@ void ComputePfsphAtom::compute_peratom()
         case REF: val = state->X0[i][col.index]; break;
         case FCOMP: val = state->F[i][col.index]; break;
         case PCOMP: val = P(col.index / 3, col.index % 3); break;
+        case NPARTNER: val = state->npartner[i]; break;
+        case BONDHASH: {
+          // order-sensitive hash of the (partner tag, image code) list, exact in a double
+          uint64_t hsh = 1469598103934665603ULL;
+          for (int k = 0; k < state->npartner[i]; k++) {
+            hsh = (hsh ^ (uint64_t) state->partner[i][k]) * 1099511628211ULL;
+            hsh = (hsh ^ (uint64_t) state->pcode[i][k]) * 1099511628211ULL;
+          }
+          val = (double) (hsh >> 11);
+          break;
+        }
       }
       out[c] = val;
     }

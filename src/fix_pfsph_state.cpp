@@ -26,6 +26,10 @@ FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
   restart_peratom = 1;
   maxexchange_dynamic = 1;
   comm_forward = 0;
+  // F is visible to dumps and Python as f_PFSPH_STATE[1..9] (row-major)
+  peratom_flag = 1;
+  size_peratom_cols = 9;
+  peratom_freq = 1;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -178,6 +182,7 @@ void FixPfsphState::grow_arrays(int nmax)
   memory->grow(X0, nmax, 3, "pfsph:X0");
   memory->grow(vol, nmax, "pfsph:vol");
   memory->grow(F, nmax, 9, "pfsph:F");
+  array_atom = F;
   memory->grow(vn, nmax, 3, "pfsph:vn");
   memory->grow(Fn, nmax, 9, "pfsph:Fn");
   memory->grow(dF, nmax, 9, "pfsph:dF");

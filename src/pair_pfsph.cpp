@@ -699,32 +699,8 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
   double **F = state->F;
   double **dF = state->dF;
 
-  // displacement baseline: F from the current positions, F_a = I + sum_b V_b (u_b' - u_a) (x) G_ab
-  if (formulation == DISP) {
-    double **x = atom->x;
-    double **X0 = state->X0;
-    for (int i = 0; i < nlocal; i++)
-      for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
-    comm_mode = COMM_U;
-    comm->forward_comm(this, D);
-    for (int i = 0; i < nlocal; i++) {
-      Vec<D> ui;
-      for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
-      Mat<D> Fi = Mat<D>::Identity();
-      const double *b = bond[i];
-      for (int k = 0; k < npartner[i]; k++, b += nbv) {
-        const int j = plocal[i][k];
-        const double *s = img_sign[pcode[i][k]];
-        Vec<D> du, g;
-        for (int a = 0; a < D; a++) {
-          du[a] = s[a] * uvec[j][a] - ui[a];
-          g[a] = b[a];
-        }
-        Fi.noalias() += du * g.transpose();
-      }
-      store_F<D>(F[i], Fi);
-    }
-  }
+  // displacement baseline: F from the current positions
+  if (formulation == DISP) defgrad_positions_t<D>();
 
   // stress of the owned particles; J <= 0 or a non-finite value stops the run
   double eng = 0.0;
@@ -828,6 +804,50 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
       store_F<D>(dF[i], dFi);
     }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   F_a = I + sum_b V_b (u_b' - u_a) (x) G_ab from the current positions, u = x - X0
+   (the displacement baseline's F, formulation.md §8; exact for affine motion)
+------------------------------------------------------------------------- */
+
+void PairPfsph::defgrad_from_positions()
+{
+  if (!state || !state->built) error->all(FLERR, "pair pfsph: the reference bonds are not built yet (run 0 first)");
+  grow_scratch();
+  if (dim == 1) defgrad_positions_t<1>();
+  else if (dim == 2) defgrad_positions_t<2>();
+  else defgrad_positions_t<3>();
+}
+
+template <int D> void PairPfsph::defgrad_positions_t()
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **X0 = state->X0;
+  double **F = state->F;
+  const int nbv = state->nbv;
+  for (int i = 0; i < nlocal; i++)
+    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
+  comm_mode = COMM_U;
+  comm->forward_comm(this, D);
+  for (int i = 0; i < nlocal; i++) {
+    Vec<D> ui;
+    for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
+    Mat<D> Fi = Mat<D>::Identity();
+    const double *b = state->bond[i];
+    for (int k = 0; k < state->npartner[i]; k++, b += nbv) {
+      const int j = state->plocal[i][k];
+      const double *s = img_sign[state->pcode[i][k]];
+      Vec<D> du, g;
+      for (int a = 0; a < D; a++) {
+        du[a] = s[a] * uvec[j][a] - ui[a];
+        g[a] = b[a];
+      }
+      Fi.noalias() += du * g.transpose();
+    }
+    store_F<D>(F[i], Fi);
   }
 }
 

@@ -52,6 +52,8 @@ class PairPfsph : public Pair {
   // with energy = true also the strain energy into eng_vdwl
   void evaluate(bool energy = false);
 
+  // F from the current positions (the disp formulation's F; pfsph/set F positions)
+  void defgrad_from_positions();
   // dF/dt from the current velocities only (the leapfrog drift of F)
   void defgrad_rate();
   // 1 when the state verlet's force call sees is the end-of-step state (leapfrog)
@@ -108,6 +110,7 @@ class PairPfsph : public Pair {
   template <int D> void build_bonds_t();
   template <int D> void evaluate_t(bool energy);
   template <int D> void defgrad_rate_t();
+  template <int D> void defgrad_positions_t();
   [[noreturn]] void particle_error(const std::string &what, tagint id);
 };
 

@@ -3,6 +3,7 @@
  * Python package fills in). */
 #include "lammpsplugin_abi.h"
 
+#include "command_pfsph_set.h"
 #include "compute_pfsph_atom.h"
 #include "compute_pfsph_global.h"
 #include "fix_pfsph_integrate.h"
@@ -27,6 +28,8 @@ template <class T> void *compute_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new T(lmp, argc, argv);
 }
+
+void *command_pfsph_set_creator(LAMMPS *lmp) { return new PfsphSet(lmp); }
 
 void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, const char *name,
          const char *info, lammpsplugin_factory1 *v1, lammpsplugin_factory2 *v2)
@@ -58,6 +61,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphVelocity>);
   add(reg, lmp, handle, "fix", "pfsph/symmetry", "pfsph mirror-ghost symmetry planes", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphSymmetry>);
+  add(reg, lmp, handle, "command", "pfsph/set", "set the pfsph deformation gradient",
+      (lammpsplugin_factory1 *) &command_pfsph_set_creator, nullptr);
   add(reg, lmp, handle, "compute", "pfsph/global", "pfsph energies, momenta, min J", nullptr,
       (lammpsplugin_factory2 *) &compute_creator<ComputePfsphGlobal>);
   add(reg, lmp, handle, "compute", "pfsph/atom", "pfsph per-particle diagnostics", nullptr,

@@ -27,6 +27,7 @@ STYLES = (
     ("fix", "PFSPH_STATE"),
     ("compute", "pfsph/global"),
     ("compute", "pfsph/atom"),
+    ("command", "pfsph/set"),
 )
 
 
