@@ -54,6 +54,11 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       if (!(cfl > 0.0)) error->all(FLERR, "fix pfsph/integrate: cfl must be > 0, got {}", val);
       cfl_set = 1;
     } else if (key == "kappa4") {
+      if (val == "default") {
+        kappa4_set = 0;
+        iarg += 2;
+        continue;
+      }
       kappa4 = utils::numeric(FLERR, val, false, lmp);
       if (!(kappa4 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa4 must be >= 0, got {}", val);
       kappa4_set = 1;
