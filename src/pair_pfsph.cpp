@@ -449,6 +449,12 @@ template <int D> void PairPfsph::build_bonds_t()
     for (int a = 0; a < D; a++) X[a] = x[i][a];
     return X;
   };
+  auto on_reflected_plane = [&](int j, int code) {
+    for (int a = 0; a < D; a++)
+      if (img_geom[code][a] < 0.0 && std::fabs(img_geom[code][a] * x[j][a] + img_off[code][a] - x[j][a]) < 1.0e-10 * h)
+        return true;
+    return false;
+  };
   std::vector<int> valid_codes;
   for (int c = 0; c < kCodes; c++) {
     if (!img_valid[c]) continue;
@@ -476,7 +482,9 @@ template <int D> void PairPfsph::build_bonds_t()
         const Vec<D> Xj = image_pos(j, code);
         const double rsq = (Xj - Xi).squaredNorm();
         if (rsq >= support_sq) continue;
-        if (code != 0 && rsq < 1.0e-20 * support_sq) continue;    // a particle on the plane is its own image
+        // a particle on a plane is its own image there: a code that reflects it across a
+        // plane it lies on duplicates the code without that reflection
+        if (code != 0 && on_reflected_plane(j, code)) continue;
         cand[i].push_back({tag[j], code, j});
       }
     }
