@@ -76,7 +76,7 @@ add_library(pfsphplugin MODULE
   src/command_pfsph_set.cpp)
 set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen)
+target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen ${CMAKE_DL_LIBS})
 target_compile_options(pfsphplugin PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
 target_compile_definitions(pfsphplugin PRIVATE EIGEN_NO_DEBUG)
 if(PFSPH_OPENMP AND PFSPH_GOMP)
@@ -96,7 +96,10 @@ target_link_libraries(pfsphcore PRIVATE Eigen3::Eigen)
 target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN})
 
 if(SKBUILD)
-  install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION pfsph)
+  set(PFSPH_INSTALL_DIR pfsph)
 else()
-  install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION lib/pfsph)
+  set(PFSPH_INSTALL_DIR lib/pfsph)
 endif()
+install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION ${PFSPH_INSTALL_DIR})
+# material files, found by pair_coeff ... file NAME when NAME is not in the current folder
+install(DIRECTORY potentials/ DESTINATION ${PFSPH_INSTALL_DIR}/potentials FILES_MATCHING PATTERN "*.pfsph")

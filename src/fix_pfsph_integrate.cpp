@@ -62,6 +62,11 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       kappa4 = utils::numeric(FLERR, val, false, lmp);
       if (!(kappa4 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa4 must be >= 0, got {}", val);
       kappa4_set = 1;
+    } else if (key == "body") {
+      if (iarg + 4 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate body", error);
+      for (int a = 0; a < 3; a++) body[a] = utils::numeric(FLERR, arg[iarg + 1 + a], false, lmp);
+      iarg += 4;
+      continue;
     } else {
       error->all(FLERR, "fix pfsph/integrate: unknown keyword {}", key);
     }
@@ -118,6 +123,7 @@ void FixPfsphIntegrate::init()
 
   if (!kappa4_set) kappa4 = (pair->formulation == PairPfsph::PF) ? kKappa4Default : 0.0;
   pair->set_dissipation(kappa4);
+  for (int a = 0; a < 3; a++) pair->body[a] = body[a];
   pair->energy_in_compute = (scheme == VERLET);
 
   // time step: from cfl, unless the user set 'timestep' and no cfl keyword

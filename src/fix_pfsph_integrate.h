@@ -1,6 +1,8 @@
 /* pfsph -- fix pfsph/integrate: time integration of (p, F, x) inside run_style verlet.
  *
- *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X]
+ *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
+ *                              [body gx gy gz]
+ * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
  *
  * rk2    TVD-RK2 (Heun), the seed's scheme (formulation.md §5); two evaluations per step
  * rk3    SSP-RK3; three evaluations per step; stable without dissipation
@@ -42,6 +44,7 @@ class FixPfsphIntegrate : public Fix {
   double cfl = 0.3;
   double kappa4 = 0.0;
   double dt_stable = 0.0;     // the cfl time step
+  double body[3] = {0.0, 0.0, 0.0};
 
  private:
   class PairPfsph *pair = nullptr;

@@ -15,7 +15,10 @@
 #include "neigh_list.h"
 #include "neighbor.h"
 #include "update.h"
+#include "platform.h"
 #include "utils.h"
+
+#include <dlfcn.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -27,6 +30,10 @@
 
 using namespace LAMMPS_NS;
 using pfsph::Mat;
+
+// an address inside this shared object, to find the folder it was installed in
+extern "C" void pfsph_plugin_anchor() {}
+
 using pfsph::Vec;
 
 namespace {
@@ -132,6 +139,28 @@ void PairPfsph::settings(int narg, char **arg)
 }
 
 /* ----------------------------------------------------------------------
+   a material file: as given, in $LAMMPS_POTENTIALS, or in the potentials folder installed
+   beside this plugin (site-packages/pfsph/potentials)
+------------------------------------------------------------------------- */
+
+std::string PairPfsph::find_material_file(const std::string &name)
+{
+  if (platform::file_is_readable(name)) return name;
+  std::string path = utils::get_potential_file_path(name);
+  if (!path.empty()) return path;
+  Dl_info info;
+  if (dladdr((void *) &pfsph_plugin_anchor, &info) && info.dli_fname) {
+    const std::string dir = platform::path_dirname(info.dli_fname);
+    for (const std::string &cand : {platform::path_join(dir, "potentials"),
+                                   platform::path_join(platform::path_dirname(dir), "potentials")}) {
+      const std::string f = platform::path_join(cand, platform::path_basename(name));
+      if (platform::file_is_readable(f)) return f;
+    }
+  }
+  return name;
+}
+
+/* ----------------------------------------------------------------------
    pair_coeff I J model|file FILE [keyword value ...]
 ------------------------------------------------------------------------- */
 
@@ -157,9 +186,11 @@ void PairPfsph::coeff(int narg, char **arg)
   int iarg = 2;
   if (strcmp(arg[2], "file") == 0) {
     if (narg < 4) utils::missing_cmd_args(FLERR, "pair_coeff (pfsph) file", error);
-    const std::string fname = arg[3];
+    const std::string fname = find_material_file(arg[3]);
     std::ifstream in(fname);
-    if (!in) error->all(FLERR, "pair_coeff (pfsph): cannot open material file {}", fname);
+    if (!in)
+      error->all(FLERR, "pair_coeff (pfsph): cannot open material file {} (looked in the current "
+                 "folder, $LAMMPS_POTENTIALS and the pfsph package's potentials folder)", arg[3]);
     std::string line;
     bool have_units = false;
     int lineno = 0;
@@ -806,7 +837,8 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
     R.noalias() += Eigen::Map<const RowMat<D>>(pk1[i]) * sigma;
     if (jst4) R -= c4 * (d4 - ssum * wi);
     const double Vi = state->vol[i];
-    for (int a = 0; a < D; a++) f[i][a] = Vi * R[a];
+    const double r0i = mat[type[i]].rho0();
+    for (int a = 0; a < D; a++) f[i][a] = Vi * (R[a] + r0i * body[a]);
     for (int a = D; a < 3; a++) f[i][a] = 0.0;
     if (want_dF) {
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;

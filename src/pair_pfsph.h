@@ -61,6 +61,8 @@ class PairPfsph : public Pair {
 
   // JST settings, owned by fix pfsph/integrate
   void set_dissipation(double kappa4_in) { kappa4 = kappa4_in; }
+  // body force per unit mass (acceleration), owned by fix pfsph/integrate
+  double body[3] = {0.0, 0.0, 0.0};
 
   const pfsph::Material &material(int itype) const { return mat[itype]; }
   double rho0(int itype) const { return mat[itype].rho0(); }
@@ -107,6 +109,7 @@ class PairPfsph : public Pair {
   void setup_images();
 
   void grow_scratch();
+  static std::string find_material_file(const std::string &name);
   template <int D> void build_bonds_t();
   template <int D> void evaluate_t(bool energy);
   template <int D> void defgrad_rate_t();
