@@ -4,6 +4,7 @@
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
+#include "reproducible_sum.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -14,6 +15,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstring>
 
@@ -23,7 +25,9 @@ using namespace FixConst;
 namespace {
 // default dissipation of formulation pF: above the TVD-RK2 stability minimum
 // (alpha h/dx)^3/8 = 1/135 of formulation.md §C1 at cfl 0.3, hratio 1.3
-constexpr double kKappa4Default = 1.0 / 32.0;
+constexpr double kKappa4Default = 1.0 / 8.0;
+// default shock-capturing D2 of formulation pF (sensor-switched, so smooth fields see none)
+constexpr double kKappa2Default = 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -36,7 +40,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
   time_integrate = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 3;
+  size_vector = 4;
   extscalar = 0;
   extvector = 0;
   int iarg = 3;
@@ -62,6 +66,18 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       kappa4 = utils::numeric(FLERR, val, false, lmp);
       if (!(kappa4 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa4 must be >= 0, got {}", val);
       kappa4_set = 1;
+    } else if (key == "kappa2") {
+      kappa2 = utils::numeric(FLERR, val, false, lmp);
+      if (!(kappa2 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa2 must be >= 0, got {}", val);
+      kappa2_set = 1;
+    } else if (key == "sensor") {
+      sensor = utils::numeric(FLERR, val, false, lmp);
+      if (!(sensor >= 0.0 && sensor < 1.0))
+        error->all(FLERR, "fix pfsph/integrate: sensor must be in [0, 1), got {}", val);
+    } else if (key == "angmom") {
+      if (val == "yes") angmom_user = 1;
+      else if (val == "no") angmom_user = 0;
+      else error->all(FLERR, "fix pfsph/integrate: angmom must be yes or no, got {}", val);
     } else if (key == "body") {
       if (iarg + 4 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate body", error);
       for (int a = 0; a < 3; a++) body[a] = utils::numeric(FLERR, arg[iarg + 1 + a], false, lmp);
@@ -80,6 +96,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
 FixPfsphIntegrate::~FixPfsphIntegrate()
 {
   memory->destroy(vstage);
+  memory->destroy(lever);
 }
 
 int FixPfsphIntegrate::setmask()
@@ -121,8 +138,23 @@ void FixPfsphIntegrate::init()
   for (auto f : modify->get_fix_by_style("^pfsph/velocity")) bcs.push_back(dynamic_cast<FixPfsphVelocity *>(f));
   dim = pair->dim;
 
-  if (!kappa4_set) kappa4 = (pair->formulation == PairPfsph::PF) ? kKappa4Default : 0.0;
-  pair->set_dissipation(kappa4);
+  const bool pF = (pair->formulation == PairPfsph::PF);
+  if (!kappa4_set) kappa4 = pF ? kKappa4Default : 0.0;
+  if (!kappa2_set) kappa2 = pF ? kKappa2Default : 0.0;
+  pair->set_dissipation(kappa2, kappa4, sensor);
+
+  // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
+  // formulation.md §C3); mirror planes exert reactions on the body, so there it is not defined
+  const bool mirrors = !modify->get_fix_by_style("^pfsph/symmetry").empty();
+  if (angmom_user == 1 && mirrors)
+    error->all(FLERR, "fix pfsph/integrate: angmom yes cannot be used with fix pfsph/symmetry planes "
+               "(their reactions change the body's momentum)");
+  // the linear model is not frame-invariant: its stress exerts a net torque of its own, which
+  // the projection would fight (and do work against), so it is off by default there
+  bool objective = true;
+  for (int t = 1; t <= atom->ntypes; t++)
+    if (pair->material(t).model() == pfsph::Material::LINEAR) objective = false;
+  angmom = (angmom_user >= 0) ? angmom_user : (pF && !mirrors && objective);
   for (int a = 0; a < 3; a++) pair->body[a] = body[a];
   pair->energy_in_compute = (scheme == VERLET);
 
@@ -146,10 +178,10 @@ void FixPfsphIntegrate::init()
   }
   if (comm->me == 0)
     utils::logmesg(lmp, "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
-                   "kappa4 = {:.6g}, c_p = {:.6g}, h = {:.6g}\n",
+                   "kappa4 = {:.6g}, kappa2 = {:.6g} (sensor {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n",
                    scheme == RK2 ? "rk2" : scheme == RK3 ? "rk3" : "verlet", update->dt,
                    update->dt * pair->cmax / pair->h, update->dt * pair->cmax / pair->dx, kappa4,
-                   pair->cmax, pair->h);
+                   kappa2, sensor, angmom ? "yes" : "no", pair->cmax, pair->h);
 }
 
 void FixPfsphIntegrate::reset_dt()
@@ -179,6 +211,7 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
+  project(false);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -246,6 +279,7 @@ void FixPfsphIntegrate::final_integrate()
   const bool pF = (pair->formulation == PairPfsph::PF);
 
   if (scheme == VERLET) {
+    project(false);
     for (int i = 0; i < nlocal; i++) {
       const double dtm = 0.5 * dt / (state->vol[i] * pair->rho0(atom->type[i]));
       for (int a = 0; a < dim; a++) v[i][a] += dtm * f[i][a];
@@ -255,6 +289,8 @@ void FixPfsphIntegrate::final_integrate()
   }
 
   if (scheme == RK2) {
+    // the stage-2 residual takes the end-of-step lever arm x^{n+1} = x* + dt/2 (v* - v^n)
+    project(true);
     // U^{n+1} = (U^n + U* + dt R(U*)) / 2;  x^{n+1} = x* + dt/2 (v* - v^n)
     for (int i = 0; i < nlocal; i++) {
       const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
@@ -268,8 +304,11 @@ void FixPfsphIntegrate::final_integrate()
     }
     apply_bc();
     evaluate_end_of_step();
+    project(false);
     return;
   }
+
+  project(false);
 
   // rk3: U2 = 3/4 U^n + 1/4 (U1 + dt R(U1))
   if (atom->nmax > nmax_stage) {
@@ -290,6 +329,7 @@ void FixPfsphIntegrate::final_integrate()
   }
   apply_bc();
   pair->evaluate(false);
+  project(false);
   // U^{n+1} = 1/3 U^n + 2/3 (U2 + dt R(U2));  x^{n+1} = x2 - dt (v^n + v1)/12 + 2/3 dt v2
   for (int i = 0; i < nlocal; i++) {
     const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
@@ -303,6 +343,91 @@ void FixPfsphIntegrate::final_integrate()
   }
   apply_bc();
   evaluate_end_of_step();
+  project(false);
+}
+
+/* ----------------------------------------------------------------------
+   angular-momentum projection (formulation.md §4.5): f_a += V_a (lambda x xhat_a + beta), the
+   V-weighted least change that gives the residual the external force and torque (body force
+   only: internal forces and JST must exert none).  One MPI_Allreduce.
+   With end_of_step the lever arm is x + dt/2 (v - v^n), otherwise the current x.
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::project(bool end_of_step)
+{
+  if (!angmom) return;
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double **vn = state->vn;
+  const double half_dt = 0.5 * update->dt;
+  if (atom->nmax > nmax_lever) {
+    nmax_lever = atom->nmax;
+    memory->destroy(lever);
+    memory->create(lever, nmax_lever, 3, "pfsph:lever");
+  }
+  // sums: [0] V, [1-3] V xhat, [4-12] V (|x|^2 I - x x), [13-15] f - m b, [16-18] xhat x (f - m b),
+  // order-independent so that the trajectory is bitwise the same on any number of ranks
+  pfsph::ReproducibleSum rsum(19, (double) atom->natoms);
+  double all[19];
+  for (int pass = 0; pass < 2; pass++) {
+    for (int i = 0; i < nlocal; i++) {
+      const double V = state->vol[i];
+      const double m = V * pair->rho0(atom->type[i]);
+      Eigen::Vector3d xh(0.0, 0.0, 0.0), fi(0.0, 0.0, 0.0);
+      for (int a = 0; a < dim; a++) {
+        xh[a] = x[i][a] + (end_of_step ? half_dt * (v[i][a] - vn[i][a]) : 0.0);
+        fi[a] = f[i][a] - m * body[a];
+        lever[i][a] = xh[a];
+      }
+      const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
+      const Eigen::Vector3d t = xh.cross(fi);
+      double term[19];
+      term[0] = V;
+      for (int a = 0; a < 3; a++) {
+        term[1 + a] = V * xh[a];
+        term[13 + a] = fi[a];
+        term[16 + a] = t[a];
+        for (int b = 0; b < 3; b++) term[4 + 3 * a + b] = K(a, b);
+      }
+      for (int k = 0; k < 19; k++) {
+        if (pass == 0) rsum.observe(k, term[k]);
+        else rsum.add(k, term[k]);
+      }
+    }
+    if (pass == 0) rsum.reduce_scales(world);
+    else rsum.reduce_sums(world, all);
+  }
+  const double M = all[0];
+  const Eigen::Vector3d c(all[1], all[2], all[3]);
+  const Eigen::Vector3d dF = -Eigen::Vector3d(all[13], all[14], all[15]);
+  const Eigen::Vector3d dT = -Eigen::Vector3d(all[16], all[17], all[18]);
+  Eigen::Vector3d lam = Eigen::Vector3d::Zero(), beta;
+  if (dim > 1) {
+    Eigen::Matrix3d K;
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++) K(a, b) = all[4 + 3 * a + b];
+    Eigen::Matrix3d cx;
+    cx << 0, -c[2], c[1], c[2], 0, -c[0], -c[1], c[0], 0;
+    // the inertia about the centroid; in 2D only its z block couples to the in-plane residual
+    Eigen::Matrix3d A = K + cx * cx / M;
+    const Eigen::Vector3d rhs = dT - cx * dF / M;
+    if (dim == 2) {
+      lam[2] = rhs[2] / A(2, 2);
+    } else {
+      lam = A.ldlt().solve(rhs);
+    }
+    beta = (dF + cx * lam) / M;
+  } else {
+    beta = dF / M;
+  }
+  for (int i = 0; i < nlocal; i++) {
+    const double V = state->vol[i];
+    const Eigen::Vector3d xh(lever[i][0], lever[i][1], lever[i][2]);
+    const Eigen::Vector3d corr = lam.cross(xh) + beta;
+    for (int a = 0; a < dim; a++) f[i][a] += V * corr[a];
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -316,5 +441,6 @@ double FixPfsphIntegrate::compute_vector(int n)
 {
   if (n == 0) return update->dt;
   if (n == 1) return update->dt * pair->cmax / pair->h;
-  return kappa4;
+  if (n == 2) return kappa4;
+  return kappa2;
 }

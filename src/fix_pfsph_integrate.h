@@ -1,7 +1,7 @@
 /* pfsph -- fix pfsph/integrate: time integration of (p, F, x) inside run_style verlet.
  *
  *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
- *                              [body gx gy gz]
+ *                              [kappa2 X] [sensor X] [angmom yes|no] [body gx gy gz]
  * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
  *
  * rk2    TVD-RK2 (Heun), the seed's scheme (formulation.md §5); two evaluations per step
@@ -43,6 +43,9 @@ class FixPfsphIntegrate : public Fix {
   int scheme = RK2;
   double cfl = 0.3;
   double kappa4 = 0.0;
+  double kappa2 = 0.0;
+  double sensor = 0.0;
+  int angmom = 0;
   double dt_stable = 0.0;     // the cfl time step
   double body[3] = {0.0, 0.0, 0.0};
 
@@ -50,7 +53,10 @@ class FixPfsphIntegrate : public Fix {
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;
   std::vector<class FixPfsphVelocity *> bcs;
-  int cfl_set = 0, kappa4_set = 0, dt_mode_cfl = -1;
+  int cfl_set = 0, kappa4_set = 0, kappa2_set = 0, dt_mode_cfl = -1, angmom_user = -1;
+  double **lever = nullptr;    // lever arms of the last projection
+  int nmax_lever = 0;
+  void project(bool end_of_step);
   int dim = 3;
   double **vstage = nullptr;   // rk3: the stage-1 velocity, within one final_integrate
   int nmax_stage = 0;

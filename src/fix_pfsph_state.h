@@ -27,7 +27,8 @@ class FixPfsphState : public Fix {
   //   [D, 2D)  V_b T G_b'a         (gradient of a's kernel at b's image, mapped back by T)
   //   2D       V_b Lambda_ab       (corrected Laplacian weight of b at a)
   //   2D+1     V_b Lambda_b'a      (weight of a at b's image, for the adjoint Laplacian)
-  static int bond_width(int dim) { return 2 * dim + 2; }
+  //   2D+2     V_b 2 |dW/dr| / r   (positive-weight Laplacian of the shock-capturing D2)
+  static int bond_width(int dim) { return 2 * dim + 3; }
 
   FixPfsphState(class LAMMPS *, int, char **);
   ~FixPfsphState() override;

@@ -13,6 +13,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -121,7 +122,12 @@ class Material {
   }
 
  private:
-  static std::string num(double v) { return std::to_string(v); }
+  static std::string num(double v)
+  {
+    char buf[32];
+    snprintf(buf, sizeof(buf), "%.9g", v);
+    return buf;
+  }
   Model model_ = LINEAR;
   int dim_ = 3;
   double rho0_ = 0, E_ = 0, nu_ = 0, mu_ = 0, lambda_ = 0, kappa_ = 0, modulus_ = 0, cp_ = 0;

@@ -42,6 +42,8 @@ enum CommMode { COMM_CORR = 1, COMM_PV, COMM_W, COMM_U, COMM_V };
 constexpr double kMinRcond = 1.0e-8;
 // smallest singular value accepted for the (dimensionless) moment matrix
 constexpr double kMinSingular = 1.0e-6;
+// pressure differences below this fraction of the bulk modulus do not trigger the D2 sensor
+constexpr double kSensorFloor = 1.0e-12;
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
@@ -132,6 +134,9 @@ void PairPfsph::settings(int narg, char **arg)
     iarg += 2;
   }
   dim = dim_user ? dim_user : domain->dimension;
+  // the state fix exists from here on, so that dumps and variables defined before the first
+  // run can refer to f_PFSPH_STATE; after read_restart it picks up the stored state
+  if (!modify->get_fix_by_id("PFSPH_STATE")) modify->add_fix("PFSPH_STATE all PFSPH_STATE");
   if (dim == 3 && domain->dimension != 3)
     error->all(FLERR, "pair_style pfsph: dim 3 needs 'dimension 3'");
   if (dim == 2 && domain->dimension != 2)
@@ -309,7 +314,7 @@ void PairPfsph::init_style()
   }
   setup_images();
 
-  comm_forward = dim * dim + 2 * dim + 2;
+  comm_forward = std::max(dim * dim + 2 * dim + 2, dim * dim + dim + 1);
   neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
 }
 
@@ -355,6 +360,7 @@ void PairPfsph::setup_images()
   }
   for (int code = 0; code < kCodes; code++) {
     img_valid[code] = 1;
+    img_psign[code] = 1.0;
     int c = code;
     for (int k = 0; k < 3; k++) {
       img_sign[code][k] = 1.0;
@@ -372,6 +378,8 @@ void PairPfsph::setup_images()
       const Plane &pl = planes[on_axis[k][choice - 1]];
       img_geom[code][k] = -1.0;
       img_off[code][k] = 2.0 * pl.coord;
+      // the image's hydrostatic pressure: antisymmetric across a skew plane
+      if (pl.type == FixPfsphSymmetry::SKEW) img_psign[code] = -img_psign[code];
       for (int a = 0; a < 3; a++) {
         double s;
         if (pl.type == FixPfsphSymmetry::SYMMETRIC) s = (a == k) ? -1.0 : 1.0;
@@ -392,8 +400,8 @@ void PairPfsph::grow_scratch()
   memory->destroy(pk1);
   memory->destroy(wlap);
   memory->destroy(uvec);
-  memory->create(pk1, nmax_scratch, 9, "pfsph:pk1");
-  memory->create(wlap, nmax_scratch, 3, "pfsph:wlap");
+  memory->create(pk1, nmax_scratch, kPressureSlot + 1, "pfsph:pk1");
+  memory->create(wlap, nmax_scratch, 4, "pfsph:wlap");
   memory->create(uvec, nmax_scratch, 3, "pfsph:uvec");
 }
 
@@ -678,6 +686,7 @@ template <int D> void PairPfsph::build_bonds_t()
       }
       b[2 * D] = Vj * lam_ab;
       b[2 * D + 1] = Vj * lam_ba;
+      b[2 * D + 2] = Vj * 2.0 * std::fabs(kv.dw_r);
       state->partner[i][k] = c.tag;
       state->pcode[i][k] = c.code;
       state->plocal[i][k] = c.j;
@@ -759,6 +768,7 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
     }
     Eigen::Map<RowMat<D>> Pi(pk1[i]);
     Pi = m.pk1<D>(Fi);
+    pk1[i][kPressureSlot] = m.pressure<D>(Fi);
     if (energy) eng += state->vol[i] * m.energy<D>(Fi);
   }
   int nbad_all = 0;
@@ -776,38 +786,60 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
   }
   if (energy) eng_vdwl = eng;
 
-  comm_mode = COMM_PV;
-  comm->forward_comm(this, D * D + D);
-
-  // JST, first pass: w_a = rho0_a (L v)_a, L v = sum_b V_b Lambda_ab (v_b' - v_a)
   const bool jst4 = kappa4 > 0.0;
-  if (jst4) {
+  const bool jst2 = kappa2 > 0.0;
+  comm_mode = COMM_PV;
+  comm->forward_comm(this, D * D + D + (jst2 ? 1 : 0));
+
+  // JST, first pass: w_a = rho0_a (L v)_a with L v = sum_b V_b Lambda_ab (v_b' - v_a)   (§C2)
+  // and the pressure sensor theta_a = |L pi|_a / sum_b V_b |Lambda_ab| |pi_b' - pi_a|, which is
+  // zero for affine pressure fields (L is exact for them) and O(1) at a jump
+  if (jst4 || jst2) {
     for (int i = 0; i < nlocal; i++) {
       Vec<D> vi, lv = Vec<D>::Zero();
       for (int a = 0; a < D; a++) vi[a] = v[i][a];
+      const double pi_i = pk1[i][kPressureSlot];
+      double num = 0.0, den = 0.0, wsum = 0.0;
       const double *b = bond[i];
       for (int k = 0; k < npartner[i]; k++, b += nbv) {
         const int j = plocal[i][k];
-        const double *s = img_sign[pcode[i][k]];
+        const int code = pcode[i][k];
+        const double *s = img_sign[code];
         const double lab = b[2 * D];
-        for (int a = 0; a < D; a++) lv[a] += lab * (s[a] * v[j][a] - vi[a]);
+        if (jst4)
+          for (int a = 0; a < D; a++) lv[a] += lab * (s[a] * v[j][a] - vi[a]);
+        if (jst2) {
+          const double dpi = img_psign[code] * pk1[j][kPressureSlot] - pi_i;
+          num += lab * dpi;
+          den += std::fabs(lab * dpi);
+          wsum += std::fabs(lab);
+        }
       }
       const double r0 = mat[type[i]].rho0();
       for (int a = 0; a < D; a++) wlap[i][a] = r0 * lv[a];
+      if (jst2) {
+        // pressure differences below 1e-12 of the bulk modulus are round-off, not a shock
+        const double floor = kSensorFloor * mat[type[i]].kappa() * wsum;
+        const double theta = std::fabs(num) / (den + floor);
+        wlap[i][3] = theta > sensor ? (theta - sensor) / (1.0 - sensor) : 0.0;
+      }
     }
     comm_mode = COMM_W;
-    comm->forward_comm(this, D);
+    comm->forward_comm(this, D + (jst2 ? 1 : 0));
   }
   const double c4 = kappa4 * cmax * hmin * hmin * hmin;
+  const double c2 = kappa2 * cmax * hmin;
 
   // fluxes, F rate and the adjoint D4 (the second JST pass)
   const bool want_dF = (formulation == PF);
   for (int i = 0; i < nlocal; i++) {
-    Vec<D> vi, wi, R = Vec<D>::Zero(), sigma = Vec<D>::Zero(), d4 = Vec<D>::Zero();
+    Vec<D> vi, wi, R = Vec<D>::Zero(), sigma = Vec<D>::Zero(), d4 = Vec<D>::Zero(), d2 = Vec<D>::Zero();
     for (int a = 0; a < D; a++) {
       vi[a] = v[i][a];
       wi[a] = jst4 ? wlap[i][a] : 0.0;
     }
+    const double theta_i = jst2 ? wlap[i][3] : 0.0;
+    const double rho_i = mat[type[i]].rho0();
     Mat<D> dFi = Mat<D>::Zero();
     double ssum = 0.0;
     const double *b = bond[i];
@@ -833,12 +865,21 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
         ssum += b[2 * D];
         for (int a = 0; a < D; a++) d4[a] += lba * s[a] * wlap[j][a];
       }
+      if (jst2) {
+        // positive-weight Laplacian, switched by the larger sensor of the pair: conservative
+        // and dissipative (symmetric weight, symmetric switch, mean density)
+        const double eps = std::max(theta_i, wlap[j][3]);
+        if (eps > 0.0) {
+          const double wgt = eps * b[2 * D + 2] * 0.5 * (rho_i + mat[type[j]].rho0());
+          for (int a = 0; a < D; a++) d2[a] += wgt * (s[a] * v[j][a] - vi[a]);
+        }
+      }
     }
     R.noalias() += Eigen::Map<const RowMat<D>>(pk1[i]) * sigma;
     if (jst4) R -= c4 * (d4 - ssum * wi);
+    if (jst2) R += c2 * d2;
     const double Vi = state->vol[i];
-    const double r0i = mat[type[i]].rho0();
-    for (int a = 0; a < D; a++) f[i][a] = Vi * (R[a] + r0i * body[a]);
+    for (int a = 0; a < D; a++) f[i][a] = Vi * (R[a] + rho_i * body[a]);
     for (int a = D; a < 3; a++) f[i][a] = 0.0;
     if (want_dF) {
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
@@ -905,8 +946,10 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
     } else if (comm_mode == COMM_PV) {
       for (int a = 0; a < D * D; a++) buf[m++] = pk1[j][a];
       for (int a = 0; a < D; a++) buf[m++] = atom->v[j][a];
+      if (kappa2 > 0.0) buf[m++] = pk1[j][kPressureSlot];
     } else if (comm_mode == COMM_W) {
       for (int a = 0; a < D; a++) buf[m++] = wlap[j][a];
+      if (kappa2 > 0.0) buf[m++] = wlap[j][3];
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
     } else if (comm_mode == COMM_V) {
@@ -928,8 +971,10 @@ void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
     } else if (comm_mode == COMM_PV) {
       for (int a = 0; a < D * D; a++) pk1[i][a] = buf[m++];
       for (int a = 0; a < D; a++) atom->v[i][a] = buf[m++];
+      if (kappa2 > 0.0) pk1[i][kPressureSlot] = buf[m++];
     } else if (comm_mode == COMM_W) {
       for (int a = 0; a < D; a++) wlap[i][a] = buf[m++];
+      if (kappa2 > 0.0) wlap[i][3] = buf[m++];
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
     } else if (comm_mode == COMM_V) {
@@ -981,7 +1026,7 @@ template <int D> void PairPfsph::defgrad_rate_t()
 
 double PairPfsph::memory_usage()
 {
-  return (double) nmax_scratch * (9 + 3 + 3) * sizeof(double);
+  return (double) nmax_scratch * (kPressureSlot + 1 + 4 + 3) * sizeof(double);
 }
 
 void *PairPfsph::extract(const char *str, int &dimout)

@@ -10,6 +10,7 @@
  * weights Lambda_ab and Lambda_ba (§3.2, §4.3).  An evaluation of the right-hand side is then
  * a pure gather over the stored bonds (owner computes, no reverse communication):
  *   dp_a/dt = sum_b V_b (P_a G_ab - P_b G_ba) - kappa4 c_p hmin^3 (L* (rho0 L v))_a    (M1, §C2)
+ *             + kappa2 c_p hmin sum_b V_b eps_ab w_ab rho0_ab (v_b - v_a)      (switched D2, §C2)
  *   dF_a/dt = sum_b V_b (v_b - v_a) (x) G_ab                                            (§4.2)
  * stored as atom->f = V_a dp_a/dt and FixPfsphState::dF. */
 #ifdef PAIR_CLASS
@@ -60,7 +61,12 @@ class PairPfsph : public Pair {
   int energy_in_compute = 1;
 
   // JST settings, owned by fix pfsph/integrate
-  void set_dissipation(double kappa4_in) { kappa4 = kappa4_in; }
+  void set_dissipation(double kappa2_in, double kappa4_in, double sensor_in)
+  {
+    kappa2 = kappa2_in;
+    kappa4 = kappa4_in;
+    sensor = sensor_in;
+  }
   // body force per unit mass (acceleration), owned by fix pfsph/integrate
   double body[3] = {0.0, 0.0, 0.0};
 
@@ -76,9 +82,12 @@ class PairPfsph : public Pair {
   double hmin = 0.0;           // min V^(1/dim), the JST length scale
   double cmax = 0.0;           // largest p-wave speed of the materials in use
   double kappa4 = 0.0;
+  double kappa2 = 0.0;         // shock-capturing D2 (sensor-switched positive-weight Laplacian)
+  double sensor = 0.0;         // sensor threshold: D2 acts where theta > sensor
+  static constexpr int kPressureSlot = 9;    // pk1[i][9] holds the hydrostatic pressure
 
-  double **pk1 = nullptr;      // per-atom P (dim x dim row-major), owned + ghosts
-  double **wlap = nullptr;     // per-atom rho0 (L v), owned + ghosts
+  double **pk1 = nullptr;      // per-atom P (dim x dim row-major) and pressure, owned + ghosts
+  double **wlap = nullptr;     // per-atom rho0 (L v) and the D2 switch, owned + ghosts
   double **uvec = nullptr;     // per-atom displacement x - X0 (disp), owned + ghosts
 
  protected:
@@ -105,6 +114,7 @@ class PairPfsph : public Pair {
   double img_sign[kCodes][3];     // state sign per component
   double img_geom[kCodes][3];     // reflection sign of the reference position
   double img_off[kCodes][3];      // offset: X' = geom * X + off
+  double img_psign[kCodes];       // sign of the image's pressure
   int img_valid[kCodes];
   void setup_images();
 

@@ -1,0 +1,236 @@
+"""Conservation properties of the time-discrete schemes on small free bodies
+(formulation.md §4.1, §C1, §C3; design.md §6.2).
+
+* `formulation pF` with kappa4 0 is the displacement scheme `formulation disp` (§C3): the same
+  trajectory and the same F to round-off under rk2, rk3 and verlet;
+* energy: the semi-discrete energy is conserved exactly without JST, so under `scheme rk3`
+  the total-energy drift over a fixed physical time is the time-integration error, O(dt^3);
+* with the default settings (rk2 and the default kappa4) the total energy never increases;
+* linear momentum is conserved to round-off by every scheme; under `formulation disp` with
+  leapfrog (`scheme verlet`) angular momentum is conserved to round-off as well.
+"""
+import numpy as np
+import pytest
+from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+
+from _physics_helpers import (DX, LINEAR, NEOHOOKEAN, atom_view, F_view, global_vector,
+                              make_block, order_by_tag)
+
+
+# (model dimension, particles per edge): a 6^3 block, a 10^2 plane-strain block, a 20-particle rod
+BODIES = [(3, 6), (2, 10), (1, 20)]
+
+
+def _free_body(dim, n, fix, pair_opts="", material=NEOHOOKEAN):
+    return make_block(dim, n, material=material, pair_opts=pair_opts,
+                      extra=f"fix step all pfsph/integrate {fix}\n"
+                            "compute e all pfsph/global\n"
+                            "thermo_style custom step c_e[1] c_e[2] c_e[3]\n"
+                            "run 0\n")
+
+
+def _set_velocity(lmp, dim, n, kind, amp=2.0, omega=20.0):
+    X = np.array(atom_view(lmp, "x"))
+    L = (n - 1) * DX
+    Y = X / L
+    c = np.cos
+    pi = np.pi
+    vib = np.stack([c(pi * Y[:, 0]) + c(pi * Y[:, 1]),
+                    c(pi * Y[:, 2]) - 0.5 * c(pi * Y[:, 0]),
+                    c(pi * Y[:, 0]) * c(pi * Y[:, 1])], axis=1)
+    if dim == 1:
+        vib = np.stack([c(pi * Y[:, 0]) + 0.5 * c(2 * pi * Y[:, 0]), 0 * Y[:, 0], 0 * Y[:, 0]], axis=1)
+    if dim == 2:
+        vib = np.stack([c(pi * Y[:, 0]) + c(pi * Y[:, 1]),
+                        c(pi * Y[:, 0]) * c(pi * Y[:, 1]) - 0.5 * c(pi * Y[:, 0]),
+                        0 * Y[:, 0]], axis=1)
+    w = np.array([0.3, -0.5, 1.0]) * omega if dim == 3 else np.array([0.0, 0.0, omega])
+    spin = np.cross(w, X - 0.5 * L) + np.array([1.0, -2.0, 0.5])
+    if dim == 1:
+        spin = np.tile([1.0, 0.0, 0.0], (len(X), 1))      # no rotation of a 1D rod: translation
+    if kind == "vibrate":
+        vel = amp * vib
+    elif kind == "spin":
+        vel = spin
+    elif kind == "spin+vibrate":
+        vel = spin + amp * vib
+    else:
+        raise ValueError(kind)
+    vel[:, dim:] = 0.0
+    v = atom_view(lmp, "v")
+    v[:, :] = vel
+    lmp.command("run 0")
+
+
+def _energy_history(lmp, nsteps, every=1):
+    """total energy c_e[3] at step 0, every, 2 every, ... nsteps of the next run"""
+    lmp.command(f"fix ev all vector {every} c_e[3]")
+    lmp.command(f"run {nsteps}")
+    hist = np.array([lmp.extract_fix("ev", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, i)
+                     for i in range(nsteps // every + 1)])
+    lmp.command("unfix ev")
+    return hist
+
+
+# ---------------------------------------------------------------- pF == disp without JST
+
+def _trajectory(formulation, scheme, dim, n, nsteps, corr):
+    # the regression identity of §C3 holds for p-F without JST and without the projection
+    lmp = _free_body(dim, n, f"scheme {scheme} kappa4 0 angmom no",
+                     pair_opts=f"formulation {formulation} correction {corr}")
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")
+        lmp.command(f"run {nsteps}")
+        o = order_by_tag(lmp)
+        return (np.array(atom_view(lmp, "x"))[o], np.array(atom_view(lmp, "v"))[o],
+                np.array(F_view(lmp))[o], global_vector(lmp, "e", 10))
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("corr", ["mixed", "gradient"])
+@pytest.mark.parametrize("scheme", ["rk2", "verlet", "rk3"])
+@pytest.mark.parametrize("dim,n", BODIES)
+def test_pF_without_jst_equals_disp(dim, n, scheme, corr):
+    nsteps = 150
+    xa, va, Fa, ea = _trajectory("pF", scheme, dim, n, nsteps, corr)
+    xb, vb, Fb, eb = _trajectory("disp", scheme, dim, n, nsteps, corr)
+    L = (n - 1) * DX
+    # the body moved and deformed substantially, so the comparison is not trivial
+    assert ea[9] < 0.995
+    assert np.abs(Fa - np.eye(3).ravel()).max() > 0.02
+    ex = np.abs(xa - xb).max() / L
+    ev = np.abs(va - vb).max() / np.abs(va).max()
+    eF = np.abs(Fa - Fb).max() / np.abs(Fa).max()
+    eE = abs(ea[2] - eb[2]) / abs(ea[2])
+    assert max(ex, ev, eF, eE) <= 1e-9, (
+        f"pF (kappa4 0) differs from disp under {scheme}: x {ex:.2e}, v {ev:.2e}, F {eF:.2e}, E {eE:.2e}")
+
+
+# ---------------------------------------------------------------- energy
+
+def _rk3_drift(dim, n, cfl, nsteps, material):
+    # undamped: no JST and no projection (the projection does work on a spinning body)
+    lmp = _free_body(dim, n, f"scheme rk3 kappa4 0 angmom no cfl {cfl}", material=material)
+    try:
+        _set_velocity(lmp, dim, n, "vibrate")
+        e0 = global_vector(lmp, "e", 10)
+        lmp.command(f"run {nsteps}")
+        e1 = global_vector(lmp, "e", 10)
+        t = lmp.extract_global("dt") * nsteps
+        return e1[2] - e0[2], e0[2], t
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("material", ["neohookean", "linear"])
+@pytest.mark.parametrize("dim,n", BODIES)
+def test_rk3_energy_drift_is_third_order(dim, n, material):
+    mat = NEOHOOKEAN if material == "neohookean" else LINEAR
+    cfls = [0.4, 0.2, 0.1, 0.05]
+    n0 = 40      # steps at cfl 0.4: about two periods of the block's fundamental mode
+    runs = [_rk3_drift(dim, n, c, n0 * round(0.4 / c), mat) for c in cfls]
+    drift = np.array([r[0] for r in runs])
+    E0 = runs[0][1]
+    times = np.array([r[2] for r in runs])
+    assert np.allclose(times, times[0], rtol=1e-12)
+    # SSP-RK3 on the undamped (purely oscillatory) semi-discrete system only loses energy
+    assert np.all(drift < 0.0), drift
+    assert abs(drift[0]) > 1e-4 * E0          # measurable at the coarsest step
+    order = np.polyfit(np.log(cfls[:3]), np.log(np.abs(drift[:3])), 1)[0]
+    assert 2.5 <= order <= 3.5, f"energy drift order {order:.3f} (drifts {drift / E0})"
+    # and asymptotically: the last halving gives 3 closely
+    last = np.log2(drift[2] / drift[3])
+    assert 2.9 <= last <= 3.1, f"energy drift order {last:.3f} between cfl 0.1 and 0.05"
+
+
+@pytest.mark.parametrize("kind", ["vibrate", "spin+vibrate"])
+@pytest.mark.parametrize("material", ["neohookean", "linear"])
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10), (1, 50)])
+def test_default_settings_energy_never_increases(dim, n, material, kind):
+    """design.md §6.2: the total energy never increases with the default dissipation; checked
+    at every step (every thermo output of 'thermo 1')."""
+    mat = NEOHOOKEAN if material == "neohookean" else LINEAR
+    lmp = _free_body(dim, n, "", material=mat)      # rk2, cfl 0.3, default kappa4
+    try:
+        _set_velocity(lmp, dim, n, kind)
+        e0 = global_vector(lmp, "e", 10)
+        hist = _energy_history(lmp, 300, every=1)
+        assert hist[0] == pytest.approx(e0[2], rel=1e-14)
+        inc = np.diff(hist)
+        worst = int(np.argmax(inc))
+        assert inc.max() <= 1e-13 * hist[0], (
+            f"total energy rose by {inc.max():.3e} (relative {inc.max() / hist[0]:.3e}) at step "
+            f"{worst + 1}")
+        assert hist[-1] < hist[0]
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
+def test_rk2_without_dissipation_gains_energy(dim, n):
+    """formulation.md §C1: TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
+    kappa4 0 the energy grows; this is what the default kappa4 is there to prevent."""
+    lmp = _free_body(dim, n, "kappa4 0")
+    try:
+        _set_velocity(lmp, dim, n, "vibrate")
+        hist = _energy_history(lmp, 300, every=1)
+        assert hist[-1] > 1.2 * hist[0]
+        assert np.diff(hist).max() > 0.0
+    finally:
+        lmp.close()
+
+
+# ---------------------------------------------------------------- momentum
+
+@pytest.mark.parametrize("corr", ["mixed", "gradient"])
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
+def test_disp_verlet_conserves_linear_and_angular_momentum(dim, n, corr):
+    lmp = _free_body(dim, n, "scheme verlet", pair_opts=f"formulation disp correction {corr}")
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")
+        e0 = global_vector(lmp, "e", 10)
+        lmp.command("run 200")
+        e1 = global_vector(lmp, "e", 10)
+        assert e1[9] < 0.995                     # the body did deform
+        P0, P1 = e0[3:6], e1[3:6]
+        A0, A1 = e0[6:9], e1[6:9]
+        dP = np.abs(P1 - P0).max() / np.abs(P0).max()
+        dA = np.abs(A1 - A0).max() / np.abs(A0).max()
+        assert dP <= 1e-13, f"linear momentum drift {dP:.3e}"
+        assert dA <= 1e-13, f"angular momentum drift {dA:.3e}"
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("formulation,scheme", [("pF", "rk2"), ("pF", "rk3"), ("disp", "rk2"),
+                                                ("disp", "rk3")])
+@pytest.mark.parametrize("dim,n", BODIES)
+def test_linear_momentum_conserved_every_scheme(dim, n, formulation, scheme):
+    fix = f"scheme {scheme}" + (" kappa4 0.05" if formulation == "pF" else "")
+    lmp = _free_body(dim, n, fix, pair_opts=f"formulation {formulation}")
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")
+        e0 = global_vector(lmp, "e", 10)
+        lmp.command("run 200")
+        e1 = global_vector(lmp, "e", 10)
+        dP = np.abs(e1[3:6] - e0[3:6]).max() / np.abs(e0[3:6]).max()
+        assert dP <= 1e-13, f"linear momentum drift {dP:.3e}"
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
+def test_default_settings_conserve_angular_momentum_with_projection(dim, n):
+    """design.md §6.2: 'angular momentum to round-off with the projection (spinning cube)'
+    (exact for rk2, formulation.md §4.5 lever arms; pF with JST drifts by 1e-3 without it)"""
+    lmp = _free_body(dim, n, "")
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")
+        e0 = global_vector(lmp, "e", 10)
+        lmp.command("run 200")
+        e1 = global_vector(lmp, "e", 10)
+        dA = np.abs(e1[6:9] - e0[6:9]).max() / np.abs(e0[6:9]).max()
+        assert dA <= 1e-12, f"angular momentum drift {dA:.3e}"
+    finally:
+        lmp.close()
