@@ -30,6 +30,7 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
     else if (k == "energy") cols.push_back({ENERGY, 0});
     else if (k == "vol") cols.push_back({VOL, 0});
     else if (k == "npartner") cols.push_back({NPARTNER, 0});
+    else if (k == "sensor") cols.push_back({SENSOR, 0});
     else if (k == "bondhash") cols.push_back({BONDHASH, 0});
     else if (k.size() == 2 && k[0] == 'd' && std::string(xyz).find(k[1]) != std::string::npos)
       cols.push_back({DISP, (int) std::string(xyz).find(k[1])});
@@ -132,6 +133,7 @@ void ComputePfsphAtom::compute_peratom()
         case FCOMP: val = state->F[i][col.index]; break;
         case PCOMP: val = P(col.index / 3, col.index % 3); break;
         case NPARTNER: val = state->npartner[i]; break;
+        case SENSOR: val = (pair->kappa2 > 0.0 && pair->wlap) ? pair->wlap[i][3] : 0.0; break;
         case BONDHASH: {
           // order-sensitive hash of the (partner tag, image code) list, exact in a double
           uint64_t hsh = 1469598103934665603ULL;

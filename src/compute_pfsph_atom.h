@@ -1,14 +1,15 @@
 /* pfsph -- compute pfsph/atom: per-particle diagnostics.
  *
  *   compute ID group pfsph/atom keyword ...
- *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0 npartner bondhash
+ *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0 npartner bondhash sensor
  *             Fxx Fxy Fxz Fyx Fyy Fyz Fzx Fzy Fzz  Pxx Pxy ... Pzz
  *
  * pressure = -tr(sigma)/3 (positive in compression), J = det F, vonmises of the Cauchy stress,
  * energy = strain energy density psi(F), vol = reference volume, dx dy dz = displacement
  * x - X0, x0 y0 z0 = reference position, F.. and P.. = deformation gradient and first
  * Piola-Kirchhoff stress components, npartner = number of reference bonds, bondhash = an
- * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests.  One keyword gives a per-atom vector, several an array. */
+ * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests,
+ * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0).  One keyword gives a per-atom vector, several an array. */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_ATOM_H
@@ -29,7 +30,7 @@ class ComputePfsphAtom : public Compute {
   double memory_usage() override;
 
  private:
-  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP, NPARTNER, BONDHASH };
+  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP, NPARTNER, BONDHASH, SENSOR };
   struct Column {
     Kind kind;
     int index;

@@ -27,7 +27,10 @@ namespace {
 // (alpha h/dx)^3/8 = 1/135 of formulation.md §C1 at cfl 0.3, hratio 1.3
 constexpr double kKappa4Default = 1.0 / 8.0;
 // default shock-capturing D2 of formulation pF (sensor-switched, so smooth fields see none)
-constexpr double kKappa2Default = 0.0;
+constexpr double kKappa2Default = 1.0;
+// D2 switch eps = min(1, (theta / sensor)^2); kappa2 and sensor were chosen on the rod
+// (overshoot <= 15 % at tip-u RMS <= 1.1 %) and the low-dispersion cube (second order kept)
+constexpr double kSensorDefault = 0.015;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -67,13 +70,23 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       if (!(kappa4 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa4 must be >= 0, got {}", val);
       kappa4_set = 1;
     } else if (key == "kappa2") {
+      if (val == "default") {
+        kappa2_set = 0;
+        iarg += 2;
+        continue;
+      }
       kappa2 = utils::numeric(FLERR, val, false, lmp);
       if (!(kappa2 >= 0.0)) error->all(FLERR, "fix pfsph/integrate: kappa2 must be >= 0, got {}", val);
       kappa2_set = 1;
     } else if (key == "sensor") {
+      if (val == "default") {
+        sensor = kSensorDefault;
+        iarg += 2;
+        continue;
+      }
       sensor = utils::numeric(FLERR, val, false, lmp);
-      if (!(sensor >= 0.0 && sensor < 1.0))
-        error->all(FLERR, "fix pfsph/integrate: sensor must be in [0, 1), got {}", val);
+      if (!(sensor > 0.0 && sensor <= 1.0))
+        error->all(FLERR, "fix pfsph/integrate: sensor must be in (0, 1], got {}", val);
     } else if (key == "angmom") {
       if (val == "yes") angmom_user = 1;
       else if (val == "no") angmom_user = 0;

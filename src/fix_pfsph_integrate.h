@@ -44,7 +44,7 @@ class FixPfsphIntegrate : public Fix {
   double cfl = 0.3;
   double kappa4 = 0.0;
   double kappa2 = 0.0;
-  double sensor = 0.0;
+  double sensor = 0.015;   // D2 switch eps = min(1, (theta / sensor)^2), kSensorDefault
   int angmom = 0;
   double dt_stable = 0.0;     // the cfl time step
   double body[3] = {0.0, 0.0, 0.0};

@@ -346,12 +346,12 @@ int FixPfsphState::maxsize_restart()
 
 void FixPfsphState::write_restart(FILE *fp)
 {
-  double list[6] = {(double) built, (double) dim, (double) maxpartner, (double) nbv, h_built,
-                    (double) natoms_built};
+  double list[7] = {(double) built, (double) dim, (double) maxpartner, (double) nbv, h_built,
+                    (double) natoms_built, pressure_peak};
   if (comm->me == 0) {
-    int size = 6 * sizeof(double);
+    int size = 7 * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 6, fp);
+    fwrite(list, sizeof(double), 7, fp);
   }
 }
 
@@ -364,6 +364,7 @@ void FixPfsphState::restart(char *buf)
   built = (int) list[0];
   h_built = list[4];
   natoms_built = (bigint) list[5];
+  pressure_peak = list[6];
   if (nbv != (int) list[3] && built)
     error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}",
                (int) list[3], nbv);

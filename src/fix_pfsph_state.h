@@ -28,7 +28,8 @@ class FixPfsphState : public Fix {
   //   2D       V_b Lambda_ab       (corrected Laplacian weight of b at a)
   //   2D+1     V_b Lambda_b'a      (weight of a at b's image, for the adjoint Laplacian)
   //   2D+2     V_b 2 |dW/dr| / r   (positive-weight Laplacian of the shock-capturing D2)
-  static int bond_width(int dim) { return 2 * dim + 3; }
+  //   [2D+3, 3D+3)  X_b' - X_a     (the reference bond vector, to the image where there is one)
+  static int bond_width(int dim) { return 3 * dim + 3; }
 
   FixPfsphState(class LAMMPS *, int, char **);
   ~FixPfsphState() override;
@@ -61,6 +62,7 @@ class FixPfsphState : public Fix {
   int nbv = 0;
   double h_built = 0.0;        // smoothing length the operators were built with
   bigint natoms_built = 0;
+  double pressure_peak = 0.0;  // largest |pressure| so far: the scale of the D2 pressure sensor
 
   double **X0 = nullptr;
   double *vol = nullptr;

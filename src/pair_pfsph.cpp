@@ -44,6 +44,9 @@ constexpr double kMinRcond = 1.0e-8;
 constexpr double kMinSingular = 1.0e-6;
 // pressure differences below this fraction of the bulk modulus do not trigger the D2 sensor
 constexpr double kSensorFloor = 1.0e-12;
+// largest dt times the D2 rate (Gershgorin bound) a particle may see: RK2 and leapfrog are
+// stable on the negative real axis up to 2, and D2 adds to the hyperbolic part's spectrum
+constexpr double kD2MaxStep = 0.75;
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
@@ -315,6 +318,7 @@ void PairPfsph::init_style()
   setup_images();
 
   comm_forward = std::max(dim * dim + 2 * dim + 2, dim * dim + dim + 1);
+  comm_forward = std::max(comm_forward, dim + 1 + (kGradSlot - 4) + dim * dim);
   neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
 }
 
@@ -401,7 +405,7 @@ void PairPfsph::grow_scratch()
   memory->destroy(wlap);
   memory->destroy(uvec);
   memory->create(pk1, nmax_scratch, kPressureSlot + 1, "pfsph:pk1");
-  memory->create(wlap, nmax_scratch, 4, "pfsph:wlap");
+  memory->create(wlap, nmax_scratch, kGradSlot + 18, "pfsph:wlap");
   memory->create(uvec, nmax_scratch, 3, "pfsph:uvec");
 }
 
@@ -687,6 +691,7 @@ template <int D> void PairPfsph::build_bonds_t()
       b[2 * D] = Vj * lam_ab;
       b[2 * D + 1] = Vj * lam_ba;
       b[2 * D + 2] = Vj * 2.0 * std::fabs(kv.dw_r);
+      for (int a = 0; a < D; a++) b[2 * D + 3 + a] = -r[a];    // X_b' - X_a
       state->partner[i][k] = c.tag;
       state->pcode[i][k] = c.code;
       state->plocal[i][k] = c.j;
@@ -771,9 +776,19 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
     pk1[i][kPressureSlot] = m.pressure<D>(Fi);
     if (energy) eng += state->vol[i] * m.energy<D>(Fi);
   }
-  int nbad_all = 0;
-  MPI_Allreduce(&nbad, &nbad_all, 1, MPI_INT, MPI_SUM, world);
-  if (nbad_all) {
+  // one reduction: the inverted-particle count and the largest |pressure| (the sensor's scale)
+  double red[2] = {(double) nbad, 0.0}, redall[2];
+  if (kappa2 > 0.0)
+    for (int i = 0; i < nlocal; i++) red[1] = std::max(red[1], std::fabs(pk1[i][kPressureSlot]));
+  MPI_Allreduce(red, redall, 2, MPI_DOUBLE, MPI_MAX, world);
+  // the sensor's pressure scale: the largest |pressure| seen so far in the run (kept by the
+  // state fix, restarts included), so that a field passing through zero everywhere at once
+  // (a standing wave at its node) does not look like a jump
+  state->pressure_peak = std::max(state->pressure_peak, redall[1]);
+  const double pressure_scale = state->pressure_peak;
+  if (redall[0] > 0.0) {
+    int nbad_all = 0;
+    MPI_Allreduce(&nbad, &nbad_all, 1, MPI_INT, MPI_SUM, world);
     int mine = nbad ? comm->me : comm->nprocs, first = 0;
     MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, world);
     double rec[2] = {(double) bad_id, bad_J};
@@ -788,31 +803,41 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
 
   const bool jst4 = kappa4 > 0.0;
   const bool jst2 = kappa2 > 0.0;
+  const bool want_dF = (formulation == PF);
   comm_mode = COMM_PV;
   comm->forward_comm(this, D * D + D + (jst2 ? 1 : 0));
 
-  // JST, first pass: w_a = rho0_a (L v)_a with L v = sum_b V_b Lambda_ab (v_b' - v_a)   (§C2)
-  // and the pressure sensor theta_a = |L pi|_a / sum_b V_b |Lambda_ab| |pi_b' - pi_a|, which is
-  // zero for affine pressure fields (L is exact for them) and O(1) at a jump
+  // JST, first pass (formulation.md §C2):
+  //  w_a = rho0_a (L v)_a with L v = sum_b V_b Lambda_ab (v_b' - v_a)                  (for D4)
+  //  the JST pressure sensor theta_a = |L pi|_a / sum_b V_b |Lambda_ab| (|pi_b'| + |pi_a| + pi_max)
+  //  (pi_max = max |pi| over the body, as gauge pressure passes through zero): zero for affine
+  //  pressure fields (L is exact for them), O(dx^2) where pi is smooth, O(1) at a jump;
+  //  and the corrected velocity gradient (= dF/dt), whose linear part D2 leaves alone
   if (jst4 || jst2) {
     for (int i = 0; i < nlocal; i++) {
       Vec<D> vi, lv = Vec<D>::Zero();
       for (int a = 0; a < D; a++) vi[a] = v[i][a];
+      Mat<D> gv = Mat<D>::Zero();
       const double pi_i = pk1[i][kPressureSlot];
-      double num = 0.0, den = 0.0, wsum = 0.0;
+      double num = 0.0, den = 0.0, wsum = 0.0, psum = 0.0;
       const double *b = bond[i];
       for (int k = 0; k < npartner[i]; k++, b += nbv) {
         const int j = plocal[i][k];
         const int code = pcode[i][k];
         const double *s = img_sign[code];
         const double lab = b[2 * D];
-        if (jst4)
-          for (int a = 0; a < D; a++) lv[a] += lab * (s[a] * v[j][a] - vi[a]);
+        Vec<D> dv;
+        for (int a = 0; a < D; a++) dv[a] = s[a] * v[j][a] - vi[a];
+        if (jst4) lv += lab * dv;
         if (jst2) {
-          const double dpi = img_psign[code] * pk1[j][kPressureSlot] - pi_i;
-          num += lab * dpi;
-          den += std::fabs(lab * dpi);
+          Vec<D> g;
+          for (int a = 0; a < D; a++) g[a] = b[a];
+          gv.noalias() += dv * g.transpose();
+          const double pi_j = img_psign[code] * pk1[j][kPressureSlot];
+          num += lab * (pi_j - pi_i);
+          den += std::fabs(lab) * (std::fabs(pi_j) + std::fabs(pi_i) + pressure_scale);
           wsum += std::fabs(lab);
+          psum += b[2 * D + 2];
         }
       }
       const double r0 = mat[type[i]].rho0();
@@ -821,17 +846,31 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
         // pressure differences below 1e-12 of the bulk modulus are round-off, not a shock
         const double floor = kSensorFloor * mat[type[i]].kappa() * wsum;
         const double theta = std::fabs(num) / (den + floor);
-        wlap[i][3] = theta > sensor ? (theta - sensor) / (1.0 - sensor) : 0.0;
+        // the switch (theta / sensor)^2, capped at 1: a jump switches D2 fully on, smooth fields
+        // (theta = O(dx^2)) leave it at O(dx^4)
+        const double q = theta / sensor;
+        // never let D2 alone leave the real-axis stability interval of the explicit scheme:
+        // dt * kappa2 c hmin eps 2 sum_b V_b w_ab (its Gershgorin bound) stays <= kD2MaxStep
+        const double zmax = update->dt * kappa2 * cmax * hmin * 2.0 * psum;
+        const double cap = zmax > kD2MaxStep ? kD2MaxStep / zmax : 1.0;
+        wlap[i][3] = std::min(cap, q * q);
+        // the rigid-rotation part of the motion: W F with W = skew(grad v F^-1), the spin of
+        // the spatial velocity gradient, mapped back to the reference configuration
+        const Mat<D> Fi = load_F<D>(F[i]);
+        const Mat<D> l = gv * Fi.inverse();
+        Eigen::Map<RowMat<D>> gmap(&wlap[i][kGradSlot]);
+        gmap = 0.5 * (l - l.transpose()) * Fi;
+        Eigen::Map<RowMat<D>> dmap(&wlap[i][kGradSlot + 9]);
+        dmap = gv;
       }
     }
     comm_mode = COMM_W;
-    comm->forward_comm(this, D + (jst2 ? 1 : 0));
+    comm->forward_comm(this, D + (jst2 ? 1 + D * D : 0));
   }
   const double c4 = kappa4 * cmax * hmin * hmin * hmin;
   const double c2 = kappa2 * cmax * hmin;
 
-  // fluxes, F rate and the adjoint D4 (the second JST pass)
-  const bool want_dF = (formulation == PF);
+  // fluxes, F rate, the adjoint D4 (the second JST pass) and the switched D2
   for (int i = 0; i < nlocal; i++) {
     Vec<D> vi, wi, R = Vec<D>::Zero(), sigma = Vec<D>::Zero(), d4 = Vec<D>::Zero(), d2 = Vec<D>::Zero();
     for (int a = 0; a < D; a++) {
@@ -840,12 +879,19 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
     }
     const double theta_i = jst2 ? wlap[i][3] : 0.0;
     const double rho_i = mat[type[i]].rho0();
+    Mat<D> gv_i = Mat<D>::Zero(), rw_i = Mat<D>::Zero();
+    if (jst2) {
+      rw_i = Eigen::Map<const RowMat<D>>(&wlap[i][kGradSlot]);
+      gv_i = Eigen::Map<const RowMat<D>>(&wlap[i][kGradSlot + 9]);
+    }
     Mat<D> dFi = Mat<D>::Zero();
+    const bool sum_dF = want_dF && !jst2;    // with D2 on, the first pass has dF/dt already
     double ssum = 0.0;
     const double *b = bond[i];
     for (int k = 0; k < npartner[i]; k++, b += nbv) {
       const int j = plocal[i][k];
-      const double *s = img_sign[pcode[i][k]];
+      const int code = pcode[i][k];
+      const double *s = img_sign[code];
       Vec<D> g, gt;
       for (int a = 0; a < D; a++) {
         g[a] = b[a];
@@ -855,7 +901,7 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
       // image stress P' = S P_b T: the stored T G_b'a takes T, the sign vector takes S
       const Vec<D> pg = Eigen::Map<const RowMat<D>>(pk1[j]) * gt;
       for (int a = 0; a < D; a++) R[a] -= s[a] * pg[a];
-      if (want_dF) {
+      if (sum_dF) {
         Vec<D> dv;
         for (int a = 0; a < D; a++) dv[a] = s[a] * v[j][a] - vi[a];
         dFi.noalias() += dv * g.transpose();
@@ -866,12 +912,23 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
         for (int a = 0; a < D; a++) d4[a] += lba * s[a] * wlap[j][a];
       }
       if (jst2) {
-        // positive-weight Laplacian, switched by the larger sensor of the pair: conservative
-        // and dissipative (symmetric weight, symmetric switch, mean density)
+        // positive-weight Laplacian of the velocity's deviation from the local rigid rotation
+        // W F X (so a spinning body is not damped; affine motion has a uniform pressure and no
+        // sensor), switched by the larger sensor of the pair; antisymmetric in a, b, so it
+        // conserves linear momentum
         const double eps = std::max(theta_i, wlap[j][3]);
         if (eps > 0.0) {
+          const double *t = img_geom[code];
+          Vec<D> dX, TdX;
+          for (int a = 0; a < D; a++) {
+            dX[a] = b[2 * D + 3 + a];
+            TdX[a] = t[a] * dX[a];
+          }
+          const Vec<D> gj = Eigen::Map<const RowMat<D>>(&wlap[j][kGradSlot]) * TdX;
+          const Vec<D> gi = rw_i * dX;
           const double wgt = eps * b[2 * D + 2] * 0.5 * (rho_i + mat[type[j]].rho0());
-          for (int a = 0; a < D; a++) d2[a] += wgt * (s[a] * v[j][a] - vi[a]);
+          for (int a = 0; a < D; a++)
+            d2[a] += wgt * (s[a] * v[j][a] - vi[a] - 0.5 * (gi[a] + s[a] * gj[a]));
         }
       }
     }
@@ -883,7 +940,7 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
     for (int a = D; a < 3; a++) f[i][a] = 0.0;
     if (want_dF) {
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
-      store_F<D>(dF[i], dFi);
+      store_F<D>(dF[i], jst2 ? gv_i : dFi);
     }
   }
 }
@@ -949,7 +1006,8 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
       if (kappa2 > 0.0) buf[m++] = pk1[j][kPressureSlot];
     } else if (comm_mode == COMM_W) {
       for (int a = 0; a < D; a++) buf[m++] = wlap[j][a];
-      if (kappa2 > 0.0) buf[m++] = wlap[j][3];
+      if (kappa2 > 0.0)
+        for (int a = 3; a < kGradSlot + D * D; a++) buf[m++] = wlap[j][a];
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
     } else if (comm_mode == COMM_V) {
@@ -974,7 +1032,8 @@ void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
       if (kappa2 > 0.0) pk1[i][kPressureSlot] = buf[m++];
     } else if (comm_mode == COMM_W) {
       for (int a = 0; a < D; a++) wlap[i][a] = buf[m++];
-      if (kappa2 > 0.0) wlap[i][3] = buf[m++];
+      if (kappa2 > 0.0)
+        for (int a = 3; a < kGradSlot + D * D; a++) wlap[i][a] = buf[m++];
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
     } else if (comm_mode == COMM_V) {
@@ -1026,7 +1085,7 @@ template <int D> void PairPfsph::defgrad_rate_t()
 
 double PairPfsph::memory_usage()
 {
-  return (double) nmax_scratch * (kPressureSlot + 1 + 4 + 3) * sizeof(double);
+  return (double) nmax_scratch * (kPressureSlot + 1 + kGradSlot + 18 + 3) * sizeof(double);
 }
 
 void *PairPfsph::extract(const char *str, int &dimout)

@@ -10,7 +10,8 @@
  * weights Lambda_ab and Lambda_ba (§3.2, §4.3).  An evaluation of the right-hand side is then
  * a pure gather over the stored bonds (owner computes, no reverse communication):
  *   dp_a/dt = sum_b V_b (P_a G_ab - P_b G_ba) - kappa4 c_p hmin^3 (L* (rho0 L v))_a    (M1, §C2)
- *             + kappa2 c_p hmin sum_b V_b eps_ab w_ab rho0_ab (v_b - v_a)      (switched D2, §C2)
+ *             + kappa2 c_p hmin sum_b V_b eps_ab w_ab rho0_ab (v_b - v_a - (W F)_ab X_ab)
+ *                        (switched D2 of the motion less its local rigid rotation, §C2)
  *   dF_a/dt = sum_b V_b (v_b - v_a) (x) G_ab                                            (§4.2)
  * stored as atom->f = V_a dp_a/dt and FixPfsphState::dF. */
 #ifdef PAIR_CLASS
@@ -83,11 +84,12 @@ class PairPfsph : public Pair {
   double cmax = 0.0;           // largest p-wave speed of the materials in use
   double kappa4 = 0.0;
   double kappa2 = 0.0;         // shock-capturing D2 (sensor-switched positive-weight Laplacian)
-  double sensor = 0.0;         // sensor threshold: D2 acts where theta > sensor
+  double sensor = 0.015;       // D2 switch eps = min(1, (theta / sensor)^2)
   static constexpr int kPressureSlot = 9;    // pk1[i][9] holds the hydrostatic pressure
+  static constexpr int kGradSlot = 4;        // wlap[i][4..13) W F (comm'd), [13..22) grad v (D2)
 
   double **pk1 = nullptr;      // per-atom P (dim x dim row-major) and pressure, owned + ghosts
-  double **wlap = nullptr;     // per-atom rho0 (L v) and the D2 switch, owned + ghosts
+  double **wlap = nullptr;     // per-atom rho0 (L v), the D2 switch and grad v, owned + ghosts
   double **uvec = nullptr;     // per-atom displacement x - X0 (disp), owned + ghosts
 
  protected:

@@ -1,7 +1,7 @@
 """Conservation properties of the time-discrete schemes on small free bodies
 (formulation.md §4.1, §C1, §C3; design.md §6.2).
 
-* `formulation pF` with kappa4 0 is the displacement scheme `formulation disp` (§C3): the same
+* `formulation pF` with kappa4 0 and kappa2 0 (and no projection) is the displacement scheme `formulation disp` (§C3): the same
   trajectory and the same F to round-off under rk2, rk3 and verlet;
 * energy: the semi-discrete energy is conserved exactly without JST, so under `scheme rk3`
   the total-energy drift over a fixed physical time is the time-integration error, O(dt^3);
@@ -76,7 +76,7 @@ def _energy_history(lmp, nsteps, every=1):
 
 def _trajectory(formulation, scheme, dim, n, nsteps, corr):
     # the regression identity of §C3 holds for p-F without JST and without the projection
-    lmp = _free_body(dim, n, f"scheme {scheme} kappa4 0 angmom no",
+    lmp = _free_body(dim, n, f"scheme {scheme} kappa4 0 kappa2 0 angmom no",
                      pair_opts=f"formulation {formulation} correction {corr}")
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")
@@ -111,7 +111,7 @@ def test_pF_without_jst_equals_disp(dim, n, scheme, corr):
 
 def _rk3_drift(dim, n, cfl, nsteps, material):
     # undamped: no JST and no projection (the projection does work on a spinning body)
-    lmp = _free_body(dim, n, f"scheme rk3 kappa4 0 angmom no cfl {cfl}", material=material)
+    lmp = _free_body(dim, n, f"scheme rk3 kappa4 0 kappa2 0 angmom no cfl {cfl}", material=material)
     try:
         _set_velocity(lmp, dim, n, "vibrate")
         e0 = global_vector(lmp, "e", 10)
@@ -147,11 +147,14 @@ def test_rk3_energy_drift_is_third_order(dim, n, material):
 @pytest.mark.parametrize("kind", ["vibrate", "spin+vibrate"])
 @pytest.mark.parametrize("material", ["neohookean", "linear"])
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10), (1, 50)])
-def test_default_settings_energy_never_increases(dim, n, material, kind):
+@pytest.mark.parametrize("d2,tol", [("kappa2 0", 1e-13), ("", 1e-7)], ids=["D4", "defaults"])
+def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol):
     """design.md §6.2: the total energy never increases with the default dissipation; checked
-    at every step (every thermo output of 'thermo 1')."""
+    at every step (every thermo output of 'thermo 1').  With D4 alone (kappa2 0) this holds to
+    round-off.  The default D2 acts on the velocity less its local rigid rotation, which is
+    not provably dissipative: there the bound is 1e-7 of the energy per step."""
     mat = NEOHOOKEAN if material == "neohookean" else LINEAR
-    lmp = _free_body(dim, n, "", material=mat)      # rk2, cfl 0.3, default kappa4
+    lmp = _free_body(dim, n, d2, material=mat)      # rk2, cfl 0.3, default kappa4
     try:
         _set_velocity(lmp, dim, n, kind)
         e0 = global_vector(lmp, "e", 10)
@@ -159,7 +162,7 @@ def test_default_settings_energy_never_increases(dim, n, material, kind):
         assert hist[0] == pytest.approx(e0[2], rel=1e-14)
         inc = np.diff(hist)
         worst = int(np.argmax(inc))
-        assert inc.max() <= 1e-13 * hist[0], (
+        assert inc.max() <= tol * hist[0], (
             f"total energy rose by {inc.max():.3e} (relative {inc.max() / hist[0]:.3e}) at step "
             f"{worst + 1}")
         assert hist[-1] < hist[0]
@@ -171,7 +174,7 @@ def test_default_settings_energy_never_increases(dim, n, material, kind):
 def test_rk2_without_dissipation_gains_energy(dim, n):
     """formulation.md §C1: TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
     kappa4 0 the energy grows; this is what the default kappa4 is there to prevent."""
-    lmp = _free_body(dim, n, "kappa4 0")
+    lmp = _free_body(dim, n, "kappa4 0 kappa2 0")
     try:
         _set_velocity(lmp, dim, n, "vibrate")
         hist = _energy_history(lmp, 300, every=1)

@@ -7,7 +7,7 @@ Measured: with time-independent boundary conditions the continuation is bitwise 
 a prescribed velocity that depends on ``time`` it is not bitwise: after read_restart LAMMPS
 evaluates time as atime + (step - atimestep) dt with atime = t_N from the file instead of
 step * dt, which differs in the last bit (a LAMMPS property, not pfsph's); the state then agrees
-to 4.4e-14 relative (asserted <= 1e-13).
+to 2.2e-13 relative (asserted <= 1e-12).
 """
 from __future__ import annotations
 
@@ -112,11 +112,13 @@ def test_restart_bitwise(restart_case, np_write, np_read):
 
 def test_restart_time_dependent_bc(restart_case):
     """Prescribed velocity 1.5 + 0.5 sin(60 t): LAMMPS's time after a restart differs in the last
-    bit, so the continuation is compared to 1e-13 relative (measured: 4.4e-14 in v)."""
+    bit (it is atime + n dt instead of N dt), so the continuation is compared to 1e-12 relative
+    (measured: 4.4e-14 in v without the D2 sensor, 2.2e-13 with it: the switch is quadratic in
+    the sensor and amplifies the last-bit difference)."""
     extra = {"amp": 0.5}
     full = restart_case("full", 1, **extra)
     second = _continue(restart_case, 1, 1, **extra)
-    diffs = _compare(second["final"], full["final"], exact=False, rtol=1e-13)
+    diffs = _compare(second["final"], full["final"], exact=False, rtol=1e-12)
     # the amplitude reached the particles: the tip velocity follows the variable
     tf = read_thermo(full["out"])[-1]
     t_end = tf["Time"][-1]

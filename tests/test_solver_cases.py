@@ -46,9 +46,9 @@ def test_rod1d_converges_first_order(tmp_path):
 
 
 def test_rod1d_rk2_without_dissipation_blows_up(tmp_path):
-    """formulation.md §C1: TVD-RK2 with kappa4 = 0 is unstable; the run stops with an error that
+    """formulation.md §C1: TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable; the run stops with an error that
     names a particle and J, never a silent NaN."""
-    rc, log = run_lmp(EXAMPLES / "rod1d" / "in.rod1d", vars={"kappa4": 0, "periods": 4, "out": "tip.dat"},
+    rc, log = run_lmp(EXAMPLES / "rod1d" / "in.rod1d", vars={"kappa4": 0, "kappa2": 0, "periods": 4, "out": "tip.dat"},
                       cwd=tmp_path, timeout=300)
     assert rc != 0
     assert any("has J = det F" in ln for ln in log.splitlines() if ln.startswith("ERROR")), log[-2000:]
@@ -65,15 +65,18 @@ def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -
     return [e for e in errs if abs(e["phase"] - 0.25) > 0.01]
 
 
-@pytest.mark.parametrize("formulation,scheme,kappa4", [("pF", "rk2", "default"), ("disp", "verlet", 0)])
-def test_cube_lowdisp_second_order(tmp_path, formulation, scheme, kappa4):
+@pytest.mark.parametrize("formulation,scheme,kappa4,sizes", [("pF", "rk2", "default", (17, 33)),
+                                                                ("disp", "verlet", 0, (9, 17))])
+def test_cube_lowdisp_second_order(tmp_path, formulation, scheme, kappa4, sizes):
     """Mirror-ghost symmetry and skew-symmetry planes: velocity and stress converge at second
-    order at T/8 and 3T/8 (9^3 -> 17^3) for both formulations (formulation.md §C4, §C5)."""
-    e9 = cube_errors(tmp_path, 9, formulation, scheme, kappa4)
-    e17 = cube_errors(tmp_path, 17, formulation, scheme, kappa4)
-    assert [round(e["phase"], 3) for e in e9] == [0.125, 0.375]
-    for a, b in zip(e9, e17):
+    order at T/8 and 3T/8 for both formulations (formulation.md §C4, §C5).  pF-JST with its
+    defaults is measured between 17^3 and 33^3 (benchmarks.md): at 9^3 the wave is too coarse
+    for the pressure sensor, which then switches some D2 on."""
+    coarse = cube_errors(tmp_path, sizes[0], formulation, scheme, kappa4)
+    fine = cube_errors(tmp_path, sizes[1], formulation, scheme, kappa4)
+    assert [round(e["phase"], 3) for e in coarse] == [0.125, 0.375]
+    for a, b in zip(coarse, fine):
         for key in ("e_v", "e_P"):
             order = math.log(a[key] / b[key], 2)
-            assert order >= 1.8, (formulation, a, b)
+            assert order >= 1.8, (formulation, key, a, b)
             assert b[key] < 1e-2
