@@ -31,6 +31,8 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
     else if (k == "vol") cols.push_back({VOL, 0});
     else if (k == "npartner") cols.push_back({NPARTNER, 0});
     else if (k == "sensor") cols.push_back({SENSOR, 0});
+    else if (k == "hourglass") cols.push_back({HOURGLASS, 0});
+    else if (k == "psmooth") cols.push_back({PSMOOTH, 0});
     else if (k == "bondhash") cols.push_back({BONDHASH, 0});
     else if (k.size() == 2 && k[0] == 'd' && std::string(xyz).find(k[1]) != std::string::npos)
       cols.push_back({DISP, (int) std::string(xyz).find(k[1])});
@@ -49,6 +51,7 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
 
 ComputePfsphAtom::~ComputePfsphAtom()
 {
+  memory->destroy(det);
   memory->destroy(vec);
   memory->destroy(arr);
 }
@@ -79,6 +82,16 @@ void ComputePfsphAtom::compute_peratom()
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
   const int D = pair->dim;
+  bool need_det = false;
+  for (auto &c : cols) need_det |= (c.kind == HOURGLASS || c.kind == PSMOOTH);
+  if (need_det) {
+    if (atom->nmax > nmax_det) {
+      nmax_det = atom->nmax;
+      memory->destroy(det);
+      memory->create(det, nmax_det, 3, "pfsph/atom:det");
+    }
+    pair->detectors(det);
+  }
   using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
   for (int i = 0; i < nlocal; i++) {
     double *out = size_peratom_cols ? arr[i] : &vec[i];
@@ -133,6 +146,8 @@ void ComputePfsphAtom::compute_peratom()
         case FCOMP: val = state->F[i][col.index]; break;
         case PCOMP: val = P(col.index / 3, col.index % 3); break;
         case NPARTNER: val = state->npartner[i]; break;
+        case HOURGLASS: val = det[i][1]; break;
+        case PSMOOTH: val = det[i][0]; break;
         case SENSOR: val = (pair->kappa2 > 0.0 && pair->wlap) ? pair->wlap[i][3] : 0.0; break;
         case BONDHASH: {
           // order-sensitive hash of the (partner tag, image code) list, exact in a double

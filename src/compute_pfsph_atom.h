@@ -2,6 +2,7 @@
  *
  *   compute ID group pfsph/atom keyword ...
  *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0 npartner bondhash sensor
+ *             hourglass psmooth
  *             Fxx Fxy Fxz Fyx Fyy Fyz Fzx Fzy Fzz  Pxx Pxy ... Pzz
  *
  * pressure = -tr(sigma)/3 (positive in compression), J = det F, vonmises of the Cauchy stress,
@@ -9,7 +10,9 @@
  * x - X0, x0 y0 z0 = reference position, F.. and P.. = deformation gradient and first
  * Piola-Kirchhoff stress components, npartner = number of reference bonds, bondhash = an
  * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests,
- * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0).  One keyword gives a per-atom vector, several an array. */
+ * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0),
+ * hourglass = mean over bonds of |F_a X_ab - x_ab| / |X_ab|, psmooth = the positive-weight
+ * Shepard average of the pressure (formulation.md §10).  One keyword gives a per-atom vector, several an array. */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_ATOM_H
@@ -30,7 +33,7 @@ class ComputePfsphAtom : public Compute {
   double memory_usage() override;
 
  private:
-  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP, NPARTNER, BONDHASH, SENSOR };
+  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP, NPARTNER, BONDHASH, SENSOR, HOURGLASS, PSMOOTH };
   struct Column {
     Kind kind;
     int index;
@@ -39,6 +42,8 @@ class ComputePfsphAtom : public Compute {
   int nmax = 0;
   double *vec = nullptr;
   double **arr = nullptr;
+  double **det = nullptr;      // pair pfsph detectors: smoothed pressure, hourglass error
+  int nmax_det = 0;
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;
 };

@@ -7,10 +7,12 @@
 #include "atom.h"
 #include "error.h"
 #include "force.h"
+#include "memory.h"
 #include "modify.h"
 #include "update.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 using namespace LAMMPS_NS;
@@ -19,7 +21,7 @@ ComputePfsphGlobal::ComputePfsphGlobal(LAMMPS *lmp, int narg, char **arg) : Comp
 {
   if (narg != 3) error->all(FLERR, "compute pfsph/global: unknown keyword {}", arg[3]);
   vector_flag = 1;
-  size_vector = 10;
+  size_vector = 14;
   extvector = 0;
   vector = new double[size_vector];
 }
@@ -27,6 +29,7 @@ ComputePfsphGlobal::ComputePfsphGlobal(LAMMPS *lmp, int narg, char **arg) : Comp
 ComputePfsphGlobal::~ComputePfsphGlobal()
 {
   delete[] vector;
+  memory->destroy(det);
 }
 
 void ComputePfsphGlobal::init()
@@ -86,4 +89,45 @@ void ComputePfsphGlobal::compute_vector()
   vector[2] = all[0] + all[1];
   for (int a = 0; a < 6; a++) vector[3 + a] = all[2 + a];
   vector[9] = minall;
+
+  // pressure-oscillation and hourglass detectors (formulation.md §10)
+  if (atom->nmax > nmax) {
+    nmax = atom->nmax;
+    memory->destroy(det);
+    memory->create(det, nmax, 3, "pfsph/global:det");
+  }
+  pair->detectors(det);
+  // pass 1: V, V p, V hg, max |p|;  pass 2: V (p - S p)^2, V (p - pbar)^2, V |p - pbar|, V p s
+  double s1[3] = {0.0, 0.0, 0.0}, pmax = 0.0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double V = state->vol[i];
+    s1[0] += V;
+    s1[1] += V * det[i][2];
+    s1[2] += V * det[i][1];
+    pmax = std::max(pmax, std::fabs(det[i][2]));
+  }
+  double a1[3], pmaxall;
+  MPI_Allreduce(s1, a1, 3, MPI_DOUBLE, MPI_SUM, world);
+  MPI_Allreduce(&pmax, &pmaxall, 1, MPI_DOUBLE, MPI_MAX, world);
+  const double pbar = a1[0] > 0.0 ? a1[1] / a1[0] : 0.0;
+  double s2[4] = {0.0, 0.0, 0.0, 0.0};
+  const double dx = pair->dx;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double V = state->vol[i];
+    const double p = det[i][2];
+    s2[0] += V * (p - det[i][0]) * (p - det[i][0]);
+    s2[1] += V * (p - pbar) * (p - pbar);
+    s2[2] += V * std::fabs(p - pbar);
+    long parity = 0;
+    for (int a = 0; a < D; a++) parity += std::lround(state->X0[i][a] / dx);
+    s2[3] += V * p * ((parity & 1) ? -1.0 : 1.0);
+  }
+  double a2[4];
+  MPI_Allreduce(s2, a2, 4, MPI_DOUBLE, MPI_SUM, world);
+  vector[10] = a2[1] > 0.0 ? std::sqrt(a2[0] / a2[1]) : 0.0;                    // eta_p
+  vector[11] = a2[2] > 0.0 ? std::fabs(a2[3]) / a2[2] : 0.0;                    // c_N
+  vector[12] = a1[0] > 0.0 ? a1[2] / a1[0] : 0.0;                               // hourglass
+  vector[13] = (pmaxall > 0.0 && a1[0] > 0.0) ? std::sqrt(a2[0] / a1[0]) / pmaxall : 0.0;
 }

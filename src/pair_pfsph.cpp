@@ -37,7 +37,7 @@ extern "C" void pfsph_plugin_anchor() {}
 using pfsph::Vec;
 
 namespace {
-enum CommMode { COMM_CORR = 1, COMM_PV, COMM_W, COMM_U, COMM_V };
+enum CommMode { COMM_CORR = 1, COMM_PV, COMM_W, COMM_U, COMM_V, COMM_UP };
 // reciprocal condition number below which a correction matrix is reported as singular
 constexpr double kMinRcond = 1.0e-8;
 // smallest singular value accepted for the (dimensionless) moment matrix
@@ -989,6 +989,66 @@ template <int D> void PairPfsph::defgrad_positions_t()
   }
 }
 
+/* ----------------------------------------------------------------------
+   detectors (formulation.md §10) for the owned particles, from the current state:
+   out[i][0] = Shepard-smoothed pressure sum_b w_ab pi_b' / sum_b w_ab (positive weights
+               w_ab = V_b 2 |W'|/r, the particle itself included with the largest weight),
+   out[i][1] = hourglass error: mean over bonds of |F_a X_ab - x_ab| / |X_ab| (Ganzenmueller),
+   out[i][2] = the particle's own pressure
+------------------------------------------------------------------------- */
+
+void PairPfsph::detectors(double **out)
+{
+  if (!state || !state->built) error->all(FLERR, "pair pfsph: the reference bonds are not built yet");
+  grow_scratch();
+  if (dim == 1) detectors_t<1>(out);
+  else if (dim == 2) detectors_t<2>(out);
+  else detectors_t<3>(out);
+}
+
+template <int D> void PairPfsph::detectors_t(double **out)
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **X0 = state->X0;
+  const int nbv = state->nbv;
+  for (int i = 0; i < nlocal; i++) {
+    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
+    pk1[i][kPressureSlot] = mat[atom->type[i]].pressure<D>(load_F<D>(state->F[i]));
+  }
+  comm_mode = COMM_UP;
+  comm->forward_comm(this, D + 1);
+  for (int i = 0; i < nlocal; i++) {
+    const Mat<D> Fi = load_F<D>(state->F[i]);
+    Vec<D> ui;
+    for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
+    double wsum = 0.0, wmax = 0.0, psm = 0.0, hg = 0.0;
+    const double *b = state->bond[i];
+    const int np = state->npartner[i];
+    for (int k = 0; k < np; k++, b += nbv) {
+      const int j = state->plocal[i][k];
+      const int code = state->pcode[i][k];
+      const double *s = img_sign[code];
+      const double w = b[2 * D + 2];
+      wsum += w;
+      wmax = std::max(wmax, w);
+      psm += w * img_psign[code] * pk1[j][kPressureSlot];
+      Vec<D> dX, dx;
+      for (int a = 0; a < D; a++) {
+        dX[a] = b[2 * D + 3 + a];
+        dx[a] = dX[a] + s[a] * uvec[j][a] - ui[a];
+      }
+      hg += (Fi * dX - dx).norm() / dX.norm();
+    }
+    // the particle itself, with the weight of its nearest neighbour
+    psm += wmax * pk1[i][kPressureSlot];
+    wsum += wmax;
+    out[i][0] = wsum > 0.0 ? psm / wsum : pk1[i][kPressureSlot];
+    out[i][1] = np > 0 ? hg / np : 0.0;
+    out[i][2] = pk1[i][kPressureSlot];
+  }
+}
+
 /* ---------------------------------------------------------------------- */
 
 int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
@@ -1012,6 +1072,9 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
       for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
     } else if (comm_mode == COMM_V) {
       for (int a = 0; a < D; a++) buf[m++] = atom->v[j][a];
+    } else if (comm_mode == COMM_UP) {
+      for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
+      buf[m++] = pk1[j][kPressureSlot];
     }
   }
   return m;
@@ -1038,6 +1101,9 @@ void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
       for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
     } else if (comm_mode == COMM_V) {
       for (int a = 0; a < D; a++) atom->v[i][a] = buf[m++];
+    } else if (comm_mode == COMM_UP) {
+      for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
+      pk1[i][kPressureSlot] = buf[m++];
     }
   }
 }

@@ -56,6 +56,8 @@ class PairPfsph : public Pair {
 
   // F from the current positions (the disp formulation's F; pfsph/set F positions)
   void defgrad_from_positions();
+  // per-particle detectors: out[i] = {smoothed pressure, hourglass error, pressure}
+  void detectors(double **out);
   // dF/dt from the current velocities only (the leapfrog drift of F)
   void defgrad_rate();
   // 1 when the state verlet's force call sees is the end-of-step state (leapfrog)
@@ -126,6 +128,7 @@ class PairPfsph : public Pair {
   template <int D> void evaluate_t(bool energy);
   template <int D> void defgrad_rate_t();
   template <int D> void defgrad_positions_t();
+  template <int D> void detectors_t(double **out);
   [[noreturn]] void particle_error(const std::string &what, tagint id);
 };
 
