@@ -52,7 +52,10 @@ void PfsphSet::command(int narg, char **arg)
     }
     if (key.size() != 3 || key[0] != 'F' || !strchr(xyz, key[1]) || !strchr(xyz, key[2]))
       error->all(FLERR, "pfsph/set: unknown keyword {} (Fxx ... Fzz or F positions)", key);
-    const int c = 3 * (strchr(xyz, key[1]) - xyz) + (strchr(xyz, key[2]) - xyz);
+    const int r = strchr(xyz, key[1]) - xyz, col = strchr(xyz, key[2]) - xyz;
+    if (r >= pair->dim || col >= pair->dim)
+      error->all(FLERR, "pfsph/set: {} is outside a dim {} model (F is {}x{})", key, pair->dim, pair->dim, pair->dim);
+    const int c = 3 * r + col;
     if (utils::strmatch(val, "^v_")) {
       const int ivar = input->variable->find(val.c_str() + 2);
       if (ivar < 0) error->all(FLERR, "pfsph/set: variable {} does not exist", val.substr(2));

@@ -113,6 +113,11 @@ void ComputePfsphGlobal::compute_vector()
   const double pbar = a1[0] > 0.0 ? a1[1] / a1[0] : 0.0;
   double s2[4] = {0.0, 0.0, 0.0, 0.0};
   const double dx = pair->dx;
+  // lattice indices counted from the body's lowest reference coordinate
+  double lo[3] = {1e300, 1e300, 1e300}, loall[3];
+  for (int i = 0; i < nlocal; i++)
+    for (int a = 0; a < 3; a++) lo[a] = std::min(lo[a], state->X0[i][a]);
+  MPI_Allreduce(lo, loall, 3, MPI_DOUBLE, MPI_MIN, world);
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const double V = state->vol[i];
@@ -121,7 +126,7 @@ void ComputePfsphGlobal::compute_vector()
     s2[1] += V * (p - pbar) * (p - pbar);
     s2[2] += V * std::fabs(p - pbar);
     long parity = 0;
-    for (int a = 0; a < D; a++) parity += std::lround(state->X0[i][a] / dx);
+    for (int a = 0; a < D; a++) parity += std::lround((state->X0[i][a] - loall[a]) / dx);
     s2[3] += V * p * ((parity & 1) ? -1.0 : 1.0);
   }
   double a2[4];

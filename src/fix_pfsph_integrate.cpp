@@ -155,6 +155,9 @@ void FixPfsphIntegrate::init()
   if (!kappa4_set) kappa4 = pF ? kKappa4Default : 0.0;
   if (!kappa2_set) kappa2 = pF ? kKappa2Default : 0.0;
   pair->set_dissipation(kappa2, kappa4, sensor);
+  if (scheme == RK2 && kappa4 == 0.0 && kappa2 == 0.0 && comm->me == 0)
+    error->warning(FLERR, "fix pfsph/integrate: scheme rk2 without dissipation (kappa4 0, kappa2 0) "
+                   "is weakly unstable (formulation.md C1); use scheme verlet or rk3, or kappa4 > 0");
 
   // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
   // formulation.md §C3); mirror planes exert reactions on the body, so there it is not defined

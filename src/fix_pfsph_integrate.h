@@ -1,7 +1,8 @@
 /* pfsph -- fix pfsph/integrate: time integration of (p, F, x) inside run_style verlet.
  *
  *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
- *                              [kappa2 X] [sensor X] [angmom yes|no] [body gx gy gz]
+ *                              [kappa2 X|default] [sensor X|default] [angmom yes|no]
+ *                              [body gx gy gz]
  * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
  *
  * rk2    TVD-RK2 (Heun), the seed's scheme (formulation.md §5); two evaluations per step

@@ -346,12 +346,13 @@ int FixPfsphState::maxsize_restart()
 
 void FixPfsphState::write_restart(FILE *fp)
 {
-  double list[7] = {(double) built, (double) dim, (double) maxpartner, (double) nbv, h_built,
-                    (double) natoms_built, pressure_peak};
+  std::vector<double> list = {(double) built, (double) dim, (double) maxpartner, (double) nbv, h_built,
+                              (double) natoms_built, pressure_peak, (double) planes.size()};
+  for (auto &p : planes) list.insert(list.end(), p.begin(), p.end());
   if (comm->me == 0) {
-    int size = 7 * sizeof(double);
+    int size = list.size() * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
-    fwrite(list, sizeof(double), 7, fp);
+    fwrite(list.data(), sizeof(double), list.size(), fp);
   }
 }
 
@@ -365,6 +366,9 @@ void FixPfsphState::restart(char *buf)
   h_built = list[4];
   natoms_built = (bigint) list[5];
   pressure_peak = list[6];
+  planes.clear();
+  const int nplanes = (int) list[7];
+  for (int p = 0; p < nplanes; p++) planes.push_back({list[8 + 3 * p], list[9 + 3 * p], list[10 + 3 * p]});
   if (nbv != (int) list[3] && built)
     error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}",
                (int) list[3], nbv);

@@ -18,6 +18,9 @@
 
 #include "fix.h"
 
+#include <array>
+#include <vector>
+
 namespace LAMMPS_NS {
 
 class FixPfsphState : public Fix {
@@ -62,7 +65,8 @@ class FixPfsphState : public Fix {
   int nbv = 0;
   double h_built = 0.0;        // smoothing length the operators were built with
   bigint natoms_built = 0;
-  double pressure_peak = 0.0;  // largest |pressure| so far: the scale of the D2 pressure sensor
+  double pressure_peak = 0.0;
+  std::vector<std::array<double, 3>> planes;    // mirror planes (axis, coord, type) of the build  // largest |pressure| so far: the scale of the D2 pressure sensor
 
   double **X0 = nullptr;
   double *vol = nullptr;

@@ -3,7 +3,7 @@
 
 #include "domain.h"
 #include "error.h"
-#include "fix_pfsph_state.h"
+#include "force.h"
 #include "modify.h"
 #include "utils.h"
 
@@ -45,8 +45,6 @@ FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
 
 void FixPfsphSymmetry::init()
 {
-  auto state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
-  if (state && state->built && !used)
-    error->all(FLERR, "fix {} pfsph/symmetry was defined after the reference bonds were built; "
-               "mirror planes must exist before the first run", id);
+  // pair pfsph compares the planes with the ones the bonds were built with
+  if (!force->pair_match("^pfsph", 0)) error->all(FLERR, "fix pfsph/symmetry needs pair_style pfsph");
 }

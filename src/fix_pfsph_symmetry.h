@@ -10,7 +10,9 @@
  *   symmetric      v' = R v,  u' = R u,  P' = R P R        (normal component reflected)
  *   skew           v' = -R v, u' = -R u, P' = -R P R       (tangential components reflected)
  *   antisymmetric  v' = -v,   u' = -u,   P' = -P R         (point reflection: a clamp)
- * with R = I - 2 n n.  The skew and antisymmetric maps of P are exact for linear materials. */
+ * with R = I - 2 n n.  The skew and antisymmetric maps of P are exact for linear materials.
+ * The planes must be defined before the first run (the bonds are built with them) and again,
+ * identically, after read_restart: pair pfsph checks this. */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_SYMMETRY_H
@@ -30,7 +32,6 @@ class FixPfsphSymmetry : public Fix {
   int axis;          // 0, 1, 2
   double coord;      // plane position along the axis
   int type;          // Type
-  int used = 0;      // set by pair pfsph when the bonds were built with this plane
 
   // sign applied to component c of an image's velocity/displacement
   double state_sign(int c) const

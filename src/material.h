@@ -74,6 +74,7 @@ class Material {
     cp_ = std::sqrt(modulus_ / rho0_);
   }
 
+  static bool is_model(const std::string &name) { return name == "linear" || name == "neohookean"; }
   Model model() const { return model_; }
   double rho0() const { return rho0_; }
   double E() const { return E_; }

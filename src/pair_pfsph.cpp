@@ -47,6 +47,7 @@ constexpr double kSensorFloor = 1.0e-12;
 // largest dt times the D2 rate (Gershgorin bound) a particle may see: RK2 and leapfrog are
 // stable on the negative real axis up to 2, and D2 adds to the hyperbolic part's spectrum
 constexpr double kD2MaxStep = 0.75;
+const char *const kPlaneTypes[] = {"symmetric", "skew", "antisymmetric"};
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
@@ -228,6 +229,9 @@ void PairPfsph::coeff(int narg, char **arg)
     iarg = 4;
   } else {
     model = arg[2];
+    if (!pfsph::Material::is_model(model))
+      error->all(FLERR, "pair_coeff (pfsph): expected a material model (linear or neohookean) or "
+                 "'file FILE' after the types, got {}", model);
     iarg = 3;
   }
   if ((narg - iarg) % 2)
@@ -308,12 +312,33 @@ void PairPfsph::init_style()
   for (int t = 1; t <= atom->ntypes; t++)
     if (have_mat[t]) cmax = std::max(cmax, mat[t].cp());
 
-  // mirror planes
+  // mirror planes: the bonds of a built body carry image codes of the planes they were built
+  // with, so the planes must be the same ones (also after read_restart)
   planes.clear();
   for (auto f : modify->get_fix_by_style("^pfsph/symmetry$")) {
     auto s = dynamic_cast<FixPfsphSymmetry *>(f);
+    if (s->axis >= dim)
+      error->all(FLERR, "fix {} pfsph/symmetry: a plane normal to {} does not exist in a dim {} model",
+                 f->id, "xyz"[s->axis], dim);
     planes.push_back({s->axis, s->coord, s->type});
-    s->used = 1;
+  }
+  std::sort(planes.begin(), planes.end(), [](const Plane &a, const Plane &b) {
+    return a.axis != b.axis ? a.axis < b.axis : a.coord < b.coord;
+  });
+  if (state->built) {
+    bool same = planes.size() == state->planes.size();
+    for (size_t p = 0; same && p < planes.size(); p++)
+      same = planes[p].axis == (int) state->planes[p][0] && planes[p].coord == state->planes[p][1] &&
+          planes[p].type == (int) state->planes[p][2];
+    if (!same) {
+      std::string was, now;
+      for (auto &p : state->planes)
+        was += fmt::format(" {}={:g}({})", "xyz"[(int) p[0]], p[1], kPlaneTypes[(int) p[2]]);
+      for (auto &p : planes) now += fmt::format(" {}={:g}({})", "xyz"[p.axis], p.coord, kPlaneTypes[p.type]);
+      error->all(FLERR, "fix pfsph/symmetry: the reference bonds were built with the mirror planes [{} ] "
+                 "but the planes now are [{} ]; define the same fix pfsph/symmetry planes before the "
+                 "first run and again after read_restart", was, now);
+    }
   }
   setup_images();
 
@@ -701,6 +726,8 @@ template <int D> void PairPfsph::build_bonds_t()
   corr = nullptr;
 
   state->built = 1;
+  state->planes.clear();
+  for (auto &pl : planes) state->planes.push_back({(double) pl.axis, pl.coord, (double) pl.type});
   state->h_built = h;
   state->natoms_built = atom->natoms;
   bigint loc[2] = {nbonds, nimages}, glob[2];

@@ -3,7 +3,8 @@
  *
  *   pair_style pfsph [hratio X | h X] [correction mixed|gradient] [formulation pF|disp]
  *                    [dim 1|2|3] [stretch X]
- *   pair_coeff I J linear|neohookean [file FILE] [rho R] [E E nu NU | mu MU kappa K]
+ *   pair_coeff I J linear|neohookean [rho R] [E E nu NU | mu MU kappa K]
+ *   pair_coeff I J file FILE [model M] [rho R] [E E nu NU | mu MU kappa K]  (inline values win)
  *
  * Everything geometric is computed once, in the reference configuration, and stored per bond in
  * fix PFSPH_STATE: the corrected kernel gradients G_ab and G_ba and the corrected Laplacian
