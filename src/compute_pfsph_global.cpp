@@ -97,7 +97,8 @@ void ComputePfsphGlobal::compute_vector()
     memory->create(det, nmax, 3, "pfsph/global:det");
   }
   pair->detectors(det);
-  // pass 1: V, V p, V hg, max |p|;  pass 2: V (p - S p)^2, V (p - pbar)^2, V |p - pbar|, V p s
+  // pass 1: V, V p, V hg, max |p|;  pass 2: V (p - S p)^2, V (p - pbar)^2, V |p - pbar|,
+  // V (p - pbar) s
   double s1[3] = {0.0, 0.0, 0.0}, pmax = 0.0;
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
@@ -127,7 +128,7 @@ void ComputePfsphGlobal::compute_vector()
     s2[2] += V * std::fabs(p - pbar);
     long parity = 0;
     for (int a = 0; a < D; a++) parity += std::lround((state->X0[i][a] - loall[a]) / dx);
-    s2[3] += V * p * ((parity & 1) ? -1.0 : 1.0);
+    s2[3] += V * (p - pbar) * ((parity & 1) ? -1.0 : 1.0);
   }
   double a2[4];
   MPI_Allreduce(s2, a2, 4, MPI_DOUBLE, MPI_SUM, world);

@@ -5,9 +5,11 @@
  * Global vector of 14: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
  * [3] total energy, [4-6] linear momentum sum m v, [7-9] angular momentum sum m x cross v
  * (about the origin), [10] min J = det F, and the detectors of formulation.md §10:
- * [11] eta_p = |p - S(p)|_V / |p - pbar|_V, the pressure roughness against its positive-weight
- *      Shepard average S (time-average it: the normaliser passes near zero at turning points),
- * [12] c_N = |sum V p s| / sum V |p - pbar|, s = (-1)^(i+j+k) of the reference lattice index
+ * [11] eta_p = |p - S(p)|_V / |p - pbar|_V, the pressure roughness against its Shepard average
+ *      S(p)_a = sum_b V_b p_b W_ab / sum_b V_b W_ab (time-average it: the normaliser passes near
+ *      zero at turning points),
+ * [12] c_N = |sum V (p - pbar) s| / sum V |p - pbar|, s = (-1)^(i+j+k) of the reference lattice
+ *      index counted from the body's lowest reference coordinate
  *      (the chequerboard fraction), [13] the mean hourglass error |F X_ab - x_ab| / |X_ab|,
  * [14] |p - S(p)|_V / max |p|, the roughness with a fixed normaliser. */
 #ifdef COMPUTE_CLASS

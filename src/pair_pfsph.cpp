@@ -1018,8 +1018,8 @@ template <int D> void PairPfsph::defgrad_positions_t()
 
 /* ----------------------------------------------------------------------
    detectors (formulation.md §10) for the owned particles, from the current state:
-   out[i][0] = Shepard-smoothed pressure sum_b w_ab pi_b' / sum_b w_ab (positive weights
-               w_ab = V_b 2 |W'|/r, the particle itself included with the largest weight),
+   out[i][0] = the Shepard average of the pressure, sum_b V_b pi_b' W_ab / sum_b V_b W_ab with
+               the particle itself (formulation.md §10),
    out[i][1] = hourglass error: mean over bonds of |F_a X_ab - x_ab| / |X_ab| (Ganzenmueller),
    out[i][2] = the particle's own pressure
 ------------------------------------------------------------------------- */
@@ -1035,6 +1035,7 @@ void PairPfsph::detectors(double **out)
 
 template <int D> void PairPfsph::detectors_t(double **out)
 {
+  const pfsph::WendlandC2 kernel(D, h);
   const int nlocal = atom->nlocal;
   double **x = atom->x;
   double **X0 = state->X0;
@@ -1049,27 +1050,26 @@ template <int D> void PairPfsph::detectors_t(double **out)
     const Mat<D> Fi = load_F<D>(state->F[i]);
     Vec<D> ui;
     for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
-    double wsum = 0.0, wmax = 0.0, psm = 0.0, hg = 0.0;
+    const double w0 = state->vol[i] * kernel.eval(0.0).w;
+    double wsum = w0, psm = w0 * pk1[i][kPressureSlot], hg = 0.0;
     const double *b = state->bond[i];
     const int np = state->npartner[i];
     for (int k = 0; k < np; k++, b += nbv) {
       const int j = state->plocal[i][k];
       const int code = state->pcode[i][k];
       const double *s = img_sign[code];
-      const double w = b[2 * D + 2];
-      wsum += w;
-      wmax = std::max(wmax, w);
-      psm += w * img_psign[code] * pk1[j][kPressureSlot];
       Vec<D> dX, dx;
       for (int a = 0; a < D; a++) {
         dX[a] = b[2 * D + 3 + a];
         dx[a] = dX[a] + s[a] * uvec[j][a] - ui[a];
       }
+      // V_b W_ab, with V_b recovered from the stored V_b 2 |W'| / r
+      const auto kv = kernel.eval(dX.norm());
+      const double w = kv.dw_r != 0.0 ? b[2 * D + 2] / (2.0 * std::fabs(kv.dw_r)) * kv.w : 0.0;
+      wsum += w;
+      psm += w * img_psign[code] * pk1[j][kPressureSlot];
       hg += (Fi * dX - dx).norm() / dX.norm();
     }
-    // the particle itself, with the weight of its nearest neighbour
-    psm += wmax * pk1[i][kPressureSlot];
-    wsum += wmax;
     out[i][0] = wsum > 0.0 ? psm / wsum : pk1[i][kPressureSlot];
     out[i][1] = np > 0 ? hg / np : 0.0;
     out[i][2] = pk1[i][kPressureSlot];

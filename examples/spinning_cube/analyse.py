@@ -1,0 +1,92 @@
+"""Key figures of a spinning-cube run (in.spinning_cube): reads the history file (fix ave/time).
+
+    python analyse.py [spin.dat] [--plot spin.png]
+
+History columns: step t KE SE TE minJ Px Py Pz Lx Ly Lz pmax pmin (momenta about the origin),
+then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
+Drifts are relative to |L(0)| (angular) and to the linear-momentum scale M omega a / 2 (rim speed).
+"""
+import argparse
+
+import numpy as np
+
+
+def read_history(path):
+    return np.loadtxt(path, comments="#", ndmin=2)
+
+
+def energy_figures(t, E):
+    """E_final/E0, the largest E(t)/E0 - 1 and the largest rise above the running minimum / E0."""
+    E0 = E[0]
+    rise = np.max(E - np.minimum.accumulate(E)) / abs(E0)
+    return E[-1] / E0, np.max(E) / E0 - 1.0, rise
+
+
+def plugin_detectors(h, first, t=None, window=None):
+    """Means of the detector columns of compute pfsph/global (c_e[11..14]: eta_p, c_N, mean
+    hourglass error, fixed-normaliser roughness) if the history has them; step 0 is skipped
+    (p = 0 there).  With window = (t0, t1) only those times are averaged."""
+    if h.shape[1] < first + 4:
+        return None
+    rows = np.arange(1, len(h))
+    if window is not None and t is not None:
+        rows = rows[(t[rows] >= window[0]) & (t[rows] <= window[1])]
+    if len(rows) == 0:
+        return None
+    d = h[rows, first:first + 4]
+    return {"eta_p": d[:, 0].mean(), "c_N": d[:, 1].mean(), "hg_mean": d[:, 2].mean(),
+            "hg_max": d[:, 2].max(), "rough_fixed": d[:, 3].mean()}
+
+
+def print_detectors(h, first, t=None, window=None, label="over the run"):
+    d = plugin_detectors(h, first, t, window)
+    if d:
+        print(f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
+              f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
+              f"fixed-normaliser roughness {d['rough_fixed']:.4g}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("hist", nargs="?", default="spin.dat")
+    ap.add_argument("--plot", default=None)
+    a = ap.parse_args()
+    h = read_history(a.hist)
+    t, E, minJ = h[:, 1], h[:, 4], h[:, 5]
+    P, L = h[:, 6:9], h[:, 9:12]
+    rf, emax, rise = energy_figures(t, E)
+    L0 = np.linalg.norm(L[0])
+    dL = np.linalg.norm(L - L[0], axis=1) / L0
+    # |L0| = I omega, I = M a^2 / 6 (unit cube, a = 1): the momentum scale M omega a / 2 = 3 |L0| / a
+    pscale = 3.0 * L0
+    dP = np.linalg.norm(P - P[0], axis=1) / pscale
+    print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s")
+    print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s)")
+    print(f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
+          f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
+          f"({'above' if rise > 0.005 else 'within'} 0.5 %)")
+    k = np.argmax(E > E[0] * 1.005)
+    if E.max() > E[0] * 1.005:
+        print(f"energy first exceeds 1.005 E0 at t = {t[k]:.4g} s")
+    print(f"angular momentum: |L0| = {L0:.10g}, relative drift max {dL.max():.3e}, end {dL[-1]:.3e} "
+          f"(Lz end/start = {L[-1, 2] / L[0, 2]:.10f})")
+    print(f"linear momentum: relative drift max {dP.max():.3e} (|P| max {np.abs(P).max():.3e} kg m/s)")
+    print_detectors(h, 14)
+    if a.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        ax[0].plot(t, E / E[0])
+        ax[0].set_ylabel("$E/E_0$")
+        ax[1].semilogy(t, np.maximum(dL, 1e-17))
+        ax[1].set_ylabel("$|L-L_0|/|L_0|$")
+        ax[2].plot(t, minJ)
+        ax[2].set_ylabel("min J")
+        ax[2].set_xlabel("t (s)")
+        fig.tight_layout()
+        fig.savefig(a.plot, dpi=120)
+
+
+if __name__ == "__main__":
+    main()
