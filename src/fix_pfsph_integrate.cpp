@@ -387,34 +387,32 @@ void FixPfsphIntegrate::project(bool end_of_step)
   // order-independent so that the trajectory is bitwise the same on any number of ranks
   pfsph::ReproducibleSum rsum(19, (double) atom->natoms);
   double all[19];
-  for (int pass = 0; pass < 2; pass++) {
-    for (int i = 0; i < nlocal; i++) {
-      const double V = state->vol[i];
-      const double m = V * pair->rho0(atom->type[i]);
-      Eigen::Vector3d xh(0.0, 0.0, 0.0), fi(0.0, 0.0, 0.0);
-      for (int a = 0; a < dim; a++) {
-        xh[a] = x[i][a] + (end_of_step ? half_dt * (v[i][a] - vn[i][a]) : 0.0);
-        fi[a] = f[i][a] - m * body[a];
-        lever[i][a] = xh[a];
-      }
-      const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
-      const Eigen::Vector3d t = xh.cross(fi);
-      double term[19];
-      term[0] = V;
-      for (int a = 0; a < 3; a++) {
-        term[1 + a] = V * xh[a];
-        term[13 + a] = fi[a];
-        term[16 + a] = t[a];
-        for (int b = 0; b < 3; b++) term[4 + 3 * a + b] = K(a, b);
-      }
-      for (int k = 0; k < 19; k++) {
-        if (pass == 0) rsum.observe(k, term[k]);
-        else rsum.add(k, term[k]);
-      }
+  terms.resize((size_t) 19 * nlocal);
+  for (int i = 0; i < nlocal; i++) {
+    const double V = state->vol[i];
+    const double m = V * pair->rho0(atom->type[i]);
+    Eigen::Vector3d xh(0.0, 0.0, 0.0), fi(0.0, 0.0, 0.0);
+    for (int a = 0; a < dim; a++) {
+      xh[a] = x[i][a] + (end_of_step ? half_dt * (v[i][a] - vn[i][a]) : 0.0);
+      fi[a] = f[i][a] - m * body[a];
+      lever[i][a] = xh[a];
     }
-    if (pass == 0) rsum.reduce_scales(world);
-    else rsum.reduce_sums(world, all);
+    const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
+    const Eigen::Vector3d t = xh.cross(fi);
+    double *term = &terms[(size_t) 19 * i];
+    term[0] = V;
+    for (int a = 0; a < 3; a++) {
+      term[1 + a] = V * xh[a];
+      term[13 + a] = fi[a];
+      term[16 + a] = t[a];
+      for (int b = 0; b < 3; b++) term[4 + 3 * a + b] = K(a, b);
+    }
+    for (int k = 0; k < 19; k++) rsum.observe(k, term[k]);
   }
+  rsum.reduce_scales(world);
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < 19; k++) rsum.add(k, terms[(size_t) 19 * i + k]);
+  rsum.reduce_sums(world, all);
   const double M = all[0];
   const Eigen::Vector3d c(all[1], all[2], all[3]);
   const Eigen::Vector3d dF = -Eigen::Vector3d(all[13], all[14], all[15]);

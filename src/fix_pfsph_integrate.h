@@ -57,6 +57,7 @@ class FixPfsphIntegrate : public Fix {
   int cfl_set = 0, kappa4_set = 0, kappa2_set = 0, dt_mode_cfl = -1, angmom_user = -1;
   double **lever = nullptr;    // lever arms of the last projection
   int nmax_lever = 0;
+  std::vector<double> terms;   // the projection's per-particle terms
   void project(bool end_of_step);
   int dim = 3;
   double **vstage = nullptr;   // rk3: the stage-1 velocity, within one final_integrate

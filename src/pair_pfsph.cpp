@@ -48,6 +48,8 @@ constexpr double kSensorFloor = 1.0e-12;
 // stable on the negative real axis up to 2, and D2 adds to the hyperbolic part's spectrum
 constexpr double kD2MaxStep = 0.75;
 const char *const kPlaneTypes[] = {"symmetric", "skew", "antisymmetric"};
+// D2 switches below this value are set to 0 (the term is skipped for the bond)
+constexpr double kSwitchMin = 1.0e-2;
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
@@ -880,7 +882,9 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
         // dt * kappa2 c hmin eps 2 sum_b V_b w_ab (its Gershgorin bound) stays <= kD2MaxStep
         const double zmax = update->dt * kappa2 * cmax * hmin * 2.0 * psum;
         const double cap = zmax > kD2MaxStep ? kD2MaxStep / zmax : 1.0;
-        wlap[i][3] = std::min(cap, q * q);
+        // below kSwitchMin the term would be negligible: skip its cost entirely
+        const double sw = std::min(cap, q * q);
+        wlap[i][3] = sw >= kSwitchMin ? sw : 0.0;
         // the rigid-rotation part of the motion: W F with W = skew(grad v F^-1), the spin of
         // the spatial velocity gradient, mapped back to the reference configuration
         const Mat<D> Fi = load_F<D>(F[i]);

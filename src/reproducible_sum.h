@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace pfsph {
@@ -39,7 +40,7 @@ class ReproducibleSum {
   }
 
   // second pass: the same terms again
-  void add(int k, double v) { acc_[k] += (__int128) (v * scale_[k]); }
+  void add(int k, double v) { acc_[k] += to_int128(v * scale_[k]); }
 
   // the sums, identical on every rank whatever the order of the terms
   void reduce_sums(MPI_Comm comm, double *out)
@@ -56,7 +57,21 @@ class ReproducibleSum {
     for (int k = 0; k < n_; k++) out[k] = (double) all[k] / scale_[k];
   }
 
+  // y (|y| < 2^126) rounded down to an integer, without the slow library conversion: the high
+  // 64 bits from floor(y / 2^64), the low ones from the exact remainder y - hi 2^64
+  static __int128 to_int128(double y)
+  {
+    constexpr double two63 = 9223372036854775808.0;
+    if (std::fabs(y) < two63) return (__int128) (int64_t) y;
+    // |y| >= 2^63: y is a multiple of 2^11 at least, so the remainder below is exact
+    constexpr double two64 = 18446744073709551616.0;
+    const double hi = std::floor(y / two64);
+    const double lo = y - hi * two64;    // exact, in [0, 2^64)
+    return (__int128) (int64_t) hi * (__int128) two64_int() + (__int128) (uint64_t) lo;
+  }
+
  private:
+  static constexpr __int128 two64_int() { return (__int128) 1 << 64; }
   static void sum_int128(void *in, void *inout, int *len, MPI_Datatype *)
   {
     auto a = static_cast<__int128 *>(in);
