@@ -1,0 +1,70 @@
+"""Pictures of a twisting-column run (in.twisting): the deformed column in 3D with the particles
+coloured by pressure at several dump times; the twist and energy histories come from
+analyse.py --plot.
+
+    python plot.py [dump.twisting] [--hist twist.dat] [--frames 4] [--out twisting_pressure.png]
+"""
+import argparse
+import os
+
+import numpy as np
+
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from analyse import read_dump  # noqa: E402  (frames as (step, {column: array sorted by id}))
+
+
+def pick(frames, k):
+    """k frames evenly spread over the run (always the first and the last)."""
+    idx = np.unique(np.round(np.linspace(0, len(frames) - 1, min(k, len(frames)))).astype(int))
+    return [frames[i] for i in idx]
+
+
+def steptime(hist, fmt="t = {:.3g} s", scale=1.0):
+    """step -> panel title, from the history file's step and time columns (else 'step N')."""
+    if hist and os.path.exists(hist):
+        h = np.loadtxt(hist, comments="#", ndmin=2)
+        return lambda step: fmt.format(scale * np.interp(step, h[:, 0], h[:, 1]))
+    return lambda step: f"step {step}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dump", nargs="?", default="dump.twisting")
+    ap.add_argument("--hist", default="twist.dat")
+    ap.add_argument("--frames", type=int, default=4)
+    ap.add_argument("--out", default="twisting_pressure.png")
+    a = ap.parse_args()
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frames = read_dump(a.dump)
+    time_of = steptime(a.hist, "t = {:.3g} s")
+    sel = pick(frames, a.frames)
+    vmax = max(max(np.percentile(np.abs(f["pressure"]), 99) for _, f in sel), 1.0)   # clip the base corners
+    fig = plt.figure(figsize=(3.0 * len(sel) + 1.2, 6.0))
+    for j, (step, f) in enumerate(sel):
+        ax = fig.add_subplot(1, len(sel), j + 1, projection="3d")
+        sc = ax.scatter(f["x"], f["y"], f["z"], c=f["pressure"], cmap="coolwarm",
+                        vmin=-vmax, vmax=vmax, s=4, depthshade=False)
+        ax.set_xlim(-1, 1)
+        ax.set_ylim(-1, 1)
+        ax.set_zlim(0, 6.2)
+        ax.set_box_aspect((1, 1, 3.1))
+        ax.view_init(elev=15, azim=-60)
+        ax.set_title(time_of(step), fontsize=9)
+        ax.set_xticks([-1, 0, 1])
+        ax.set_yticks([-1, 0, 1])
+    fig.subplots_adjust(left=0.0, right=0.88, wspace=0.0)
+    cax = fig.add_axes([0.9, 0.2, 0.015, 0.6])
+    fig.colorbar(sc, cax=cax, label="pressure (Pa), clipped at the 99th percentile", extend="both")
+    fig.suptitle(f"twisting column: pressure on the deformed shape ({len(sel[0][1]['x'])} particles)")
+    fig.savefig(a.out, dpi=120)
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
