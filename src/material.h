@@ -38,6 +38,7 @@ class Material {
     else throw std::invalid_argument("unknown material model '" + model + "' (linear or neohookean)");
     auto get = [&](const char *k) { return par.count(k) ? par.at(k) : NAN; };
     rho0_ = get("rho");
+    if (std::isnan(rho0_)) throw std::invalid_argument("rho (the reference density) is missing");
     if (!(rho0_ > 0.0)) throw std::invalid_argument("rho must be > 0, got " + num(rho0_));
     const double E = get("E"), nu = get("nu"), mu = get("mu"), kappa = get("kappa");
     const bool have_E = !std::isnan(E), have_mu = !std::isnan(mu);
