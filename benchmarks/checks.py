@@ -1,0 +1,88 @@
+"""Side checks behind the findings in RESULTS.md ("Issues"): what the default D2 costs and does,
+the hratio 1.2 failure of the bending column, and how the cost per particle-step grows with N.
+
+    .venv/bin/python benchmarks/checks.py [--plugin SO] [--tree DIR]
+
+One run at a time.  Writes benchmarks/results/checks.json.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import DECKS, EXAMPLES, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+
+from pfsph.cases import cube_errors_from_dumps  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--plugin")
+    ap.add_argument("--tree", help="source tree whose examples/ to run (default: this repository)")
+    ap.add_argument("--repeats", type=int, default=3)
+    a = ap.parse_args(argv)
+    from tqdm import tqdm
+    mach = machine()
+    mach["pinned_plugin"] = pin_plugin(a.plugin)
+    ex = Path(a.tree) / "examples" if a.tree else EXAMPLES
+    out: dict = {"machine": mach}
+
+    def cost(rec):
+        return {"loop_time": rec.get("loop_time"), "cpu_use": rec.get("cpu_use"), "steps": rec.get("steps"),
+                "us_per_particle_step": us_per_particle_step(rec), "pfsph": rec.get("pfsph"),
+                "error": rec.get("error"), "command": rec.get("command")}
+
+    plan = [("k2cost", k2, rep) for rep in range(a.repeats) for k2 in ("default", "0")]
+    plan += [("k2cube", (n, k2), 0) for n in (9, 17) for k2 in ("default", "0.5", "0")]
+    plan += [("h12", v, 0) for v in ({}, {"kappa2": 0}, {"kappa2": 0, "kappa4": 0.25}, {"kappa2": 0, "kappa4": 0.0625})]
+    plan += [("scale", (m, n), 0) for n in (9, 13, 17) for m in ("pF-JST", "machdyn")]
+    res: dict = {"k2cost": [], "k2cube": [], "h12": [], "scale": []}
+    for kind, x, rep in tqdm(plan, desc="checks", unit="run"):
+        if kind == "k2cost":
+            r = run_lmp(DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": x}, WORK / f"chk_k2cost_{x}_{rep}")
+            res[kind].append(dict(cost(r), kappa2=x, rep=rep))
+        elif kind == "k2cube":
+            n, k2 = x
+            wd = WORK / f"chk_k2cube_{n}_{k2}"
+            r = run_lmp(ex / "cube_lowdisp" / "in.cube_lowdisp", {"N": n, "kappa2": k2, "out": "c"}, wd)
+            files = sorted(glob.glob(str(wd / "c.*.dump")))
+            errs = {}
+            for e in (cube_errors_from_dumps(files, n) if files else []):
+                for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
+                    if abs(e["phase"] - ph) < 1e-6:
+                        errs[f"e_v_{tag}"], errs[f"e_P_{tag}"] = float(e["e_v"]), float(e["e_P"])
+            for f in files:
+                Path(f).unlink()
+            res[kind].append(dict(cost(r), n=n, kappa2=k2, **errs))
+        elif kind == "h12":
+            var = {"n": 9, "nsteps": 200, "hratio": 1.2}
+            var.update(x)
+            r = run_lmp(DECKS / "bending_pfsph.in", var, WORK / f"chk_h12_{len(res['h12'])}")
+            res[kind].append(dict(cost(r), vars=var))
+        else:
+            m, n = x
+            deck = DECKS / ("bending_pfsph.in" if m == "pF-JST" else "bending_machdyn.in")
+            r = run_lmp(deck, {"n": n, "nsteps": {9: 300, 13: 150, 17: 100}[n]}, WORK / f"chk_scale_{m}_{n}")
+            res[kind].append(dict(cost(r), method=m, n=n, atoms=r.get("atoms"), memory_mb=r.get("memory_mb")))
+    out.update(res)
+    d = [r["us_per_particle_step"] for r in res["k2cost"] if r["kappa2"] == "default"]
+    z = [r["us_per_particle_step"] for r in res["k2cost"] if r["kappa2"] == "0"]
+    out["k2cost_summary"] = {"default_median_us": statistics.median(d), "kappa2_0_median_us": statistics.median(z),
+                             "ratio": statistics.median(d) / statistics.median(z)}
+    write_json(RESULTS / "checks.json", out)
+    print("D2 cost:", out["k2cost_summary"])
+    for r in res["k2cube"]:
+        print("cube", r["n"], "kappa2", r["kappa2"], {k: f"{r[k]:.3g}" for k in r if k.startswith("e_")})
+    for r in res["h12"]:
+        print("hratio 1.2", r["vars"], r["steps"], (r["error"] or "")[:140])
+    for r in res["scale"]:
+        print("scale", r["method"], r["atoms"], f"{r['us_per_particle_step']:.2f} us", r["cpu_use"], r["memory_mb"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

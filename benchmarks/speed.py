@@ -1,0 +1,229 @@
+"""Cost per particle-step, 2-rank speed-up and memory per particle on the bending column,
+pF-JST against machdyn in the same script (benchmarks.md "Speed").
+
+    .venv/bin/python benchmarks/speed.py [--repeats 5] [--steps9 300] [--steps17 100] [--plugin SO]
+                                         [--no-hratio] [--no-ranks]
+
+Runs one simulation at a time (the machine has 2 cores; a 2-rank run takes both), alternating
+the two methods inside every repeat so that both see the same background load.  Cost =
+Loop time / (steps x particles): for pF-JST one step is a full TVD-RK2 step (two force
+evaluations), for machdyn one velocity-Verlet step (one evaluation).  Both run at
+dt c_p / dx = 0.39 with the same neighbours (support 2.6 dx).  Reported: the minimum over the
+repeats (the least disturbed run) and the median; ratios pF-JST / machdyn per repeat, then the
+median.  Memory: "Per MPI rank memory allocation" x ranks / particles (and, in the JSON, the slope
+between 3969 and 28033 particles -- distorted by LAMMPS growing nmax in steps of 16384 atoms).
+Also: pF-JST memory and cost at hratio 1.2 / 1.3 / 1.5, and the final tip displacement and energy
+on 1-4 ranks (trajectories identical to round-off across rank counts).
+Writes benchmarks/results/bending_speed.json, speed_bending.csv, speed_bending.png.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import DECKS, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+
+DECK = {"pF-JST": DECKS / "bending_pfsph.in", "machdyn": DECKS / "bending_machdyn.in"}
+PARTICLES = {9: 3969, 17: 28033}
+MB = 1024.0 * 1024.0
+
+
+def last_thermo(log: Path) -> dict:
+    """The last thermo row before 'Loop time', as {column: value}."""
+    lines = log.read_text(errors="replace").splitlines()
+    hdr, row = None, None
+    for i, ln in enumerate(lines):
+        if ln.strip().startswith("Step "):
+            hdr = ln.split()
+            j = i + 1
+            while j < len(lines) and re.match(r"^\s*\d", lines[j]):
+                row = lines[j].split()
+                j += 1
+    if not hdr or not row or len(row) != len(hdr):
+        return {}
+    return {h: float(v) for h, v in zip(hdr, row)}
+
+
+def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None) -> dict:
+    var = {"n": n, "nsteps": steps}
+    var.update(extra or {})
+    wd = WORK / f"speed_{method}_{n}_{nprocs}_{tag}"
+    rec = run_lmp(DECK[method], var, wd, nprocs=nprocs)
+    rec.update(method=method, n=n, ranks=nprocs, tag=tag, us_per_particle_step=us_per_particle_step(rec))
+    if rec.get("loop_cpu") and rec.get("steps"):
+        # the loop's CPU seconds per rank: what the cost would be with the cores to itself
+        # (it leaves out time a rank waits for the other, so it flatters the 2-rank runs)
+        rec["us_cpu_per_particle_step"] = 1e6 * rec["loop_cpu"] / (rec["steps"] * rec["atoms"])
+    if rec.get("memory_mb"):
+        rec["bytes_per_particle"] = rec["memory_mb"][1] * MB * nprocs / PARTICLES[n]
+    rec["final"] = last_thermo(wd / "log.lammps") if (wd / "log.lammps").exists() else {}
+    return rec
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps9", type=int, default=300)
+    ap.add_argument("--steps17", type=int, default=100)
+    ap.add_argument("--no-hratio", action="store_true")
+    ap.add_argument("--plugin", help="pfsphplugin.so to use (default: a copy of the installed one)")
+    ap.add_argument("--no-ranks", action="store_true", help="skip the 1-4 rank trajectory check")
+    a = ap.parse_args(argv)
+    from tqdm import tqdm
+
+    mach = machine()
+    mach["pinned_plugin"] = pin_plugin(a.plugin)
+    steps = {9: a.steps9, 17: a.steps17}
+    plan = [("main", m, n, r, rep) for rep in range(a.repeats) for n in (9, 17) for r in (1, 2)
+            for m in ("pF-JST", "machdyn")]
+    if not a.no_hratio:
+        plan += [("hratio", "pF-JST", n, 1, h) for h in (1.2, 1.3, 1.5) for n in (9, 17)]
+    if not a.no_ranks:
+        plan += [("ranks", "pF-JST", 9, r, 0) for r in (1, 2, 3, 4)]
+    runs = []
+    for kind, m, n, r, x in tqdm(plan, desc="bending speed", unit="run"):
+        if kind == "main":
+            rec = one(m, n, r, steps[n], f"rep{x}")
+        elif kind == "hratio":
+            rec = one(m, n, r, max(50, steps[n] // 2), f"h{x}", {"hratio": x})
+            rec["hratio"] = x
+        else:
+            rec = one(m, n, r, 200, "ranks")
+        rec["kind"] = kind
+        runs.append(rec)
+    mach["installed_plugin_md5_at_end"] = machine()["plugin_md5"]
+
+    # ---- summary
+    table = []
+    for n in (9, 17):
+        for r in (1, 2):
+            row = {"particles": PARTICLES[n], "ranks": r}
+            per = {}
+            for m in ("pF-JST", "machdyn"):
+                rs = [x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == n and x["ranks"] == r
+                      and x.get("loop_time")]
+                c = [x["us_per_particle_step"] for x in rs]
+                cc = [x["us_cpu_per_particle_step"] for x in rs if x.get("us_cpu_per_particle_step")]
+                per[m] = rs
+                row[f"{m}_us_min"] = min(c) if c else None
+                row[f"{m}_us_median"] = statistics.median(c) if c else None
+                row[f"{m}_us_cpu_median"] = statistics.median(cc) if cc else None
+                row[f"{m}_cpu_use_median"] = statistics.median([x["cpu_use"] for x in rs if x.get("cpu_use")]) \
+                    if rs else None
+                row[f"{m}_steps"] = rs[0]["steps"] if rs else None
+                row[f"{m}_bytes_per_particle"] = rs[0].get("bytes_per_particle") if rs else None
+            pairs = [p["us_per_particle_step"] / q["us_per_particle_step"]
+                     for p, q in zip(per["pF-JST"], per["machdyn"])]
+            row["ratio_median"] = statistics.median(pairs) if pairs else None
+            pc = [p["us_cpu_per_particle_step"] / q["us_cpu_per_particle_step"]
+                  for p, q in zip(per["pF-JST"], per["machdyn"])
+                  if p.get("us_cpu_per_particle_step") and q.get("us_cpu_per_particle_step")]
+            row["ratio_cpu_median"] = statistics.median(pc) if pc else None
+            row["ratio_of_min"] = (row["pF-JST_us_min"] / row["machdyn_us_min"]
+                                   if row["pF-JST_us_min"] and row["machdyn_us_min"] else None)
+            table.append(row)
+    speedup = {}
+    for m in ("pF-JST", "machdyn"):
+        for n in (9, 17):
+            t1 = next((t for t in table if t["particles"] == PARTICLES[n] and t["ranks"] == 1), {})
+            t2 = next((t for t in table if t["particles"] == PARTICLES[n] and t["ranks"] == 2), {})
+            if t1.get(f"{m}_us_min") and t2.get(f"{m}_us_min"):
+                speedup[f"{m}_{PARTICLES[n]}"] = {"from_min": t1[f"{m}_us_min"] / t2[f"{m}_us_min"],
+                                                  "from_median": t1[f"{m}_us_median"] / t2[f"{m}_us_median"],
+                                                  "from_cpu_median": t1[f"{m}_us_cpu_median"] /
+                                                  t2[f"{m}_us_cpu_median"] if t2.get(f"{m}_us_cpu_median") else None}
+    marginal = {}
+    for m in ("pF-JST", "machdyn"):
+        a9 = next((x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == 9 and x["ranks"] == 1
+                   and x.get("memory_mb")), None)
+        a17 = next((x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == 17 and x["ranks"] == 1
+                    and x.get("memory_mb")), None)
+        if a9 and a17:
+            marginal[m] = (a17["memory_mb"][1] - a9["memory_mb"][1]) * MB / (PARTICLES[17] - PARTICLES[9])
+    hr = []
+    for h in (1.2, 1.3, 1.5):
+        rs = {x["n"]: x for x in runs if x["kind"] == "hratio" and x.get("hratio") == h}
+        if 9 in rs and 17 in rs and rs[9].get("memory_mb") and rs[17].get("memory_mb"):
+            hr.append({"hratio": h, "bytes_per_particle_3969": rs[9]["bytes_per_particle"],
+                       "bytes_per_particle_28033": rs[17]["bytes_per_particle"],
+                       "marginal_bytes_per_particle": (rs[17]["memory_mb"][1] - rs[9]["memory_mb"][1]) * MB
+                       / (PARTICLES[17] - PARTICLES[9]),
+                       "us_per_particle_step_3969": rs[9]["us_per_particle_step"],
+                       "us_per_particle_step_28033": rs[17]["us_per_particle_step"],
+                       "dt_cp_dx": rs[9].get("pfsph", {}).get("dt_cp_dx")})
+    ranks = [{"ranks": x["ranks"], "loop_time": x.get("loop_time"), "final": x.get("final")}
+             for x in runs if x["kind"] == "ranks"]
+    ident = None
+    if ranks and all(x["final"] for x in ranks):
+        ref = ranks[0]["final"]
+        ident = {k: max(abs(x["final"][k] - ref[k]) / max(abs(ref[k]), 1e-300) for x in ranks) for k in ref
+                 if k not in ("Step", "Time")}
+    r3969 = next((t for t in table if t["particles"] == 3969 and t["ranks"] == 1), {})
+    targets = {
+        "cost_ratio_le_1": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 1.0,
+                            "target": "pF-JST full RK2 step no slower than machdyn's step (ratio <= 1.0), 3969, 1 rank"},
+        "cost_ratio_le_0.5": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 0.5,
+                              "target": "ambition ratio <= 0.5"},
+        "speedup_2rank_ge_1.8": {"value": speedup.get("pF-JST_3969", {}).get("from_median"),
+                                 "met": (speedup.get("pF-JST_3969", {}).get("from_median") or 0) >= 1.8,
+                                 "target": "2-rank speed-up >= 1.8 on the bending column (3969)"},
+        "ranks_identical": {"value": ident, "met": None if ident is None else max(ident.values()) < 1e-10,
+                            "target": "trajectories identical to round-off across 1-4 ranks (relative difference "
+                                      "of the final tip displacement and energies < 1e-10)"},
+    }
+    out = {"case": "bending", "machine": mach, "lammps_version": mach.get("lammps_version"), "table": table,
+           "speedup_2rank": speedup, "marginal_bytes_per_particle": marginal, "hratio": hr, "ranks": ranks,
+           "ranks_max_relative_difference": ident, "targets": targets, "runs": runs,
+           "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:])}
+    write_json(RESULTS / "bending_speed.json", out)
+    for m in ("pF-JST", "machdyn"):
+        write_json(RESULTS / f"bending_{m}.json", {
+            "case": "bending", "method": m, "machine": mach, "lammps_version": mach.get("lammps_version"),
+            "table": [{k: v for k, v in t.items() if k.startswith(m) or k in ("particles", "ranks")} for t in table],
+            "speedup_2rank": {k: v for k, v in speedup.items() if k.startswith(m)},
+            "marginal_bytes_per_particle": marginal.get(m),
+            "runs": [x for x in runs if x["method"] == m],
+            "targets": targets if m == "pF-JST" else {}})
+    with open(RESULTS / "speed_bending.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["method", "particles", "ranks", "tag", "steps", "loop_time", "us_per_particle_step",
+                    "memory_mb_avg", "bytes_per_particle", "hratio"])
+        for x in runs:
+            w.writerow([x["method"], PARTICLES[x["n"]], x["ranks"], x["tag"], x.get("steps"), x.get("loop_time"),
+                        f"{x['us_per_particle_step']:.4g}", (x.get("memory_mb") or [None, None])[1],
+                        f"{x.get('bytes_per_particle', float('nan')):.0f}", x.get("hratio", 1.3)])
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        labels = [f"{t['particles']}\n{t['ranks']} rank{'s' if t['ranks'] > 1 else ''}" for t in table]
+        xs = range(len(table))
+        ax.bar([i - 0.2 for i in xs], [t["pF-JST_us_min"] or 0 for t in table], 0.4, label="pF-JST (RK2 step)")
+        ax.bar([i + 0.2 for i in xs], [t["machdyn_us_min"] or 0 for t in table], 0.4, label="machdyn (VV step)")
+        ax.set_xticks(list(xs), labels)
+        ax.set_ylabel("µs per particle-step (min over repeats)")
+        ax.set_title("bending column: cost per particle-step")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(RESULTS / "speed_bending.png", dpi=120)
+        plt.close(fig)
+    except Exception as e:  # noqa: BLE001
+        print("plot failed:", e)
+    for t in table:
+        print(t)
+    print("speed-up", speedup)
+    print("marginal bytes/particle", marginal)
+    print("hratio", hr)
+    print("ranks identical", ident)
+    print("targets", {k: (v["value"], v["met"]) for k, v in targets.items()})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
