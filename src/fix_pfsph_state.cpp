@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -22,8 +23,8 @@ FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
 {
   if (narg != 3) error->all(FLERR, "fix PFSPH_STATE is internal (created by pair_style pfsph) and takes no arguments");
   if (igroup != 0) error->all(FLERR, "fix PFSPH_STATE must be defined for group all");
-  if (strcmp(id, "PFSPH_STATE") != 0)
-    error->all(FLERR, "fix PFSPH_STATE is internal: pair_style pfsph creates it with the ID PFSPH_STATE, not {}", id);
+  if (std::string(id) != std::string(style))
+    error->all(FLERR, "fix PFSPH_STATE is internal: pair_style pfsph creates it with the ID {}, not {}", style, id);
   restart_global = 1;
   restart_peratom = 1;
   maxexchange_dynamic = 1;
