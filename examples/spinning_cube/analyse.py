@@ -10,40 +10,7 @@ import argparse
 
 import numpy as np
 
-
-def read_history(path):
-    return np.loadtxt(path, comments="#", ndmin=2)
-
-
-def energy_figures(t, E):
-    """E_final/E0, the largest E(t)/E0 - 1 and the largest rise above the running minimum / E0."""
-    E0 = E[0]
-    rise = np.max(E - np.minimum.accumulate(E)) / abs(E0)
-    return E[-1] / E0, np.max(E) / E0 - 1.0, rise
-
-
-def plugin_detectors(h, first, t=None, window=None):
-    """Means of the detector columns of compute pfsph/global (c_e[11..14]: eta_p, c_N, mean
-    hourglass error, fixed-normaliser roughness) if the history has them; step 0 is skipped
-    (p = 0 there).  With window = (t0, t1) only those times are averaged."""
-    if h.shape[1] < first + 4:
-        return None
-    rows = np.arange(1, len(h))
-    if window is not None and t is not None:
-        rows = rows[(t[rows] >= window[0]) & (t[rows] <= window[1])]
-    if len(rows) == 0:
-        return None
-    d = h[rows, first:first + 4]
-    return {"eta_p": d[:, 0].mean(), "c_N": d[:, 1].mean(), "hg_mean": d[:, 2].mean(),
-            "hg_max": d[:, 2].max(), "rough_fixed": d[:, 3].mean()}
-
-
-def print_detectors(h, first, t=None, window=None, label="over the run"):
-    d = plugin_detectors(h, first, t, window)
-    if d:
-        print(f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
-              f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
-              f"fixed-normaliser roughness {d['rough_fixed']:.4g}")
+from pfsph.analysis import read_history, energy_figures, plugin_detectors, print_detectors
 
 
 def main():

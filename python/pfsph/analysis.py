@@ -1,0 +1,103 @@
+"""Helpers shared by the example analysis scripts (examples/*/analyse.py): history files,
+dumps, energy figures and the pressure-smoothness indicator eta_p of formulation.md §10."""
+
+import numpy as np
+
+
+def read_history(path):
+    return np.loadtxt(path, comments="#", ndmin=2)
+
+
+def energy_figures(t, E):
+    """E_final/E0, the largest E(t)/E0 - 1 and the largest rise above the running minimum / E0."""
+    E0 = E[0]
+    rise = np.max(E - np.minimum.accumulate(E)) / abs(E0)
+    return E[-1] / E0, np.max(E) / E0 - 1.0, rise
+
+
+def read_dump(path):
+    """Frames of a LAMMPS text dump as (step, dict column -> array sorted by id)."""
+    frames = []
+    with open(path) as f:
+        lines = f.readlines()
+    i = 0
+    while i < len(lines):
+        if lines[i].startswith("ITEM: TIMESTEP"):
+            step = int(lines[i + 1])
+            n = int(lines[i + 3])
+            cols = lines[i + 8].split()[2:]
+            data = np.array([l.split() for l in lines[i + 9:i + 9 + n]], dtype=float)
+            data = data[np.argsort(data[:, 0])]
+            frames.append((step, {c: data[:, k] for k, c in enumerate(cols)}))
+            i += 9 + n
+        else:
+            i += 1
+    return frames
+
+
+def shepard_eta(X, p, hratio=1.3):
+    """eta_p = ||p - S(p)|| / ||p - mean p|| with S the Shepard average of the Wendland C2 kernel
+    (support 2h, h = hratio dx) over the reference lattice X (uniform volumes); also returns the
+    two norms so that a run can be averaged with a fixed normaliser."""
+    d = X.shape[1]
+    dx = np.min([np.min(np.diff(np.unique(np.round(X[:, a], 9)))) for a in range(d)
+                 if len(np.unique(np.round(X[:, a], 9))) > 1])
+    h = hratio * dx
+    idx = np.rint((X - X.min(axis=0)) / dx).astype(int)
+    shape = idx.max(axis=0) + 1
+    grid = -np.ones(shape, dtype=int)
+    grid[tuple(idx.T)] = np.arange(len(X))
+    r = int(np.ceil(2 * h / dx))
+    num = np.zeros(len(X))
+    den = np.zeros(len(X))
+    for off in np.ndindex(*([2 * r + 1] * d)):
+        o = np.array(off) - r
+        q = np.linalg.norm(o) * dx / h
+        if q >= 2.0:
+            continue
+        w = (1 - q / 2) ** 4 * (2 * q + 1)
+        j = idx + o
+        ok = np.all((j >= 0) & (j < shape), axis=1)
+        jj = -np.ones(len(X), dtype=int)
+        jj[ok] = grid[tuple(j[ok].T)]
+        ok &= jj >= 0
+        num[ok] += w * p[jj[ok]]
+        den[ok] += w
+    S = num / den
+    a = np.linalg.norm(p - S)
+    b = np.linalg.norm(p - p.mean())
+    return (a / b if b > 0 else np.nan), a, b
+
+
+def eta_history(dumpfile, dims=3):
+    frames = read_dump(dumpfile)
+    keys = "xyz"[:dims]
+    X = np.column_stack([frames[0][1][k] for k in keys])
+    out = []
+    for step, fr in frames[1:]:
+        out.append((step,) + shepard_eta(X, fr["pressure"]))
+    return np.array(out)
+
+
+def plugin_detectors(h, first, t=None, window=None):
+    """Means of the detector columns of compute pfsph/global (c_e[11..14]: eta_p, c_N, mean
+    hourglass error, fixed-normaliser roughness) if the history has them; step 0 is skipped
+    (p = 0 there).  With window = (t0, t1) only those times are averaged."""
+    if h.shape[1] < first + 4:
+        return None
+    rows = np.arange(1, len(h))
+    if window is not None and t is not None:
+        rows = rows[(t[rows] >= window[0]) & (t[rows] <= window[1])]
+    if len(rows) == 0:
+        return None
+    d = h[rows, first:first + 4]
+    return {"eta_p": d[:, 0].mean(), "c_N": d[:, 1].mean(), "hg_mean": d[:, 2].mean(),
+            "hg_max": d[:, 2].max(), "rough_fixed": d[:, 3].mean()}
+
+
+def print_detectors(h, first, t=None, window=None, label="over the run"):
+    d = plugin_detectors(h, first, t, window)
+    if d:
+        print(f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
+              f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
+              f"fixed-normaliser roughness {d['rough_fixed']:.4g}")
