@@ -31,6 +31,9 @@ constexpr double kKappa2Default = 1.0;
 // D2 switch eps = min(1, (theta / sensor)^2); kappa2 and sensor were chosen on the rod
 // (overshoot <= 15 % at tip-u RMS <= 1.1 %) and the low-dispersion cube (second order kept)
 constexpr double kSensorDefault = 0.015;
+// D4 rate bounds (Gershgorin, dt |D4|): above kD4WarnBound a warning, kD4SafeBound suggested
+constexpr double kD4WarnBound = 6.0;
+constexpr double kD4SafeBound = 4.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -224,6 +227,19 @@ void FixPfsphIntegrate::evaluate_end_of_step()
 
 void FixPfsphIntegrate::setup(int /*vflag*/)
 {
+  // D4 is explicit: warn when its (Gershgorin) rate bound exceeds what was found stable (the
+  // default kappa4 gives 5.7 on the 3D columns at hratio 1.3; hratio 1.2 gives 8.0 and fails,
+  // kappa4 1/16 there, bound 4.0, runs)
+  if (kappa4 > 0.0) {
+    const double z4 = update->dt * kappa4 * pair->cmax * std::pow(pair->hmin, 3) * pair->laplacian_bound();
+    if (comm->me == 0) {
+      utils::logmesg(lmp, "pfsph/integrate: D4 rate bound dt |D4| = {:.4g}\n", z4);
+      if (z4 > kD4WarnBound)
+        error->warning(FLERR, "fix pfsph/integrate: kappa4 {:.4g} gives a D4 rate bound dt |D4| = {:.3g} "
+                       "above {} (unstable in tests at this size); use kappa4 {:.3g} or less, a larger "
+                       "hratio, or a smaller cfl", kappa4, z4, kD4WarnBound, kappa4 * kD4SafeBound / z4);
+    }
+  }
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);

@@ -763,6 +763,32 @@ void PairPfsph::evaluate(bool energy)
 }
 
 /* ----------------------------------------------------------------------
+   Gershgorin bound of the adjoint Laplacian pair L* L: max_a (sum_b |Lambda_ab| V_b + |s_a|)
+   times max_a (sum_b |Lambda_ba| V_b + |s_a|), the largest rate of D4 per unit c4
+------------------------------------------------------------------------- */
+
+double PairPfsph::laplacian_bound()
+{
+  const int nbv = state->nbv;
+  const int D = dim;
+  double r[2] = {0.0, 0.0};
+  for (int i = 0; i < atom->nlocal; i++) {
+    double row = 0.0, col = 0.0, s = 0.0;
+    const double *b = state->bond[i];
+    for (int k = 0; k < state->npartner[i]; k++, b += nbv) {
+      row += std::fabs(b[2 * D]);
+      col += std::fabs(b[2 * D + 1]);
+      s += b[2 * D];
+    }
+    r[0] = std::max(r[0], row + std::fabs(s));
+    r[1] = std::max(r[1], col + std::fabs(s));
+  }
+  double all[2];
+  MPI_Allreduce(r, all, 2, MPI_DOUBLE, MPI_MAX, world);
+  return all[0] * all[1];
+}
+
+/* ----------------------------------------------------------------------
    the right-hand side (formulation.md §0, M1, §4.2, §C2)
 ------------------------------------------------------------------------- */
 

@@ -57,6 +57,8 @@ class PairPfsph : public Pair {
 
   // F from the current positions (the disp formulation's F; pfsph/set F positions)
   void defgrad_from_positions();
+  // Gershgorin bound of the D4 operator L* L (per unit kappa4 c_p hmin^3)
+  double laplacian_bound();
   // per-particle detectors: out[i] = {smoothed pressure, hourglass error, pressure}
   void detectors(double **out);
   // dF/dt from the current velocities only (the leapfrog drift of F)
