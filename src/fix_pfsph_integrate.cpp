@@ -231,7 +231,17 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
   // default kappa4 gives 5.7 on the 3D columns at hratio 1.3; hratio 1.2 gives 8.0 and fails,
   // kappa4 1/16 there, bound 4.0, runs)
   if (kappa4 > 0.0) {
-    const double z4 = update->dt * kappa4 * pair->cmax * std::pow(pair->hmin, 3) * pair->laplacian_bound();
+    double z4 = update->dt * kappa4 * pair->cmax * std::pow(pair->hmin, 3) * pair->laplacian_bound();
+    if (!kappa4_set && z4 > kD4WarnBound) {
+      // the default is lowered to the safe bound (e.g. hratio 1.2); a kappa4 the user gave is kept
+      const double k4 = kappa4 * kD4SafeBound / z4;
+      if (comm->me == 0)
+        utils::logmesg(lmp, "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g} (D4 rate "
+                       "bound dt |D4| {:.3g} -> {:.3g})\n", kappa4, k4, z4, kD4SafeBound);
+      kappa4 = k4;
+      z4 = kD4SafeBound;
+      pair->set_dissipation(kappa2, kappa4, sensor);
+    }
     if (comm->me == 0) {
       utils::logmesg(lmp, "pfsph/integrate: D4 rate bound dt |D4| = {:.4g}\n", z4);
       if (z4 > kD4WarnBound)

@@ -169,15 +169,18 @@ def test_bending_same_on_1_2_4_ranks(tmp_path):
         assert err <= 1e-10, (np_, err)
 
 
-@pytest.mark.parametrize("hratio,warned", [(1.2, True), (1.3, False)])
-def test_d4_rate_bound_warning(tmp_path, hratio, warned):
-    """The default kappa4 = 1/8 is stable on the columns at hratio 1.3 (D4 rate bound 5.7) but
-    not at 1.2 (bound 8.0, J < 0 after 56 steps): the integrator warns there and names a safe
-    kappa4."""
+@pytest.mark.parametrize("hratio,kappa4,warned,lowered", [(1.2, "0.125", True, False), (1.3, "default", False, False),
+                                                          (1.2, "default", False, True)])
+def test_d4_rate_bound(tmp_path, hratio, kappa4, warned, lowered):
+    """kappa4 = 1/8 is stable on the columns at hratio 1.3 (D4 rate bound 5.7) but not at 1.2
+    (bound 8.0, J < 0 after 56 steps): a kappa4 the user gives is kept with a warning naming a
+    safe value; the default is lowered to the safe bound, and the column then runs."""
     rc, out = run_lmp(EXAMPLES / "bending" / "in.bending",
-                      vars={"hratio": hratio, "tend": 0.001, "dumpfile": "d.dump"}, cwd=tmp_path, timeout=120)
+                      vars={"hratio": hratio, "kappa4": kappa4, "tend": 0.002 if warned else 0.03,
+                            "dumpfile": "d.dump"}, cwd=tmp_path, timeout=300)
     assert rc == 0, out[-2000:]
     lines = [ln for ln in out.splitlines() if ln.startswith("WARNING") and "D4 rate bound" in ln]
     assert bool(lines) == warned, out[-2000:]
     if warned:
         assert "use kappa4 0.06" in lines[0]
+    assert ("default kappa4 lowered" in out) == lowered
