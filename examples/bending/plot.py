@@ -6,26 +6,10 @@ histories come from analyse.py --plot.
 """
 import argparse
 import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from analyse import read_dump  # noqa: E402
-
-
-def pick(frames, k):
-    """k frames evenly spread over the run (always the first and the last)."""
-    idx = np.unique(np.round(np.linspace(0, len(frames) - 1, min(k, len(frames)))).astype(int))
-    return [frames[i] for i in idx]
-
-
-def steptime(hist, fmt="t = {:.3g} s"):
-    """step -> panel title, from the history file's step and time columns (else 'step N')."""
-    if hist and os.path.exists(hist):
-        h = np.loadtxt(hist, comments="#", ndmin=2)
-        return lambda step: fmt.format(np.interp(step, h[:, 0], h[:, 1]))
-    return lambda step: f"step {step}"
+from pfsph.analysis import pick, read_dump, steptime
 
 
 def main():

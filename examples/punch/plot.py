@@ -9,24 +9,8 @@ import os
 
 import numpy as np
 
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from analyse import read_dump  # noqa: E402  (frames as (step, {column: array sorted by id}))
-
-
-def pick(frames, k):
-    """k frames evenly spread over the run (always the first and the last)."""
-    idx = np.unique(np.round(np.linspace(0, len(frames) - 1, min(k, len(frames)))).astype(int))
-    return [frames[i] for i in idx]
-
-
-def steptime(hist, fmt="t = {:.3g} s", scale=1.0):
-    """step -> panel title, from the history file's step and time columns (else 'step N')."""
-    if hist and os.path.exists(hist):
-        h = np.loadtxt(hist, comments="#", ndmin=2)
-        return lambda step: fmt.format(scale * np.interp(step, h[:, 0], h[:, 1]))
-    return lambda step: f"step {step}"
+from pfsph.analysis import pick, read_dump, steptime
 
 
 def main():

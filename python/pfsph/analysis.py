@@ -1,6 +1,8 @@
 """Helpers shared by the example analysis scripts (examples/*/analyse.py): history files,
 dumps, energy figures and the pressure-smoothness indicator eta_p of formulation.md §10."""
 
+import os
+
 import numpy as np
 
 
@@ -101,3 +103,17 @@ def print_detectors(h, first, t=None, window=None, label="over the run"):
         print(f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
               f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
               f"fixed-normaliser roughness {d['rough_fixed']:.4g}")
+
+
+def pick(frames, k):
+    """k frames evenly spread over the run (always the first and the last)."""
+    idx = np.unique(np.round(np.linspace(0, len(frames) - 1, min(k, len(frames)))).astype(int))
+    return [frames[i] for i in idx]
+
+
+def steptime(hist, fmt="t = {:.3g} s", scale=1.0):
+    """step -> panel title, from the history file's step and time columns (else 'step N')."""
+    if hist and os.path.exists(hist):
+        h = np.loadtxt(hist, comments="#", ndmin=2)
+        return lambda step: fmt.format(scale * np.interp(step, h[:, 0], h[:, 1]))
+    return lambda step: f"step {step}"
