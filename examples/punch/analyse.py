@@ -14,7 +14,7 @@ import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, energy_figures, read_dump, shepard_eta, eta_history, plugin_detectors, print_detectors
+from pfsph.analysis import read_history, eta_history, print_detectors, plot_histories
 
 
 def main():
@@ -46,17 +46,7 @@ def main():
             print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, "
                   f"last {eta[-1, 1]:.4f}, fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
     if a.plot:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-        ax[0].plot(1e3 * travel, -fy)
-        ax[0].set_ylabel("punch force (N/m)")
-        ax[1].plot(1e3 * travel, minJ)
-        ax[1].set_ylabel("min J")
-        ax[1].set_xlabel("punch travel (mm)")
-        fig.tight_layout()
-        fig.savefig(a.plot, dpi=120)
+        plot_histories(1e3 * travel, [(-fy, "punch force (N/m)"), (minJ, "min J")], "punch travel (mm)", a.plot)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ import argparse
 
 import numpy as np
 
-from pfsph.analysis import read_history, energy_figures, plugin_detectors, print_detectors
+from pfsph.analysis import read_history, print_detectors, print_energy
 
 
 def main():
@@ -21,17 +21,13 @@ def main():
     h = read_history(a.hist)
     t, E, minJ = h[:, 1], h[:, 4], h[:, 5]
     P, L = h[:, 6:9], h[:, 9:12]
-    rf, emax, rise = energy_figures(t, E)
     L0 = np.linalg.norm(L[0])
     dL = np.linalg.norm(L - L[0], axis=1) / L0
     # |L0| = I omega, I = M a^2 / 6 (unit cube, a = 1): the momentum scale M omega a / 2 = 3 |L0| / a
     pscale = 3.0 * L0
     dP = np.linalg.norm(P - P[0], axis=1) / pscale
     print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s")
-    print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s)")
-    print(f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
-          f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
-          f"({'above' if rise > 0.005 else 'within'} 0.5 %)")
+    print_energy(t, E, minJ)
     k = np.argmax(E > E[0] * 1.005)
     if E.max() > E[0] * 1.005:
         print(f"energy first exceeds 1.005 E0 at t = {t[k]:.4g} s")

@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, energy_figures, read_dump, shepard_eta, eta_history, plugin_detectors, print_detectors
+from pfsph.analysis import read_history, eta_history, print_detectors, print_energy
 
 
 def main():
@@ -24,13 +24,9 @@ def main():
     a = ap.parse_args()
     h = read_history(a.hist)
     step, t, E, minJ, uz, cN = h[:, 0], h[:, 1], h[:, 4], h[:, 5], h[:, 6], h[:, 9]
-    rf, emax, rise = energy_figures(t, E)
     w = (t >= a.window[0]) & (t <= a.window[1])
     print(f"steps {int(step[-1])}, end time {t[-1]:.6g} s")
-    print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s)")
-    print(f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
-          f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
-          f"({'above' if rise > 0.005 else 'within'} 0.5 %)")
+    print_energy(t, E, minJ)
     print(f"top-centre uz: max {uz.max():.6g} m at t = {t[np.argmax(uz)]:.4g} s")
     print(f"pressure range over the run [{h[:, 8].min():.4g}, {h[:, 7].max():.4g}] Pa; "
           f"in the window [{h[w, 8].min() if w.any() else np.nan:.4g}, {h[w, 7].max() if w.any() else np.nan:.4g}] Pa")

@@ -117,3 +117,26 @@ def steptime(hist, fmt="t = {:.3g} s", scale=1.0):
         h = np.loadtxt(hist, comments="#", ndmin=2)
         return lambda step: fmt.format(scale * np.interp(step, h[:, 0], h[:, 1]))
     return lambda step: f"step {step}"
+
+
+def print_energy(t, E, minJ):
+    """The min J and energy lines every example prints (E non-increasing within 0.5 % passes)."""
+    rf, emax, rise = energy_figures(t, E)
+    print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s)")
+    print(f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
+          f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
+          f"({'above' if rise > 0.005 else 'within'} 0.5 %)")
+
+
+def plot_histories(x, panels, xlabel, out):
+    """Stacked history panels [(y, ylabel), ...] against x, written to the PNG file out."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 3 * len(panels)), sharex=True)
+    for axi, (y, label) in zip(ax, panels):
+        axi.plot(x, y)
+        axi.set_ylabel(label)
+    ax[-1].set_xlabel(xlabel)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
