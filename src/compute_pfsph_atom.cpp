@@ -148,7 +148,7 @@ void ComputePfsphAtom::compute_peratom()
         case NPARTNER: val = state->npartner[i]; break;
         case HOURGLASS: val = det[i][1]; break;
         case PSMOOTH: val = det[i][0]; break;
-        case SENSOR: val = (pair->kappa2 > 0.0 && pair->wlap) ? pair->wlap[i][3] : 0.0; break;
+        case SENSOR: val = pair->switch_of(i); break;
         case BONDHASH: {
           // order-sensitive hash of the (partner tag, image code) list, exact in a double
           uint64_t hsh = 1469598103934665603ULL;

@@ -409,11 +409,16 @@ void FixPfsphIntegrate::project(bool end_of_step)
     memory->destroy(lever);
     memory->create(lever, nmax_lever, 3, "pfsph:lever");
   }
-  // sums: [0] V, [1-3] V xhat, [4-12] V (|x|^2 I - x x), [13-15] f - m b, [16-18] xhat x (f - m b),
-  // order-independent so that the trajectory is bitwise the same on any number of ranks
-  pfsph::ReproducibleSum rsum(19, (double) atom->natoms);
-  double all[19];
-  terms.resize((size_t) 19 * nlocal);
+  // sums: [0] V, [1-3] V xhat, [4-9] V (|x|^2 I - x x) (upper triangle), [10-12] f - m b,
+  // [13-15] xhat x (f - m b), order-independent so that the trajectory is bitwise the same on
+  // any number of ranks
+  constexpr int nt = 16;
+  constexpr int upper[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+  pfsph::ReproducibleSum rsum(nt, (double) atom->natoms);
+  double all[nt];
+  terms.resize((size_t) nt * std::max(nlocal, 1));
+  const int nth = pair->nthreads;
+  #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) {
     const double V = state->vol[i];
     const double m = V * pair->rho0(atom->type[i]);
@@ -425,29 +430,28 @@ void FixPfsphIntegrate::project(bool end_of_step)
     }
     const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
     const Eigen::Vector3d t = xh.cross(fi);
-    double *term = &terms[(size_t) 19 * i];
+    double *term = &terms[(size_t) nt * i];
     term[0] = V;
     for (int a = 0; a < 3; a++) {
       term[1 + a] = V * xh[a];
-      term[13 + a] = fi[a];
-      term[16 + a] = t[a];
-      for (int b = 0; b < 3; b++) term[4 + 3 * a + b] = K(a, b);
+      term[10 + a] = fi[a];
+      term[13 + a] = t[a];
+      for (int b = a; b < 3; b++) term[4 + upper[a][b]] = K(a, b);
     }
-    for (int k = 0; k < 19; k++) rsum.observe(k, term[k]);
   }
+  rsum.observe_all(terms.data(), nlocal, nth);
   rsum.reduce_scales(world);
-  for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < 19; k++) rsum.add(k, terms[(size_t) 19 * i + k]);
+  rsum.add_all(terms.data(), nlocal, nth);
   rsum.reduce_sums(world, all);
   const double M = all[0];
   const Eigen::Vector3d c(all[1], all[2], all[3]);
-  const Eigen::Vector3d dF = -Eigen::Vector3d(all[13], all[14], all[15]);
-  const Eigen::Vector3d dT = -Eigen::Vector3d(all[16], all[17], all[18]);
+  const Eigen::Vector3d dF = -Eigen::Vector3d(all[10], all[11], all[12]);
+  const Eigen::Vector3d dT = -Eigen::Vector3d(all[13], all[14], all[15]);
   Eigen::Vector3d lam = Eigen::Vector3d::Zero(), beta;
   if (dim > 1) {
     Eigen::Matrix3d K;
     for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++) K(a, b) = all[4 + 3 * a + b];
+      for (int b = 0; b < 3; b++) K(a, b) = all[4 + upper[a][b]];
     Eigen::Matrix3d cx;
     cx << 0, -c[2], c[1], c[2], 0, -c[0], -c[1], c[0], 0;
     // the inertia about the centroid; in 2D only its z block couples to the in-plane residual
@@ -462,6 +466,7 @@ void FixPfsphIntegrate::project(bool end_of_step)
   } else {
     beta = dF / M;
   }
+  #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) {
     const double V = state->vol[i];
     const Eigen::Vector3d xh(lever[i][0], lever[i][1], lever[i][2]);

@@ -1,6 +1,10 @@
 /* pfsph -- fix PFSPH_STATE, see fix_pfsph_state.h */
 #include "fix_pfsph_state.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+#include <cstdint>
+
 #include "atom.h"
 #include "comm.h"
 #include "domain.h"
@@ -101,6 +105,7 @@ void FixPfsphState::post_neighbor()
 void FixPfsphState::map_partners()
 {
   if (!built) return;
+  bond_epoch++;
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   int nmissing = 0;
@@ -169,6 +174,11 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
   maxpartner = maxpartner_new;
   dim = dim_new;
   nbv = bond_width(dim);
+  na = dim + 1;
+  nb = dim + 1;
+  nc = dim + 1;
+  offB = maxpartner * na;
+  offC = maxpartner * (na + nb);
   grow_arrays(atom->nmax);
   update_maxexchange();
 }
@@ -176,6 +186,25 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
 void FixPfsphState::update_maxexchange()
 {
   maxexchange = kAtomValues + 1 + maxpartner * (2 + nbv);
+}
+
+/* ----------------------------------------------------------------------
+   the bond arrays are streamed at every evaluation: backing them with transparent huge pages
+   (where the kernel offers them on request, the usual 'madvise' setting) saves a TLB miss
+   per 4 KiB page; without THP support this is a no-op
+------------------------------------------------------------------------- */
+
+void FixPfsphState::advise_huge_pages(void *ptr, size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+  const auto page = (uintptr_t) sysconf(_SC_PAGESIZE);
+  const auto start = ((uintptr_t) ptr + page - 1) / page * page;
+  const auto end = ((uintptr_t) ptr + bytes) / page * page;
+  if (end > start) madvise((void *) start, end - start, MADV_HUGEPAGE);
+#else
+  (void) ptr;
+  (void) bytes;
+#endif
 }
 
 /* ---------------------------------------------------------------------- */
@@ -194,6 +223,7 @@ void FixPfsphState::grow_arrays(int nmax)
     memory->grow(partner, nmax, maxpartner, "pfsph:partner");
     memory->grow(pcode, nmax, maxpartner, "pfsph:pcode");
     memory->grow(bond, nmax, maxpartner * nbv, "pfsph:bond");
+    advise_huge_pages(bond[0], (size_t) nmax * maxpartner * nbv * sizeof(double));
     memory->grow(plocal, nmax, maxpartner, "pfsph:plocal");
   }
 }
@@ -214,8 +244,42 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
     memcpy(partner[j], partner[i], np * sizeof(tagint));
     memcpy(pcode[j], pcode[i], np * sizeof(int));
     memcpy(plocal[j], plocal[i], np * sizeof(int));
-    memcpy(bond[j], bond[i], (size_t) np * nbv * sizeof(double));
+    memcpy(bond[j], bond[i], (size_t) np * na * sizeof(double));
+    memcpy(bond[j] + offB, bond[i] + offB, (size_t) np * nb * sizeof(double));
+    memcpy(bond[j] + offC, bond[i] + offC, (size_t) np * nc * sizeof(double));
   }
+}
+
+/* ----------------------------------------------------------------------
+   one bond in the canonical order of bond_width() <-> the three storage blocks
+------------------------------------------------------------------------- */
+
+void FixPfsphState::get_bond(int i, int k, double *c) const
+{
+  const int D = dim;
+  const double *a = &bond[i][k * na], *b = &bond[i][offB + k * nb], *x = &bond[i][offC + k * nc];
+  for (int d = 0; d < D; d++) {
+    c[d] = a[d];
+    c[D + d] = b[d];
+    c[2 * D + 3 + d] = x[1 + d];
+  }
+  c[2 * D] = a[D];
+  c[2 * D + 1] = b[D];
+  c[2 * D + 2] = x[0];
+}
+
+void FixPfsphState::set_bond(int i, int k, const double *c)
+{
+  const int D = dim;
+  double *a = &bond[i][k * na], *b = &bond[i][offB + k * nb], *x = &bond[i][offC + k * nc];
+  for (int d = 0; d < D; d++) {
+    a[d] = c[d];
+    b[d] = c[D + d];
+    x[1 + d] = c[2 * D + 3 + d];
+  }
+  a[D] = c[2 * D];
+  b[D] = c[2 * D + 1];
+  x[0] = c[2 * D + 2];
 }
 
 /* ----------------------------------------------------------------------
@@ -242,8 +306,8 @@ int FixPfsphState::pack_exchange(int i, double *buf)
   for (int k = 0; k < np; k++) {
     buf[m++] = ubuf(partner[i][k]).d;
     buf[m++] = ubuf(pcode[i][k]).d;
-    const double *b = &bond[i][k * nbv];
-    for (int v = 0; v < nbv; v++) buf[m++] = b[v];
+    get_bond(i, k, &buf[m]);
+    m += nbv;
   }
   return m;
 }
@@ -263,8 +327,8 @@ int FixPfsphState::unpack_exchange(int nlocal, double *buf)
   for (int k = 0; k < np; k++) {
     partner[nlocal][k] = (tagint) ubuf(buf[m++]).i;
     pcode[nlocal][k] = (int) ubuf(buf[m++]).i;
-    double *b = &bond[nlocal][k * nbv];
-    for (int v = 0; v < nbv; v++) b[v] = buf[m++];
+    set_bond(nlocal, k, &buf[m]);
+    m += nbv;
     plocal[nlocal][k] = -1;
   }
   for (int a = 0; a < 9; a++) dF[nlocal][a] = 0.0;
@@ -287,8 +351,8 @@ int FixPfsphState::pack_restart(int i, double *buf)
   for (int k = 0; k < np; k++) {
     buf[m++] = ubuf(partner[i][k]).d;
     buf[m++] = ubuf(pcode[i][k]).d;
-    const double *b = &bond[i][k * nbv];
-    for (int v = 0; v < nbv; v++) buf[m++] = b[v];
+    get_bond(i, k, &buf[m]);
+    m += nbv;
   }
   // other fixes skip this record by its leading count
   buf[0] = m;
@@ -317,8 +381,8 @@ void FixPfsphState::unpack_restart(int nlocal, int nth)
   for (int k = 0; k < np; k++) {
     partner[nlocal][k] = (tagint) ubuf(buf[m++]).i;
     pcode[nlocal][k] = (int) ubuf(buf[m++]).i;
-    double *b = &bond[nlocal][k * nbv];
-    for (int v = 0; v < nbv; v++) b[v] = buf[m++];
+    set_bond(nlocal, k, &buf[m]);
+    m += nbv;
     plocal[nlocal][k] = -1;
   }
   if (m - start != count)

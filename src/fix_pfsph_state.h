@@ -25,14 +25,25 @@ namespace LAMMPS_NS {
 
 class FixPfsphState : public Fix {
  public:
-  // per-bond layout of bond[i][k*nbv + ...] for dimension D:
+  // the nbv values of a bond for dimension D:
   //   [0, D)   V_b G_ab            (gradient of b's kernel at a, corrected)
   //   [D, 2D)  V_b T G_b'a         (gradient of a's kernel at b's image, mapped back by T)
   //   2D       V_b Lambda_ab       (corrected Laplacian weight of b at a)
   //   2D+1     V_b Lambda_b'a      (weight of a at b's image, for the adjoint Laplacian)
   //   2D+2     V_b 2 |dW/dr| / r   (positive-weight Laplacian of the shock-capturing D2)
   //   [2D+3, 3D+3)  X_b' - X_a     (the reference bond vector, to the image where there is one)
-  static int bond_width(int dim) { return 3 * dim + 3; }
+  static constexpr int bond_width(int dim) { return 3 * dim + 3; }
+  // That is the canonical order of one bond (restart files, exchange buffers, get/set_bond).
+  // bond[i] stores the bonds of particle i in three blocks of maxpartner records each, so that
+  // each pass of an evaluation streams only the values it reads:
+  //   A, record k at bond[i][k * na]:          V_b G_ab, V_b Lambda_ab          na = D+1
+  //   B, record k at bond[i][offB + k * nb]:   V_b T G_b'a, V_b Lambda_b'a      nb = D+1
+  //   C, record k at bond[i][offC + k * nc]:   V_b 2 |dW/dr| / r, X_b' - X_a   nc = D+1
+  int na = 0, nb = 0, nc = 0, offB = 0, offC = 0;
+  // incremented whenever the partners' local indices are remapped (reneighbouring, build)
+  long bond_epoch = 0;
+  void get_bond(int i, int k, double *canonical) const;
+  void set_bond(int i, int k, const double *canonical);
 
   FixPfsphState(class LAMMPS *, int, char **);
   ~FixPfsphState() override;
@@ -83,6 +94,10 @@ class FixPfsphState : public Fix {
  private:
   static constexpr int kAtomValues = 3 + 1 + 9 + 3 + 9;    // X0, vol, F, vn, Fn
   void init_atom(int i);
+ public:
+  static void advise_huge_pages(void *ptr, size_t bytes);
+
+ private:
   void update_maxexchange();
 };
 

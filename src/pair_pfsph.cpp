@@ -31,6 +31,11 @@
 using namespace LAMMPS_NS;
 using pfsph::Mat;
 
+// the particle loops of an evaluation are independent per particle (owner computes, every
+// write goes to particle i's own rows), so pair_style pfsph/omp threads them as they stand;
+// 'nth' is the thread count of the loop's function (1 for pair_style pfsph)
+#define PFSPH_PARALLEL_FOR _Pragma("omp parallel for schedule(dynamic, 64) num_threads(nth) if (nth > 1)")
+
 // an address inside this shared object, to find the folder it was installed in
 extern "C" void pfsph_plugin_anchor() {}
 
@@ -81,8 +86,10 @@ PairPfsph::PairPfsph(LAMMPS *lmp) : Pair(lmp)
 
 PairPfsph::~PairPfsph()
 {
-  memory->destroy(pk1);
-  memory->destroy(wlap);
+  memory->destroy(pv);
+  memory->destroy(pw);
+  memory->destroy(wf);
+  memory->destroy(gvo);
   memory->destroy(uvec);
   memory->destroy(corr);
   if (allocated) {
@@ -282,6 +289,11 @@ void PairPfsph::init_style()
   if (strstr(update->integrate_style, "respa"))
     error->all(FLERR, "pair_style pfsph does not support run_style {}; use run_style verlet", update->integrate_style);
 
+  // pfsph/omp: as many threads as 'package omp' (which -sf omp issues) gave LAMMPS
+  nthreads = omp_style ? std::max(1, comm->nthreads) : 1;
+  if (omp_style && comm->me == 0)
+    utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads);
+
   // the state fix: created on first use; after read_restart it picks up the stored state
   state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
   if (!state) state = dynamic_cast<FixPfsphState *>(modify->add_fix("PFSPH_STATE all PFSPH_STATE"));
@@ -345,7 +357,7 @@ void PairPfsph::init_style()
   setup_images();
 
   comm_forward = std::max(dim * dim + 2 * dim + 2, dim * dim + dim + 1);
-  comm_forward = std::max(comm_forward, dim + 1 + (kGradSlot - 4) + dim * dim);
+  comm_forward = std::max(comm_forward, dim + 1 + dim * dim);
   neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
 }
 
@@ -428,11 +440,20 @@ void PairPfsph::grow_scratch()
 {
   if (atom->nmax <= nmax_scratch) return;
   nmax_scratch = atom->nmax;
-  memory->destroy(pk1);
-  memory->destroy(wlap);
+  memory->destroy(pv);
+  memory->destroy(pw);
+  memory->destroy(wf);
+  memory->destroy(gvo);
   memory->destroy(uvec);
-  memory->create(pk1, nmax_scratch, kPressureSlot + 1, "pfsph:pk1");
-  memory->create(wlap, nmax_scratch, kGradSlot + 18, "pfsph:wlap");
+  // zero-filled: the slots a dimension or a setting leaves unused are read as zeros
+  pv = (double *) memory->smalloc(sizeof(double) * kStrideV * nmax_scratch, "pfsph:pv");
+  pw = (double *) memory->smalloc(sizeof(double) * kStrideW * nmax_scratch, "pfsph:pw");
+  wf = (double *) memory->smalloc(sizeof(double) * kStrideF * nmax_scratch, "pfsph:wf");
+  gvo = (double *) memory->smalloc(sizeof(double) * kStrideF * nmax_scratch, "pfsph:gvo");
+  std::fill(pv, pv + kStrideV * nmax_scratch, 0.0);
+  std::fill(pw, pw + kStrideW * nmax_scratch, 0.0);
+  std::fill(wf, wf + kStrideF * nmax_scratch, 0.0);
+  std::fill(gvo, gvo + kStrideF * nmax_scratch, 0.0);
   memory->create(uvec, nmax_scratch, 3, "pfsph:uvec");
 }
 
@@ -687,7 +708,6 @@ template <int D> void PairPfsph::build_bonds_t()
     for (int a = 0; a < D; a++) beta[a] = row[m++];
     gL = row[m++];
   };
-  const int nbv = state->nbv;
   for (int i = 0; i < nlocal; i++) {
     const Vec<D> Xi = pos(i);
     Mat<D> Li, Lj;
@@ -710,7 +730,7 @@ template <int D> void PairPfsph::build_bonds_t()
       const Vec<D> TGba = Lj * ((kv.dw_r * Tr - kv.w * gj) / Sj);
       const double lam_ab = (kv.lap - bi.dot(Gab)) / gLi;
       const double lam_ba = (kv.lap - bj.dot(TGba)) / gLj;
-      double *b = &state->bond[i][k * nbv];
+      double b[FixPfsphState::bond_width(3)];
       for (int a = 0; a < D; a++) {
         b[a] = Vj * Gab[a];
         b[D + a] = Vj * TGba[a];
@@ -719,6 +739,7 @@ template <int D> void PairPfsph::build_bonds_t()
       b[2 * D + 1] = Vj * lam_ba;
       b[2 * D + 2] = Vj * 2.0 * std::fabs(kv.dw_r);
       for (int a = 0; a < D; a++) b[2 * D + 3 + a] = -r[a];    // X_b' - X_a
+      state->set_bond(i, k, b);
       state->partner[i][k] = c.tag;
       state->pcode[i][k] = c.code;
       state->plocal[i][k] = c.j;
@@ -728,6 +749,7 @@ template <int D> void PairPfsph::build_bonds_t()
   corr = nullptr;
 
   state->built = 1;
+  state->bond_epoch++;
   state->planes.clear();
   for (auto &pl : planes) state->planes.push_back({(double) pl.axis, pl.coord, (double) pl.type});
   state->h_built = h;
@@ -757,9 +779,10 @@ void PairPfsph::evaluate(bool energy)
 {
   if (!state || !state->built) error->all(FLERR, "pair pfsph: evaluated before the reference bonds were built");
   grow_scratch();
-  if (dim == 1) evaluate_t<1>(energy);
-  else if (dim == 2) evaluate_t<2>(energy);
-  else evaluate_t<3>(energy);
+  const bool img = !planes.empty();
+  if (dim == 1) img ? evaluate_t<1, true>(energy) : evaluate_t<1, false>(energy);
+  else if (dim == 2) img ? evaluate_t<2, true>(energy) : evaluate_t<2, false>(energy);
+  else img ? evaluate_t<3, true>(energy) : evaluate_t<3, false>(energy);
 }
 
 /* ----------------------------------------------------------------------
@@ -769,16 +792,15 @@ void PairPfsph::evaluate(bool energy)
 
 double PairPfsph::laplacian_bound()
 {
-  const int nbv = state->nbv;
   const int D = dim;
   double r[2] = {0.0, 0.0};
   for (int i = 0; i < atom->nlocal; i++) {
     double row = 0.0, col = 0.0, s = 0.0;
-    const double *b = state->bond[i];
-    for (int k = 0; k < state->npartner[i]; k++, b += nbv) {
-      row += std::fabs(b[2 * D]);
-      col += std::fabs(b[2 * D + 1]);
-      s += b[2 * D];
+    const double *ba = state->bond[i], *bb = state->bond[i] + state->offB;
+    for (int k = 0; k < state->npartner[i]; k++, ba += state->na, bb += state->nb) {
+      row += std::fabs(ba[D]);
+      col += std::fabs(bb[D]);
+      s += ba[D];
     }
     r[0] = std::max(r[0], row + std::fabs(s));
     r[1] = std::max(r[1], col + std::fabs(s));
@@ -789,52 +811,102 @@ double PairPfsph::laplacian_bound()
 }
 
 /* ----------------------------------------------------------------------
-   the right-hand side (formulation.md §0, M1, §4.2, §C2)
+   per-particle sums over the bonds that depend on the reference configuration only:
+   sum_b V_b G_ab (D), sum_b V_b Lambda_ab, sum_b V_b |Lambda_ab|, sum_b V_b 2 |W'| / r;
+   recomputed when the state fix has remapped the partners (local order changes only then)
 ------------------------------------------------------------------------- */
 
-template <int D> void PairPfsph::evaluate_t(bool energy)
+template <int D> void PairPfsph::update_bond_sums()
+{
+  const int nlocal = atom->nlocal;
+  if (sums_epoch == state->bond_epoch && sums_nlocal == nlocal) return;
+  sums_epoch = state->bond_epoch;
+  sums_nlocal = nlocal;
+  bsum.assign((size_t) kSumStride * std::max(nlocal, 1), 0.0);
+  const int na = state->na;
+  const int nth = nthreads;
+  PFSPH_PARALLEL_FOR
+  for (int i = 0; i < nlocal; i++) {
+    const double *ba = state->bond[i], *bc = state->bond[i] + state->offC;
+    double *out = &bsum[(size_t) kSumStride * i];
+    for (int k = 0; k < state->npartner[i]; k++, ba += na, bc += state->nc) {
+      for (int a = 0; a < D; a++) out[a] += ba[a];
+      out[3] += ba[D];
+      out[4] += std::fabs(ba[D]);
+      out[5] += bc[0];
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the right-hand side (formulation.md §0, M1, §4.2, §C2)
+   IMG: the model has mirror planes (bonds to images carry sign and reflection data)
+   The partners' per-particle data live in flat arrays, in the order each pass reads them:
+   pv (v, pressure) for the first pass, pw (P, w = rho0 L v, D2 switch) for the main loop.
+------------------------------------------------------------------------- */
+
+template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
 {
   const int nlocal = atom->nlocal;
   double **v = atom->v;
   double **f = atom->f;
   const int *type = atom->type;
   const tagint *tag = atom->tag;
-  const int nbv = state->nbv;
   const int *npartner = state->npartner;
   int **plocal = state->plocal;
   int **pcode = state->pcode;
   double **bond = state->bond;
   double **F = state->F;
   double **dF = state->dF;
+  const int na = state->na, nb = state->nb, nc = state->nc, offB = state->offB, offC = state->offC;
+  static const double ones[3] = {1.0, 1.0, 1.0};
 
   // displacement baseline: F from the current positions
   if (formulation == DISP) defgrad_positions_t<D>();
+  update_bond_sums<D>();
 
   // stress of the owned particles; J <= 0 or a non-finite value stops the run
-  double eng = 0.0;
+  const int nth = nthreads;
+  if (energy) eng_scratch.assign(std::max(nlocal, 1), 0.0);
+  double *eng_i = eng_scratch.data();
   int nbad = 0;
-  tagint bad_id = 0;
-  double bad_J = 0.0;
+  double pmax = 0.0;
+  #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : nbad) reduction(max : pmax)
   for (int i = 0; i < nlocal; i++) {
+    double *pvi = pv + kStrideV * i;
+    for (int a = 0; a < 3; a++) pvi[a] = v[i][a];
     const Mat<D> Fi = load_F<D>(F[i]);
     const pfsph::Material &m = mat[type[i]];
     const double J = Fi.determinant();
     if (!(J > 0.0) || !std::isfinite(J)) {
-      if (nbad++ == 0) {
-        bad_id = tag[i];
-        bad_J = J;
-      }
+      nbad++;
+      pvi[3] = 0.0;
       continue;
     }
-    Eigen::Map<RowMat<D>> Pi(pk1[i]);
+    Eigen::Map<RowMat<D>> Pi(pw + kStrideW * i);
     Pi = m.pk1<D>(Fi);
-    pk1[i][kPressureSlot] = m.pressure<D>(Fi);
-    if (energy) eng += state->vol[i] * m.energy<D>(Fi);
+    pvi[3] = m.pressure<D>(Fi);
+    pmax = std::max(pmax, std::fabs(pvi[3]));
+    if (energy) eng_i[i] = state->vol[i] * m.energy<D>(Fi);
   }
+  // the first inverted particle in local order (for the message), and the energy summed in
+  // local order whatever the thread count
+  tagint bad_id = 0;
+  double bad_J = 0.0;
+  if (nbad)
+    for (int i = 0; i < nlocal; i++) {
+      const double J = load_F<D>(F[i]).determinant();
+      if (!(J > 0.0) || !std::isfinite(J)) {
+        bad_id = tag[i];
+        bad_J = J;
+        break;
+      }
+    }
+  double eng = 0.0;
+  if (energy)
+    for (int i = 0; i < nlocal; i++) eng += eng_i[i];
   // one reduction: the inverted-particle count and the largest |pressure| (the sensor's scale)
-  double red[2] = {(double) nbad, 0.0}, redall[2];
-  if (kappa2 > 0.0)
-    for (int i = 0; i < nlocal; i++) red[1] = std::max(red[1], std::fabs(pk1[i][kPressureSlot]));
+  double red[2] = {(double) nbad, kappa2 > 0.0 ? pmax : 0.0}, redall[2];
   MPI_Allreduce(red, redall, 2, MPI_DOUBLE, MPI_MAX, world);
   // the sensor's pressure scale: the largest |pressure| seen so far in the run (kept by the
   // state fix, restarts included), so that a field passing through zero everywhere at once
@@ -868,57 +940,63 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
   //  (pi_max = max |pi| over the body, as gauge pressure passes through zero): zero for affine
   //  pressure fields (L is exact for them), O(dx^2) where pi is smooth, O(1) at a jump;
   //  and the corrected velocity gradient (= dF/dt), whose linear part D2 leaves alone
-  if (jst4 || jst2) {
+  const bool first_pass = jst4 || jst2;
+  if (first_pass) {
+    PFSPH_PARALLEL_FOR
     for (int i = 0; i < nlocal; i++) {
+      const double *pvi = pv + kStrideV * i;
       Vec<D> vi, lv = Vec<D>::Zero();
-      for (int a = 0; a < D; a++) vi[a] = v[i][a];
+      for (int a = 0; a < D; a++) vi[a] = pvi[a];
       Mat<D> gv = Mat<D>::Zero();
-      const double pi_i = pk1[i][kPressureSlot];
-      double num = 0.0, den = 0.0, wsum = 0.0, psum = 0.0;
+      double num = 0.0, den = 0.0;
       const double *b = bond[i];
-      for (int k = 0; k < npartner[i]; k++, b += nbv) {
-        const int j = plocal[i][k];
-        const int code = pcode[i][k];
-        const double *s = img_sign[code];
-        const double lab = b[2 * D];
+      const int *pj = plocal[i], *pc = pcode[i];
+      const int np = npartner[i];
+      for (int k = 0; k < np; k++, b += na) {
+        const int j = pj[k];
+        const double *s = IMG ? img_sign[pc[k]] : ones;
+        const double *pvj = pv + kStrideV * j;
+        const double lab = b[D];
         Vec<D> dv;
-        for (int a = 0; a < D; a++) dv[a] = s[a] * v[j][a] - vi[a];
+        for (int a = 0; a < D; a++) dv[a] = s[a] * pvj[a] - vi[a];
         if (jst4) lv += lab * dv;
         if (jst2) {
           Vec<D> g;
           for (int a = 0; a < D; a++) g[a] = b[a];
           gv.noalias() += dv * g.transpose();
-          const double pi_j = img_psign[code] * pk1[j][kPressureSlot];
-          num += lab * (pi_j - pi_i);
-          den += std::fabs(lab) * (std::fabs(pi_j) + std::fabs(pi_i) + pressure_scale);
-          wsum += std::fabs(lab);
-          psum += b[2 * D + 2];
+          const double pi_j = IMG ? img_psign[pc[k]] * pvj[3] : pvj[3];
+          num += lab * pi_j;
+          den += std::fabs(lab) * std::fabs(pi_j);
         }
       }
       const double r0 = mat[type[i]].rho0();
-      for (int a = 0; a < D; a++) wlap[i][a] = r0 * lv[a];
+      double *pwi = pw + kStrideW * i;
+      for (int a = 0; a < D; a++) pwi[kSlotW + a] = r0 * lv[a];
       if (jst2) {
+        const double *sums = &bsum[(size_t) kSumStride * i];
+        const double pi_i = pvi[3];
+        // sum_b Lambda_ab (pi_b' - pi_a) and sum_b |Lambda_ab| (|pi_b'| + |pi_a| + pi_max)
+        num -= pi_i * sums[3];
+        den += (std::fabs(pi_i) + pressure_scale) * sums[4];
         // pressure differences below 1e-12 of the bulk modulus are round-off, not a shock
-        const double floor = kSensorFloor * mat[type[i]].kappa() * wsum;
+        const double floor = kSensorFloor * mat[type[i]].kappa() * sums[4];
         const double theta = std::fabs(num) / (den + floor);
         // the switch (theta / sensor)^2, capped at 1: a jump switches D2 fully on, smooth fields
         // (theta = O(dx^2)) leave it at O(dx^4)
         const double q = theta / sensor;
         // never let D2 alone leave the real-axis stability interval of the explicit scheme:
         // dt * kappa2 c hmin eps 2 sum_b V_b w_ab (its Gershgorin bound) stays <= kD2MaxStep
-        const double zmax = update->dt * kappa2 * cmax * hmin * 2.0 * psum;
+        const double zmax = update->dt * kappa2 * cmax * hmin * 2.0 * sums[5];
         const double cap = zmax > kD2MaxStep ? kD2MaxStep / zmax : 1.0;
         // below kSwitchMin the term would be negligible: skip its cost entirely
         const double sw = std::min(cap, q * q);
-        wlap[i][3] = sw >= kSwitchMin ? sw : 0.0;
+        pwi[kSlotSwitch] = sw >= kSwitchMin ? sw : 0.0;
         // the rigid-rotation part of the motion: W F with W = skew(grad v F^-1), the spin of
         // the spatial velocity gradient, mapped back to the reference configuration
         const Mat<D> Fi = load_F<D>(F[i]);
         const Mat<D> l = gv * Fi.inverse();
-        Eigen::Map<RowMat<D>> gmap(&wlap[i][kGradSlot]);
-        gmap = 0.5 * (l - l.transpose()) * Fi;
-        Eigen::Map<RowMat<D>> dmap(&wlap[i][kGradSlot + 9]);
-        dmap = gv;
+        Eigen::Map<RowMat<D>>(wf + kStrideF * i) = 0.5 * (l - l.transpose()) * Fi;
+        Eigen::Map<RowMat<D>>(gvo + kStrideF * i) = gv;
       }
     }
     comm_mode = COMM_W;
@@ -927,77 +1005,85 @@ template <int D> void PairPfsph::evaluate_t(bool energy)
   const double c4 = kappa4 * cmax * hmin * hmin * hmin;
   const double c2 = kappa2 * cmax * hmin;
 
-  // fluxes, F rate, the adjoint D4 (the second JST pass) and the switched D2
+  // fluxes, F rate, the adjoint D4 (the second JST pass) and the switched D2; block B of the
+  // bonds streams, A (G_ab) only for the F rate without D2, C only for bonds D2 acts on
+  const bool sum_dF = want_dF && !jst2;    // with D2 on, the first pass has dF/dt already
+  PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
-    Vec<D> vi, wi, R = Vec<D>::Zero(), sigma = Vec<D>::Zero(), d4 = Vec<D>::Zero(), d2 = Vec<D>::Zero();
+    const double *pvi = pv + kStrideV * i, *pwi = pw + kStrideW * i;
+    const double *sums = &bsum[(size_t) kSumStride * i];
+    Vec<D> vi, wi, sigma, R = Vec<D>::Zero(), d4 = Vec<D>::Zero(), d2 = Vec<D>::Zero();
+    Vec<D> wdx = Vec<D>::Zero();    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
     for (int a = 0; a < D; a++) {
-      vi[a] = v[i][a];
-      wi[a] = jst4 ? wlap[i][a] : 0.0;
+      vi[a] = pvi[a];
+      wi[a] = jst4 ? pwi[kSlotW + a] : 0.0;
+      sigma[a] = sums[a];
     }
-    const double theta_i = jst2 ? wlap[i][3] : 0.0;
+    const double ssum = sums[3];
+    const double theta_i = jst2 ? pwi[kSlotSwitch] : 0.0;
     const double rho_i = mat[type[i]].rho0();
-    Mat<D> gv_i = Mat<D>::Zero(), rw_i = Mat<D>::Zero();
-    if (jst2) {
-      rw_i = Eigen::Map<const RowMat<D>>(&wlap[i][kGradSlot]);
-      gv_i = Eigen::Map<const RowMat<D>>(&wlap[i][kGradSlot + 9]);
-    }
+    Mat<D> rw_i = Mat<D>::Zero();
+    if (jst2) rw_i = Eigen::Map<const RowMat<D>>(wf + kStrideF * i);
     Mat<D> dFi = Mat<D>::Zero();
-    const bool sum_dF = want_dF && !jst2;    // with D2 on, the first pass has dF/dt already
-    double ssum = 0.0;
-    const double *b = bond[i];
-    for (int k = 0; k < npartner[i]; k++, b += nbv) {
-      const int j = plocal[i][k];
-      const int code = pcode[i][k];
-      const double *s = img_sign[code];
-      Vec<D> g, gt;
-      for (int a = 0; a < D; a++) {
-        g[a] = b[a];
-        gt[a] = b[D + a];
-      }
-      sigma += g;
+    const double *ba = bond[i], *bb = bond[i] + offB, *bc = bond[i] + offC;
+    const int *pj = plocal[i], *pc = pcode[i];
+    const int np = npartner[i];
+    for (int k = 0; k < np; k++, ba += na, bb += nb, bc += nc) {
+      const int j = pj[k];
+      const double *s = IMG ? img_sign[pc[k]] : ones;
+      const double *pwj = pw + kStrideW * j;
+      Vec<D> gt;
+      for (int a = 0; a < D; a++) gt[a] = bb[a];
       // image stress P' = S P_b T: the stored T G_b'a takes T, the sign vector takes S
-      const Vec<D> pg = Eigen::Map<const RowMat<D>>(pk1[j]) * gt;
-      for (int a = 0; a < D; a++) R[a] -= s[a] * pg[a];
+      const Vec<D> pg = Eigen::Map<const RowMat<D>>(pwj) * gt;
+      if (IMG)
+        for (int a = 0; a < D; a++) R[a] -= s[a] * pg[a];
+      else
+        R -= pg;
       if (sum_dF) {
-        Vec<D> dv;
-        for (int a = 0; a < D; a++) dv[a] = s[a] * v[j][a] - vi[a];
+        const double *pvj = pv + kStrideV * j;
+        Vec<D> dv, g;
+        for (int a = 0; a < D; a++) {
+          dv[a] = s[a] * pvj[a] - vi[a];
+          g[a] = ba[a];
+        }
         dFi.noalias() += dv * g.transpose();
       }
       if (jst4) {
-        const double lba = b[2 * D + 1];
-        ssum += b[2 * D];
-        for (int a = 0; a < D; a++) d4[a] += lba * s[a] * wlap[j][a];
+        const double lba = bb[D];
+        for (int a = 0; a < D; a++) d4[a] += lba * s[a] * pwj[kSlotW + a];
       }
       if (jst2) {
         // positive-weight Laplacian of the velocity's deviation from the local rigid rotation
         // W F X (so a spinning body is not damped; affine motion has a uniform pressure and no
         // sensor), switched by the larger sensor of the pair; antisymmetric in a, b, so it
         // conserves linear momentum
-        const double eps = std::max(theta_i, wlap[j][3]);
+        const double eps = std::max(theta_i, pwj[kSlotSwitch]);
         if (eps > 0.0) {
-          const double *t = img_geom[code];
+          const double *t = IMG ? img_geom[pc[k]] : ones;
+          const double *pvj = pv + kStrideV * j;
           Vec<D> dX, TdX;
           for (int a = 0; a < D; a++) {
-            dX[a] = b[2 * D + 3 + a];
+            dX[a] = bc[1 + a];
             TdX[a] = t[a] * dX[a];
           }
-          const Vec<D> gj = Eigen::Map<const RowMat<D>>(&wlap[j][kGradSlot]) * TdX;
-          const Vec<D> gi = rw_i * dX;
-          const double wgt = eps * b[2 * D + 2] * 0.5 * (rho_i + mat[type[j]].rho0());
-          for (int a = 0; a < D; a++)
-            d2[a] += wgt * (s[a] * v[j][a] - vi[a] - 0.5 * (gi[a] + s[a] * gj[a]));
+          const Vec<D> gj = Eigen::Map<const RowMat<D>>(wf + kStrideF * j) * TdX;
+          const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
+          for (int a = 0; a < D; a++) d2[a] += wgt * (s[a] * (pvj[a] - 0.5 * gj[a]) - vi[a]);
+          wdx += wgt * dX;
         }
       }
     }
-    R.noalias() += Eigen::Map<const RowMat<D>>(pk1[i]) * sigma;
+    R.noalias() += Eigen::Map<const RowMat<D>>(pwi) * sigma;
     if (jst4) R -= c4 * (d4 - ssum * wi);
-    if (jst2) R += c2 * d2;
+    if (jst2) R += c2 * (d2 - 0.5 * rw_i * wdx);
     const double Vi = state->vol[i];
     for (int a = 0; a < D; a++) f[i][a] = Vi * (R[a] + rho_i * body[a]);
     for (int a = D; a < 3; a++) f[i][a] = 0.0;
     if (want_dF) {
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
-      store_F<D>(dF[i], jst2 ? gv_i : dFi);
+      if (jst2) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + kStrideF * i)));
+      else store_F<D>(dF[i], dFi);
     }
   }
 }
@@ -1022,17 +1108,19 @@ template <int D> void PairPfsph::defgrad_positions_t()
   double **x = atom->x;
   double **X0 = state->X0;
   double **F = state->F;
-  const int nbv = state->nbv;
+  const int na = state->na;
   for (int i = 0; i < nlocal; i++)
     for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
   comm_mode = COMM_U;
   comm->forward_comm(this, D);
+  const int nth = nthreads;
+  PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
     Vec<D> ui;
     for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
     Mat<D> Fi = Mat<D>::Identity();
     const double *b = state->bond[i];
-    for (int k = 0; k < state->npartner[i]; k++, b += nbv) {
+    for (int k = 0; k < state->npartner[i]; k++, b += na) {
       const int j = state->plocal[i][k];
       const double *s = img_sign[state->pcode[i][k]];
       Vec<D> du, g;
@@ -1069,10 +1157,9 @@ template <int D> void PairPfsph::detectors_t(double **out)
   const int nlocal = atom->nlocal;
   double **x = atom->x;
   double **X0 = state->X0;
-  const int nbv = state->nbv;
   for (int i = 0; i < nlocal; i++) {
     for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
-    pk1[i][kPressureSlot] = mat[atom->type[i]].pressure<D>(load_F<D>(state->F[i]));
+    pv[kStrideV * i + 3] = mat[atom->type[i]].pressure<D>(load_F<D>(state->F[i]));
   }
   comm_mode = COMM_UP;
   comm->forward_comm(this, D + 1);
@@ -1081,28 +1168,29 @@ template <int D> void PairPfsph::detectors_t(double **out)
     Vec<D> ui;
     for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
     const double w0 = state->vol[i] * kernel.eval(0.0).w;
-    double wsum = w0, psm = w0 * pk1[i][kPressureSlot], hg = 0.0;
-    const double *b = state->bond[i];
+    const double pi_i = pv[kStrideV * i + 3];
+    double wsum = w0, psm = w0 * pi_i, hg = 0.0;
+    const double *bx = state->bond[i] + state->offC;
     const int np = state->npartner[i];
-    for (int k = 0; k < np; k++, b += nbv) {
+    for (int k = 0; k < np; k++, bx += state->nc) {
       const int j = state->plocal[i][k];
       const int code = state->pcode[i][k];
       const double *s = img_sign[code];
       Vec<D> dX, dx;
       for (int a = 0; a < D; a++) {
-        dX[a] = b[2 * D + 3 + a];
+        dX[a] = bx[1 + a];
         dx[a] = dX[a] + s[a] * uvec[j][a] - ui[a];
       }
       // V_b W_ab, with V_b recovered from the stored V_b 2 |W'| / r
       const auto kv = kernel.eval(dX.norm());
-      const double w = kv.dw_r != 0.0 ? b[2 * D + 2] / (2.0 * std::fabs(kv.dw_r)) * kv.w : 0.0;
+      const double w = kv.dw_r != 0.0 ? bx[0] / (2.0 * std::fabs(kv.dw_r)) * kv.w : 0.0;
       wsum += w;
-      psm += w * img_psign[code] * pk1[j][kPressureSlot];
+      psm += w * img_psign[code] * pv[kStrideV * j + 3];
       hg += (Fi * dX - dx).norm() / dX.norm();
     }
-    out[i][0] = wsum > 0.0 ? psm / wsum : pk1[i][kPressureSlot];
+    out[i][0] = wsum > 0.0 ? psm / wsum : pi_i;
     out[i][1] = np > 0 ? hg / np : 0.0;
-    out[i][2] = pk1[i][kPressureSlot];
+    out[i][2] = pi_i;
   }
 }
 
@@ -1118,20 +1206,24 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
       const int nc = D * D + 2 * D + 2;
       for (int a = 0; a < nc; a++) buf[m++] = corr[j][a];
     } else if (comm_mode == COMM_PV) {
-      for (int a = 0; a < D * D; a++) buf[m++] = pk1[j][a];
-      for (int a = 0; a < D; a++) buf[m++] = atom->v[j][a];
-      if (kappa2 > 0.0) buf[m++] = pk1[j][kPressureSlot];
+      const double *p = pw + kStrideW * j, *q = pv + kStrideV * j;
+      for (int a = 0; a < D * D; a++) buf[m++] = p[a];
+      for (int a = 0; a < D; a++) buf[m++] = q[a];
+      if (kappa2 > 0.0) buf[m++] = q[3];
     } else if (comm_mode == COMM_W) {
-      for (int a = 0; a < D; a++) buf[m++] = wlap[j][a];
-      if (kappa2 > 0.0)
-        for (int a = 3; a < kGradSlot + D * D; a++) buf[m++] = wlap[j][a];
+      const double *p = pw + kStrideW * j, *q = wf + kStrideF * j;
+      for (int a = 0; a < D; a++) buf[m++] = p[kSlotW + a];
+      if (kappa2 > 0.0) {
+        buf[m++] = p[kSlotSwitch];
+        for (int a = 0; a < D * D; a++) buf[m++] = q[a];
+      }
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
     } else if (comm_mode == COMM_V) {
       for (int a = 0; a < D; a++) buf[m++] = atom->v[j][a];
     } else if (comm_mode == COMM_UP) {
       for (int a = 0; a < D; a++) buf[m++] = uvec[j][a];
-      buf[m++] = pk1[j][kPressureSlot];
+      buf[m++] = pv[kStrideV * j + 3];
     }
   }
   return m;
@@ -1147,20 +1239,24 @@ void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
       const int nc = D * D + 2 * D + 2;
       for (int a = 0; a < nc; a++) corr[i][a] = buf[m++];
     } else if (comm_mode == COMM_PV) {
-      for (int a = 0; a < D * D; a++) pk1[i][a] = buf[m++];
-      for (int a = 0; a < D; a++) atom->v[i][a] = buf[m++];
-      if (kappa2 > 0.0) pk1[i][kPressureSlot] = buf[m++];
+      double *p = pw + kStrideW * i, *q = pv + kStrideV * i;
+      for (int a = 0; a < D * D; a++) p[a] = buf[m++];
+      for (int a = 0; a < D; a++) q[a] = buf[m++];
+      if (kappa2 > 0.0) q[3] = buf[m++];
     } else if (comm_mode == COMM_W) {
-      for (int a = 0; a < D; a++) wlap[i][a] = buf[m++];
-      if (kappa2 > 0.0)
-        for (int a = 3; a < kGradSlot + D * D; a++) wlap[i][a] = buf[m++];
+      double *p = pw + kStrideW * i, *q = wf + kStrideF * i;
+      for (int a = 0; a < D; a++) p[kSlotW + a] = buf[m++];
+      if (kappa2 > 0.0) {
+        p[kSlotSwitch] = buf[m++];
+        for (int a = 0; a < D * D; a++) q[a] = buf[m++];
+      }
     } else if (comm_mode == COMM_U) {
       for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
     } else if (comm_mode == COMM_V) {
       for (int a = 0; a < D; a++) atom->v[i][a] = buf[m++];
     } else if (comm_mode == COMM_UP) {
       for (int a = 0; a < D; a++) uvec[i][a] = buf[m++];
-      pk1[i][kPressureSlot] = buf[m++];
+      pv[kStrideV * i + 3] = buf[m++];
     }
   }
 }
@@ -1183,13 +1279,15 @@ template <int D> void PairPfsph::defgrad_rate_t()
 {
   const int nlocal = atom->nlocal;
   double **v = atom->v;
-  const int nbv = state->nbv;
+  const int na = state->na;
+  const int nth = nthreads;
+  PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
     Vec<D> vi;
     for (int a = 0; a < D; a++) vi[a] = v[i][a];
     Mat<D> dFi = Mat<D>::Zero();
     const double *b = state->bond[i];
-    for (int k = 0; k < state->npartner[i]; k++, b += nbv) {
+    for (int k = 0; k < state->npartner[i]; k++, b += na) {
       const int j = state->plocal[i][k];
       const double *s = img_sign[state->pcode[i][k]];
       Vec<D> dv, g;
@@ -1208,7 +1306,8 @@ template <int D> void PairPfsph::defgrad_rate_t()
 
 double PairPfsph::memory_usage()
 {
-  return (double) nmax_scratch * (kPressureSlot + 1 + kGradSlot + 18 + 3) * sizeof(double);
+  return (double) nmax_scratch * (kStrideV + kStrideW + 2 * kStrideF + 3) * sizeof(double) +
+         (double) bsum.size() * sizeof(double);
 }
 
 void *PairPfsph::extract(const char *str, int &dimout)

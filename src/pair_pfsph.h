@@ -80,6 +80,9 @@ class PairPfsph : public Pair {
   double rho0(int itype) const { return mat[itype].rho0(); }
   double particle_volume(int i) const;
 
+  // pair_style pfsph/omp: the particle loops run on the threads of 'package omp' (-sf omp)
+  int omp_style = 0;
+  int nthreads = 1;            // threads of the particle loops (1 unless omp_style)
   int dim = 0;                 // dimension of the model (1, 2 or 3)
   int formulation = PF;
   int correction = MIXED;
@@ -90,12 +93,24 @@ class PairPfsph : public Pair {
   double kappa4 = 0.0;
   double kappa2 = 0.0;         // shock-capturing D2 (sensor-switched positive-weight Laplacian)
   double sensor = 0.015;       // D2 switch eps = min(1, (theta / sensor)^2)
-  static constexpr int kPressureSlot = 9;    // pk1[i][9] holds the hydrostatic pressure
-  static constexpr int kGradSlot = 4;        // wlap[i][4..13) W F (comm'd), [13..22) grad v (D2)
-
-  double **pk1 = nullptr;      // per-atom P (dim x dim row-major) and pressure, owned + ghosts
-  double **wlap = nullptr;     // per-atom rho0 (L v), the D2 switch and grad v, owned + ghosts
+  // flat per-particle scratch of an evaluation (owned + ghosts), laid out for the pass that
+  // reads it from the partners:
+  //   pv[kStrideV i]: v (3), hydrostatic pressure                         (first pass)
+  //   pw[kStrideW i]: P (D x D row-major), w = rho0 L v at kSlotW, the D2 switch at kSlotSwitch
+  //   wf[kStrideF i]: W F, the rigid-rotation part of grad v (D2)     gvo: grad v (owned)
+  static constexpr int kStrideV = 4;
+  static constexpr int kStrideW = 16;
+  static constexpr int kSlotW = 9;
+  static constexpr int kSlotSwitch = 12;
+  static constexpr int kStrideF = 9;
+  static constexpr int kSumStride = 8;    // bsum: sum G_ab (3), sum Lambda, sum |Lambda|, sum w
+  double *pv = nullptr;
+  double *pw = nullptr;
+  double *wf = nullptr;
+  double *gvo = nullptr;
   double **uvec = nullptr;     // per-atom displacement x - X0 (disp), owned + ghosts
+  // the D2 switch of owned particle i at the last evaluation
+  double switch_of(int i) const { return (pw && kappa2 > 0.0) ? pw[kStrideW * i + kSlotSwitch] : 0.0; }
 
  protected:
   FixPfsphState *state = nullptr;
@@ -128,7 +143,12 @@ class PairPfsph : public Pair {
   void grow_scratch();
   static std::string find_material_file(const std::string &name);
   template <int D> void build_bonds_t();
-  template <int D> void evaluate_t(bool energy);
+  template <int D, bool IMG> void evaluate_t(bool energy);
+  template <int D> void update_bond_sums();
+  std::vector<double> eng_scratch;    // per-particle strain energy (summed in local order)
+  std::vector<double> bsum;    // per owned particle, kSumStride values (reference constants)
+  long sums_epoch = -1;
+  int sums_nlocal = -1;
   template <int D> void defgrad_rate_t();
   template <int D> void defgrad_positions_t();
   template <int D> void detectors_t(double **out);

@@ -20,6 +20,13 @@ constexpr const char *kLammpsVersion = "22 Jul 2025";
 constexpr const char *kAuthor = "pfsph developers";
 
 void *pair_pfsph_creator(LAMMPS *lmp) { return new PairPfsph(lmp); }
+// pfsph/omp (picked by -sf omp): the same style with its particle loops on OpenMP threads
+void *pair_pfsph_omp_creator(LAMMPS *lmp)
+{
+  auto pair = new PairPfsph(lmp);
+  pair->omp_style = 1;
+  return pair;
+}
 template <class T> void *fix_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new T(lmp, argc, argv);
@@ -53,6 +60,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
   auto reg = (lammpsplugin_regfunc) regfunc;
   add(reg, lmp, handle, "pair", "pfsph", "p-F JST-CSPH corrected-kernel solid pair style",
       (lammpsplugin_factory1 *) &pair_pfsph_creator, nullptr);
+  add(reg, lmp, handle, "pair", "pfsph/omp", "pair_style pfsph with OpenMP-threaded particle loops",
+      (lammpsplugin_factory1 *) &pair_pfsph_omp_creator, nullptr);
   add(reg, lmp, handle, "fix", "PFSPH_STATE", "pfsph per-particle state (internal)", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphState>);
   add(reg, lmp, handle, "fix", "pfsph/integrate", "pfsph time integration (TVD-RK2, SSP-RK3, leapfrog)",

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 namespace pfsph {
@@ -42,6 +43,33 @@ class ReproducibleSum {
   // second pass: the same terms again
   void add(int k, double v) { acc_[k] += to_int128(v * scale_[k]); }
 
+  // both passes over nitems records of n_ terms each (terms[n_ * i + k]) on nth threads: the
+  // maxima and the integer sums do not depend on how the records are split among threads
+  void observe_all(const double *terms, int nitems, int nth)
+  {
+    #pragma omp parallel num_threads(nth) if (nth > 1)
+    {
+      std::vector<double> mx(n_, 0.0);
+      #pragma omp for schedule(static)
+      for (int i = 0; i < nitems; i++)
+        for (int k = 0; k < n_; k++) mx[k] = std::max(mx[k], std::fabs(terms[(size_t) n_ * i + k]));
+      #pragma omp critical(pfsph_rsum)
+      for (int k = 0; k < n_; k++) maxabs_[k] = std::max(maxabs_[k], mx[k]);
+    }
+  }
+  void add_all(const double *terms, int nitems, int nth)
+  {
+    #pragma omp parallel num_threads(nth) if (nth > 1)
+    {
+      std::vector<__int128> acc(n_, 0);
+      #pragma omp for schedule(static)
+      for (int i = 0; i < nitems; i++)
+        for (int k = 0; k < n_; k++) acc[k] += to_int128(terms[(size_t) n_ * i + k] * scale_[k]);
+      #pragma omp critical(pfsph_rsum)
+      for (int k = 0; k < n_; k++) acc_[k] += acc[k];
+    }
+  }
+
   // the sums, identical on every rank whatever the order of the terms
   void reduce_sums(MPI_Comm comm, double *out)
   {
@@ -57,17 +85,21 @@ class ReproducibleSum {
     for (int k = 0; k < n_; k++) out[k] = (double) all[k] / scale_[k];
   }
 
-  // y (|y| < 2^126) rounded down to an integer, without the slow library conversion: the high
-  // 64 bits from floor(y / 2^64), the low ones from the exact remainder y - hi 2^64
+  // y (|y| < 2^126) truncated to an integer, exactly, from its bits: y = m 2^e with the 53-bit
+  // integer mantissa m, so the result is m shifted by e (no library conversion, no division)
   static __int128 to_int128(double y)
   {
-    constexpr double two63 = 9223372036854775808.0;
-    if (std::fabs(y) < two63) return (__int128) (int64_t) y;
-    // |y| >= 2^63: y is a multiple of 2^11 at least, so the remainder below is exact
-    constexpr double two64 = 18446744073709551616.0;
-    const double hi = std::floor(y / two64);
-    const double lo = y - hi * two64;    // exact, in [0, 2^64)
-    return (__int128) (int64_t) hi * (__int128) two64_int() + (__int128) (uint64_t) lo;
+    uint64_t bits;
+    std::memcpy(&bits, &y, sizeof(bits));
+    const int biased = (int) ((bits >> 52) & 0x7ff);
+    if (biased == 0) return 0;    // zero or subnormal: |y| < 1
+    const uint64_t mant = (bits & ((UINT64_C(1) << 52) - 1)) | (UINT64_C(1) << 52);
+    const int e = biased - 1075;    // y = mant 2^e
+    __int128 r;
+    if (e >= 0) r = (__int128) mant << e;
+    else if (e > -53) r = (__int128) (mant >> -e);
+    else r = 0;
+    return (bits >> 63) ? -r : r;
   }
 
  private:

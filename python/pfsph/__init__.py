@@ -21,6 +21,7 @@ CORE_NAME = "pfsphcore.so"
 #: every style the plugin registers, as (category, name) in the form ``lammps.has_style`` takes
 STYLES = (
     ("pair", "pfsph"),
+    ("pair", "pfsph/omp"),
     ("fix", "pfsph/integrate"),
     ("fix", "pfsph/velocity"),
     ("fix", "pfsph/symmetry"),
