@@ -79,6 +79,13 @@ set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
 target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen ${CMAKE_DL_LIBS})
 target_compile_options(pfsphplugin PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
 target_compile_definitions(pfsphplugin PRIVATE EIGEN_NO_DEBUG)
+# -march=native: ~10-15 % faster evaluations on the build machine (AVX2/FMA), but the plugin then
+# runs only on CPUs with the build machine's instruction set; off by default like LAMMPS's own
+# build.  pip install . -Ccmake.define.PFSPH_NATIVE=ON
+option(PFSPH_NATIVE "compile pfsphplugin.so for the build machine's CPU (-march=native)" OFF)
+if(PFSPH_NATIVE)
+  target_compile_options(pfsphplugin PRIVATE -march=native)
+endif()
 if(PFSPH_OPENMP AND PFSPH_GOMP)
   list(GET PFSPH_GOMP 0 _gomp)
   target_compile_options(pfsphplugin PRIVATE -fopenmp)

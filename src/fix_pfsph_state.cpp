@@ -60,7 +60,9 @@ FixPfsphState::~FixPfsphState()
   memory->destroy(npartner);
   memory->destroy(partner);
   memory->destroy(pcode);
-  memory->destroy(bond);
+  memory->destroy(bondA);
+  memory->destroy(bondB);
+  memory->destroy(bondC);
   memory->destroy(plocal);
 }
 
@@ -165,11 +167,13 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
 {
   memory->destroy(partner);
   memory->destroy(pcode);
-  memory->destroy(bond);
+  memory->destroy(bondA);
+  memory->destroy(bondB);
+  memory->destroy(bondC);
   memory->destroy(plocal);
   partner = nullptr;
   pcode = nullptr;
-  bond = nullptr;
+  bondA = bondB = bondC = nullptr;
   plocal = nullptr;
   maxpartner = maxpartner_new;
   dim = dim_new;
@@ -177,8 +181,6 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
   na = dim + 1;
   nb = dim + 1;
   nc = dim + 1;
-  offB = maxpartner * na;
-  offC = maxpartner * (na + nb);
   grow_arrays(atom->nmax);
   update_maxexchange();
 }
@@ -222,8 +224,12 @@ void FixPfsphState::grow_arrays(int nmax)
   if (maxpartner > 0) {
     memory->grow(partner, nmax, maxpartner, "pfsph:partner");
     memory->grow(pcode, nmax, maxpartner, "pfsph:pcode");
-    memory->grow(bond, nmax, maxpartner * nbv, "pfsph:bond");
-    advise_huge_pages(bond[0], (size_t) nmax * maxpartner * nbv * sizeof(double));
+    memory->grow(bondA, nmax, maxpartner * na, "pfsph:bondA");
+    memory->grow(bondB, nmax, maxpartner * nb, "pfsph:bondB");
+    memory->grow(bondC, nmax, maxpartner * nc, "pfsph:bondC");
+    advise_huge_pages(bondA[0], (size_t) nmax * maxpartner * na * sizeof(double));
+    advise_huge_pages(bondB[0], (size_t) nmax * maxpartner * nb * sizeof(double));
+    advise_huge_pages(bondC[0], (size_t) nmax * maxpartner * nc * sizeof(double));
     memory->grow(plocal, nmax, maxpartner, "pfsph:plocal");
   }
 }
@@ -244,9 +250,9 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
     memcpy(partner[j], partner[i], np * sizeof(tagint));
     memcpy(pcode[j], pcode[i], np * sizeof(int));
     memcpy(plocal[j], plocal[i], np * sizeof(int));
-    memcpy(bond[j], bond[i], (size_t) np * na * sizeof(double));
-    memcpy(bond[j] + offB, bond[i] + offB, (size_t) np * nb * sizeof(double));
-    memcpy(bond[j] + offC, bond[i] + offC, (size_t) np * nc * sizeof(double));
+    memcpy(bondA[j], bondA[i], (size_t) np * na * sizeof(double));
+    memcpy(bondB[j], bondB[i], (size_t) np * nb * sizeof(double));
+    memcpy(bondC[j], bondC[i], (size_t) np * nc * sizeof(double));
   }
 }
 
@@ -257,7 +263,7 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
 void FixPfsphState::get_bond(int i, int k, double *c) const
 {
   const int D = dim;
-  const double *a = &bond[i][k * na], *b = &bond[i][offB + k * nb], *x = &bond[i][offC + k * nc];
+  const double *a = &bondA[i][k * na], *b = &bondB[i][k * nb], *x = &bondC[i][k * nc];
   for (int d = 0; d < D; d++) {
     c[d] = a[d];
     c[D + d] = b[d];
@@ -271,7 +277,7 @@ void FixPfsphState::get_bond(int i, int k, double *c) const
 void FixPfsphState::set_bond(int i, int k, const double *c)
 {
   const int D = dim;
-  double *a = &bond[i][k * na], *b = &bond[i][offB + k * nb], *x = &bond[i][offC + k * nc];
+  double *a = &bondA[i][k * na], *b = &bondB[i][k * nb], *x = &bondC[i][k * nc];
   for (int d = 0; d < D; d++) {
     a[d] = c[d];
     b[d] = c[D + d];

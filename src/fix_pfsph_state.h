@@ -9,7 +9,7 @@
  *   vn[3], Fn[9]                        the U^n backup of the Runge-Kutta schemes
  *   dF[9]   dF/dt of the last evaluation (not migrated: consumed before any exchange)
  *   npartner, partner[k] (tag), pcode[k] (mirror-image code, 0 = the particle itself),
- *   bond[k*nbv + ...] the reference-configuration operators of the bond, layout BondSlot
+ *   bondA, bondB, bondC: the reference-configuration operators of the bonds (layout below)
  *   plocal[k] the local index of partner k (rebuilt at every reneighbouring, not migrated) */
 #ifdef FIX_CLASS
 #else
@@ -34,12 +34,12 @@ class FixPfsphState : public Fix {
   //   [2D+3, 3D+3)  X_b' - X_a     (the reference bond vector, to the image where there is one)
   static constexpr int bond_width(int dim) { return 3 * dim + 3; }
   // That is the canonical order of one bond (restart files, exchange buffers, get/set_bond).
-  // bond[i] stores the bonds of particle i in three blocks of maxpartner records each, so that
-  // each pass of an evaluation streams only the values it reads:
-  //   A, record k at bond[i][k * na]:          V_b G_ab, V_b Lambda_ab          na = D+1
-  //   B, record k at bond[i][offB + k * nb]:   V_b T G_b'a, V_b Lambda_b'a      nb = D+1
-  //   C, record k at bond[i][offC + k * nc]:   V_b 2 |dW/dr| / r, X_b' - X_a   nc = D+1
-  int na = 0, nb = 0, nc = 0, offB = 0, offC = 0;
+  // In memory a bond's values are split over three per-atom arrays of maxpartner records each,
+  // so that each pass of an evaluation streams one array, particle after particle:
+  //   bondA[i][k * na]:   V_b G_ab, V_b Lambda_ab          (first JST pass, F rate)    na = D+1
+  //   bondB[i][k * nb]:   V_b T G_b'a, V_b Lambda_b'a      (flux loop)                 nb = D+1
+  //   bondC[i][k * nc]:   V_b 2 |dW/dr| / r, X_b' - X_a   (switched D2, detectors)    nc = D+1
+  int na = 0, nb = 0, nc = 0;
   // incremented whenever the partners' local indices are remapped (reneighbouring, build)
   long bond_epoch = 0;
   void get_bond(int i, int k, double *canonical) const;
@@ -88,7 +88,9 @@ class FixPfsphState : public Fix {
   int *npartner = nullptr;
   tagint **partner = nullptr;
   int **pcode = nullptr;
-  double **bond = nullptr;
+  double **bondA = nullptr;
+  double **bondB = nullptr;
+  double **bondC = nullptr;
   int **plocal = nullptr;
 
  private:

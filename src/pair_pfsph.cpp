@@ -291,6 +291,13 @@ void PairPfsph::init_style()
 
   // pfsph/omp: as many threads as 'package omp' (which -sf omp issues) gave LAMMPS
   nthreads = omp_style ? std::max(1, comm->nthreads) : 1;
+#ifndef PFSPH_HAVE_OPENMP
+  if (omp_style && nthreads > 1) {
+    if (comm->me == 0)
+      error->warning(FLERR, "pair_style pfsph/omp: this build of the plugin has no OpenMP; running on 1 thread");
+    nthreads = 1;
+  }
+#endif
   if (omp_style && comm->me == 0)
     utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads);
 
@@ -796,7 +803,7 @@ double PairPfsph::laplacian_bound()
   double r[2] = {0.0, 0.0};
   for (int i = 0; i < atom->nlocal; i++) {
     double row = 0.0, col = 0.0, s = 0.0;
-    const double *ba = state->bond[i], *bb = state->bond[i] + state->offB;
+    const double *ba = state->bondA[i], *bb = state->bondB[i];
     for (int k = 0; k < state->npartner[i]; k++, ba += state->na, bb += state->nb) {
       row += std::fabs(ba[D]);
       col += std::fabs(bb[D]);
@@ -827,7 +834,7 @@ template <int D> void PairPfsph::update_bond_sums()
   const int nth = nthreads;
   PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
-    const double *ba = state->bond[i], *bc = state->bond[i] + state->offC;
+    const double *ba = state->bondA[i], *bc = state->bondC[i];
     double *out = &bsum[(size_t) kSumStride * i];
     for (int k = 0; k < state->npartner[i]; k++, ba += na, bc += state->nc) {
       for (int a = 0; a < D; a++) out[a] += ba[a];
@@ -855,10 +862,10 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   const int *npartner = state->npartner;
   int **plocal = state->plocal;
   int **pcode = state->pcode;
-  double **bond = state->bond;
+  double **bondA = state->bondA, **bondB = state->bondB, **bondC = state->bondC;
   double **F = state->F;
   double **dF = state->dF;
-  const int na = state->na, nb = state->nb, nc = state->nc, offB = state->offB, offC = state->offC;
+  const int na = state->na, nb = state->nb, nc = state->nc;
   static const double ones[3] = {1.0, 1.0, 1.0};
 
   // displacement baseline: F from the current positions
@@ -949,7 +956,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
       for (int a = 0; a < D; a++) vi[a] = pvi[a];
       Mat<D> gv = Mat<D>::Zero();
       double num = 0.0, den = 0.0;
-      const double *b = bond[i];
+      const double *b = bondA[i];
       const int *pj = plocal[i], *pc = pcode[i];
       const int np = npartner[i];
       for (int k = 0; k < np; k++, b += na) {
@@ -1025,7 +1032,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
     Mat<D> rw_i = Mat<D>::Zero();
     if (jst2) rw_i = Eigen::Map<const RowMat<D>>(wf + kStrideF * i);
     Mat<D> dFi = Mat<D>::Zero();
-    const double *ba = bond[i], *bb = bond[i] + offB, *bc = bond[i] + offC;
+    const double *ba = bondA[i], *bb = bondB[i], *bc = bondC[i];
     const int *pj = plocal[i], *pc = pcode[i];
     const int np = npartner[i];
     for (int k = 0; k < np; k++, ba += na, bb += nb, bc += nc) {
@@ -1119,7 +1126,7 @@ template <int D> void PairPfsph::defgrad_positions_t()
     Vec<D> ui;
     for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
     Mat<D> Fi = Mat<D>::Identity();
-    const double *b = state->bond[i];
+    const double *b = state->bondA[i];
     for (int k = 0; k < state->npartner[i]; k++, b += na) {
       const int j = state->plocal[i][k];
       const double *s = img_sign[state->pcode[i][k]];
@@ -1170,7 +1177,7 @@ template <int D> void PairPfsph::detectors_t(double **out)
     const double w0 = state->vol[i] * kernel.eval(0.0).w;
     const double pi_i = pv[kStrideV * i + 3];
     double wsum = w0, psm = w0 * pi_i, hg = 0.0;
-    const double *bx = state->bond[i] + state->offC;
+    const double *bx = state->bondC[i];
     const int np = state->npartner[i];
     for (int k = 0; k < np; k++, bx += state->nc) {
       const int j = state->plocal[i][k];
@@ -1286,7 +1293,7 @@ template <int D> void PairPfsph::defgrad_rate_t()
     Vec<D> vi;
     for (int a = 0; a < D; a++) vi[a] = v[i][a];
     Mat<D> dFi = Mat<D>::Zero();
-    const double *b = state->bond[i];
+    const double *b = state->bondA[i];
     for (int k = 0; k < state->npartner[i]; k++, b += na) {
       const int j = state->plocal[i][k];
       const double *s = img_sign[state->pcode[i][k]];
