@@ -55,6 +55,8 @@ constexpr double kD2MaxStep = 0.75;
 const char *const kPlaneTypes[] = {"symmetric", "skew", "antisymmetric"};
 // D2 switches below this value are set to 0 (the term is skipped for the bond)
 constexpr double kSwitchMin = 1.0e-2;
+// software prefetch distance in the bond streams (doubles ahead of the record being read)
+constexpr int kPrefetch = 64;
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
@@ -952,30 +954,33 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
     PFSPH_PARALLEL_FOR
     for (int i = 0; i < nlocal; i++) {
       const double *pvi = pv + kStrideV * i;
-      Vec<D> vi, lv = Vec<D>::Zero();
+      // plain scalar accumulators (unrolled over D): they stay in registers
+      double vi[D], lv[D] = {}, gva[D * D] = {};
       for (int a = 0; a < D; a++) vi[a] = pvi[a];
-      Mat<D> gv = Mat<D>::Zero();
       double num = 0.0, den = 0.0;
       const double *b = bondA[i];
       const int *pj = plocal[i], *pc = pcode[i];
       const int np = npartner[i];
       for (int k = 0; k < np; k++, b += na) {
+        __builtin_prefetch(b + kPrefetch);
+        __builtin_prefetch(pj + k + kPrefetch / 2);
         const int j = pj[k];
         const double *s = IMG ? img_sign[pc[k]] : ones;
         const double *pvj = pv + kStrideV * j;
         const double lab = b[D];
-        Vec<D> dv;
-        for (int a = 0; a < D; a++) dv[a] = s[a] * pvj[a] - vi[a];
-        if (jst4) lv += lab * dv;
+        double dv[D];
+        for (int a = 0; a < D; a++) dv[a] = (IMG ? s[a] * pvj[a] : pvj[a]) - vi[a];
+        if (jst4)
+          for (int a = 0; a < D; a++) lv[a] += lab * dv[a];
         if (jst2) {
-          Vec<D> g;
-          for (int a = 0; a < D; a++) g[a] = b[a];
-          gv.noalias() += dv * g.transpose();
+          for (int a = 0; a < D; a++)
+            for (int c = 0; c < D; c++) gva[D * a + c] += dv[a] * b[c];
           const double pi_j = IMG ? img_psign[pc[k]] * pvj[3] : pvj[3];
           num += lab * pi_j;
           den += std::fabs(lab) * std::fabs(pi_j);
         }
       }
+      const Mat<D> gv = Eigen::Map<const RowMat<D>>(gva);
       const double r0 = mat[type[i]].rho0();
       double *pwi = pw + kStrideW * i;
       for (int a = 0; a < D; a++) pwi[kSlotW + a] = r0 * lv[a];
@@ -1019,46 +1024,37 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   for (int i = 0; i < nlocal; i++) {
     const double *pvi = pv + kStrideV * i, *pwi = pw + kStrideW * i;
     const double *sums = &bsum[(size_t) kSumStride * i];
-    Vec<D> vi, wi, sigma, R = Vec<D>::Zero(), d4 = Vec<D>::Zero(), d2 = Vec<D>::Zero();
-    Vec<D> wdx = Vec<D>::Zero();    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
-    for (int a = 0; a < D; a++) {
-      vi[a] = pvi[a];
-      wi[a] = jst4 ? pwi[kSlotW + a] : 0.0;
-      sigma[a] = sums[a];
-    }
-    const double ssum = sums[3];
+    // plain scalar accumulators (unrolled over D): they stay in registers
+    double vi[D], R[D] = {}, d4[D] = {}, d2[D] = {}, dFa[D * D] = {};
+    double wdx[D] = {};    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
+    for (int a = 0; a < D; a++) vi[a] = pvi[a];
     const double theta_i = jst2 ? pwi[kSlotSwitch] : 0.0;
     const double rho_i = mat[type[i]].rho0();
-    Mat<D> rw_i = Mat<D>::Zero();
-    if (jst2) rw_i = Eigen::Map<const RowMat<D>>(wf + kStrideF * i);
-    Mat<D> dFi = Mat<D>::Zero();
     const double *ba = bondA[i], *bb = bondB[i], *bc = bondC[i];
     const int *pj = plocal[i], *pc = pcode[i];
     const int np = npartner[i];
     for (int k = 0; k < np; k++, ba += na, bb += nb, bc += nc) {
+      __builtin_prefetch(bb + kPrefetch);
+      __builtin_prefetch(pj + k + kPrefetch / 2);
       const int j = pj[k];
       const double *s = IMG ? img_sign[pc[k]] : ones;
       const double *pwj = pw + kStrideW * j;
-      Vec<D> gt;
-      for (int a = 0; a < D; a++) gt[a] = bb[a];
       // image stress P' = S P_b T: the stored T G_b'a takes T, the sign vector takes S
-      const Vec<D> pg = Eigen::Map<const RowMat<D>>(pwj) * gt;
-      if (IMG)
-        for (int a = 0; a < D; a++) R[a] -= s[a] * pg[a];
-      else
-        R -= pg;
+      for (int a = 0; a < D; a++) {
+        double pg = 0.0;
+        for (int c = 0; c < D; c++) pg += pwj[D * a + c] * bb[c];
+        R[a] -= IMG ? s[a] * pg : pg;
+      }
       if (sum_dF) {
         const double *pvj = pv + kStrideV * j;
-        Vec<D> dv, g;
         for (int a = 0; a < D; a++) {
-          dv[a] = s[a] * pvj[a] - vi[a];
-          g[a] = ba[a];
+          const double dv = (IMG ? s[a] * pvj[a] : pvj[a]) - vi[a];
+          for (int c = 0; c < D; c++) dFa[D * a + c] += dv * ba[c];
         }
-        dFi.noalias() += dv * g.transpose();
       }
       if (jst4) {
         const double lba = bb[D];
-        for (int a = 0; a < D; a++) d4[a] += lba * s[a] * pwj[kSlotW + a];
+        for (int a = 0; a < D; a++) d4[a] += lba * (IMG ? s[a] * pwj[kSlotW + a] : pwj[kSlotW + a]);
       }
       if (jst2) {
         // positive-weight Laplacian of the velocity's deviation from the local rigid rotation
@@ -1069,28 +1065,36 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
         if (eps > 0.0) {
           const double *t = IMG ? img_geom[pc[k]] : ones;
           const double *pvj = pv + kStrideV * j;
-          Vec<D> dX, TdX;
-          for (int a = 0; a < D; a++) {
-            dX[a] = bc[1 + a];
-            TdX[a] = t[a] * dX[a];
-          }
-          const Vec<D> gj = Eigen::Map<const RowMat<D>>(wf + kStrideF * j) * TdX;
+          const double *wfj = wf + kStrideF * j;
+          const double *dX = bc + 1;
           const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
-          for (int a = 0; a < D; a++) d2[a] += wgt * (s[a] * (pvj[a] - 0.5 * gj[a]) - vi[a]);
-          wdx += wgt * dX;
+          for (int a = 0; a < D; a++) {
+            double gj = 0.0;
+            for (int c = 0; c < D; c++) gj += wfj[D * a + c] * (IMG ? t[c] * dX[c] : dX[c]);
+            d2[a] += wgt * ((IMG ? s[a] * (pvj[a] - 0.5 * gj) : pvj[a] - 0.5 * gj) - vi[a]);
+            wdx[a] += wgt * dX[a];
+          }
         }
       }
     }
-    R.noalias() += Eigen::Map<const RowMat<D>>(pwi) * sigma;
-    if (jst4) R -= c4 * (d4 - ssum * wi);
-    if (jst2) R += c2 * (d2 - 0.5 * rw_i * wdx);
+    Vec<D> Rv, sigma, wi;
+    for (int a = 0; a < D; a++) {
+      Rv[a] = R[a];
+      sigma[a] = sums[a];
+      wi[a] = jst4 ? pwi[kSlotW + a] : 0.0;
+    }
+    const double ssum = sums[3];
+    Rv.noalias() += Eigen::Map<const RowMat<D>>(pwi) * sigma;
+    if (jst4) Rv -= c4 * (Eigen::Map<const Vec<D>>(d4) - ssum * wi);
+    if (jst2) Rv += c2 * (Eigen::Map<const Vec<D>>(d2) - 0.5 * Eigen::Map<const RowMat<D>>(wf + kStrideF * i) *
+                                                         Eigen::Map<const Vec<D>>(wdx));
     const double Vi = state->vol[i];
-    for (int a = 0; a < D; a++) f[i][a] = Vi * (R[a] + rho_i * body[a]);
+    for (int a = 0; a < D; a++) f[i][a] = Vi * (Rv[a] + rho_i * body[a]);
     for (int a = D; a < 3; a++) f[i][a] = 0.0;
     if (want_dF) {
       for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
       if (jst2) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + kStrideF * i)));
-      else store_F<D>(dF[i], dFi);
+      else store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(dFa)));
     }
   }
 }
