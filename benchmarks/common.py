@@ -53,7 +53,9 @@ def pin_plugin(path: str | Path | None = None) -> dict:
     dst.mkdir(parents=True, exist_ok=True)
     (dst / "pfsphplugin.so").write_bytes(data)
     mpich = (_site_packages() / ".." / "..").resolve()          # the mpich wheel puts libmpi in .venv/lib
-    env = dict(ENV, LAMMPS_PLUGIN_PATH=str(dst),
+    # the copy is not next to the package's potentials folder: point LAMMPS_POTENTIALS at the
+    # repository's (material files of the decks, e.g. rubber.pfsph)
+    env = dict(ENV, LAMMPS_PLUGIN_PATH=str(dst), LAMMPS_POTENTIALS=ENV.get("LAMMPS_POTENTIALS", str(ROOT / "potentials")),
                LD_LIBRARY_PATH=":".join(x for x in (os.environ.get("LD_LIBRARY_PATH"), str(mpich)) if x))
     _PIN.update(md5=md5, source=str(src), dir=str(dst), env=env,
                 lmp=str(_site_packages() / "lammps" / "lmp"))
@@ -97,20 +99,25 @@ def parse_log(path: str | Path) -> dict:
 
 
 def run_lmp(deck: str | Path, variables: dict, workdir: str | Path, nprocs: int = 1,
-            timeout: float = 900.0) -> dict:
+            timeout: float = 900.0, threads: int = 0) -> dict:
     """Run one deck in workdir (created), return parse_log() of its log plus wall seconds of the
-    whole process.  Never raises on a failed run: the record carries 'error' / 'returncode'."""
+    whole process.  Never raises on a failed run: the record carries 'error' / 'returncode'.
+    threads > 0 runs pair_style pfsph/omp with that many OpenMP threads per rank (-sf omp -pk omp N)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     exe = _PIN.get("lmp", LMP)
     cmd = [exe, "-in", str(deck), "-log", "log.lammps", "-screen", "none", "-nocite"]
     for k, v in variables.items():
         cmd += ["-var", str(k), str(v)]
+    env = dict(_PIN.get("env", ENV))
+    if threads > 0:
+        cmd += ["-sf", "omp", "-pk", "omp", str(threads)]
+        env["OMP_NUM_THREADS"] = str(threads)
     if nprocs > 1:
         cmd = [MPIRUN, "-np", str(nprocs)] + cmd
     t0 = time.perf_counter()
     try:
-        p = subprocess.run(cmd, cwd=workdir, env=_PIN.get("env", ENV), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        p = subprocess.run(cmd, cwd=workdir, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                            timeout=timeout)
         rc, tail = p.returncode, p.stdout.decode(errors="replace")[-2000:]
     except subprocess.TimeoutExpired:
@@ -121,7 +128,8 @@ def run_lmp(deck: str | Path, variables: dict, workdir: str | Path, nprocs: int 
     shown = [".venv/bin/lmp" if c == exe else ".venv/bin/mpirun" if c == MPIRUN else
              str(Path(c).relative_to(ROOT)) if c.startswith(str(ROOT)) else
              c[c.index("examples/"):] if "/examples/" in c else c for c in cmd]
-    rec.update(command=" ".join(shown), process_wall=wall, returncode=rc, plugin_md5=_PIN.get("md5"))
+    rec.update(command=" ".join(shown), process_wall=wall, returncode=rc, plugin_md5=_PIN.get("md5"),
+               threads=max(threads, 1))
     if rc != 0 and "error" not in rec:
         rec["error"] = tail.strip().splitlines()[-1] if tail.strip() else f"returncode {rc}"
     return rec

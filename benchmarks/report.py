@@ -123,6 +123,13 @@ def speed_section(out: list[str]) -> dict | None:
         out.append(f"* {k.replace('_', ' at ')} particles: **{v['from_median']:.2f}** (from the medians), "
                    f"{v['from_min']:.2f} (from the minima), {f(v.get('from_cpu_median'), '.2f')} (from the CPU times, "
                    "which leave out the time a rank waits)")
+    if d.get("omp_2threads"):
+        out += ["", "pair_style pfsph/omp (`-sf omp -pk omp 2`), 1 rank x 2 threads, in the same repeats "
+                "(bitwise the same trajectory as 1 thread):", ""]
+        for n, o in sorted(d["omp_2threads"].items()):
+            out.append(f"* {n} particles: {f(o['us_min'])} / {f(o['us_median'])} µs per particle-step (min / median), "
+                       f"**{o['speedup_median']:.2f}x** the 1-thread speed (median of per-repeat ratios); "
+                       f"{f(o.get('ratio_to_machdyn_1rank_median'), '.2f')} of machdyn's 1-rank step")
     out += ["", "Memory (LAMMPS \"Per MPI rank memory allocation\", avg × ranks / particles). Both codes size their "
             "per-particle arrays by LAMMPS's atom->nmax, which grows in steps of 16384 atoms per rank, so below 16384 "
             "particles per rank the figure is dominated by empty slots (pfsph: 86 MB at 117 particles, 147 MB at 625, "
@@ -192,7 +199,7 @@ def main() -> int:
         head += ["## Machine", "",
                  f"* CPU: {mach.get('cpu_model')} — {mach.get('cpus')} CPUs ({mach.get('cores_per_socket')} cores per "
                  f"socket, {mach.get('threads_per_core')} thread per core, hypervisor {mach.get('hypervisor', '–')}); "
-                 "shared with the other developers while these runs were made",
+                 "the load during each set of runs is stated in the set-up notes below",
                  f"* LAMMPS: {mach.get('lammps_version')} (the PyPI wheel `lammps==2025.7.22.4.0`, MACHDYN in the "
                  "same `lmp`)",
                  f"* pfsph: plugin used by every run: md5 {(mach.get('pinned_plugin') or {}).get('md5')}, "
@@ -248,21 +255,31 @@ def main() -> int:
                 val = ", ".join(f"{kk} {vv:.1e}" for kk, vv in val.items())
             elif isinstance(val, float):
                 val = f"{val:.2f}"
-            if k.startswith("cost_ratio") and (28033, 1) in tab:
-                t = tab[(28033, 1)]
-                val += (f" (median of per-repeat ratios; ratio of the minima {f(tab[(3969, 1)]['ratio_of_min'], '.2f')}, "
-                        f"of CPU times {f(tab[(3969, 1)].get('ratio_cpu_median'), '.2f')}); at 28033 particles "
-                        f"{f(t['ratio_median'], '.2f')}")
+            if k.startswith("cost_ratio"):
+                t = tab.get((28033, 1) if k.endswith("28033") else (3969, 1), {})
+                val += (f" (median of per-repeat ratios; ratio of the minima {f(t.get('ratio_of_min'), '.2f')}, "
+                        f"of CPU times {f(t.get('ratio_cpu_median'), '.2f')})")
             if k.startswith("speedup"):
                 t2 = tab.get((3969, 2), {})
-                val += (f" wall-clock (median); each rank got only {f(t2.get('pF-JST_cpu_use_median'), '.0f', True)} of a "
-                        f"core (the other developers' load), so this is not the code's figure. From the CPU seconds per "
-                        f"rank (which leave out waiting): pF-JST {f(su.get('pF-JST_3969', {}).get('from_cpu_median'), '.2f')}, "
-                        f"machdyn {f(su.get('machdyn_3969', {}).get('from_cpu_median'), '.2f')} (3969); "
-                        f"{f(su.get('pF-JST_28033', {}).get('from_cpu_median'), '.2f')} / "
-                        f"{f(su.get('machdyn_28033', {}).get('from_cpu_median'), '.2f')} (28033)")
-            tg.append(f"| {v['target']} | {val} | {met(v['met'])}" + (" (not measurable here)" if
-                      k.startswith("speedup") else "") + " |")
+                use = t2.get("pF-JST_cpu_use_median")
+                val += (f" wall-clock (median; machdyn {f(su.get('machdyn_3969', {}).get('from_median'), '.2f')}); "
+                        f"at 28033 particles {f(su.get('pF-JST_28033', {}).get('from_median'), '.2f')} "
+                        f"(machdyn {f(su.get('machdyn_28033', {}).get('from_median'), '.2f')}); CPU use per rank "
+                        f"{f(use, '.0f', True)}")
+            tg.append(f"| {v['target']} | {val} | {met(v['met'])} |")
+        for n, o in sorted((speed.get("omp_2threads") or {}).items()):
+            tg.append(f"| (no target) pair_style pfsph/omp, 1 rank x 2 threads, {n} particles | speed-up "
+                      f"{o['speedup_median']:.2f} over 1 thread; {o['us_median']:.3g} µs per particle-step = "
+                      f"{f(o.get('ratio_to_machdyn_1rank_median'), '.2f')} of machdyn's 1-rank step | – |")
+    mil = load("million.json")
+    if mil and mil.get("targets"):
+        t = mil["targets"]
+        tg.append(f"| 10^6 particles fit in 24 GiB, cost per particle-step within 1.5x of the small case | "
+                  f"{t['fits_24GiB']['value']:.2f} GiB on one rank ({f(mil.get('bytes_per_particle'), '.0f')} bytes per "
+                  f"particle); {mil['us_per_particle_step']:.3g} µs per particle-step against "
+                  f"{f(sum(mil['small']['us_per_particle_step']) / 2, '.3g')} µs at {mil['small']['particles']} "
+                  f"particles of the same deck: ratio **{t['cost_within_1.5x']['value']:.2f}** | "
+                  f"{met(t['fits_24GiB']['met'] and t['cost_within_1.5x']['met'])} |")
     tg.append("")
     text = "\n".join(head + tg + [notes] + body) + "\n"
     (BENCH / "RESULTS.md").write_text(text)

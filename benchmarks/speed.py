@@ -12,7 +12,7 @@ dt c_p / dx = 0.39 with the same neighbours (support 2.6 dx).  Reported: the min
 repeats (the least disturbed run) and the median; ratios pF-JST / machdyn per repeat, then the
 median.  Memory: "Per MPI rank memory allocation" x ranks / particles (and, in the JSON, the slope
 between 3969 and 28033 particles -- distorted by LAMMPS growing nmax in steps of 16384 atoms).
-Also: pF-JST memory and cost at hratio 1.2 / 1.3 / 1.5, and the final tip displacement and energy
+Also: pair_style pfsph/omp on 1 rank x 2 threads (-sf omp -pk omp 2); pF-JST memory and cost at hratio 1.2 / 1.3 / 1.5, and the final tip displacement and energy
 on 1-4 ranks (trajectories identical to round-off across rank counts).
 Writes benchmarks/results/bending_speed.json, speed_bending.csv, speed_bending.png.
 """
@@ -49,11 +49,12 @@ def last_thermo(log: Path) -> dict:
     return {h: float(v) for h, v in zip(hdr, row)}
 
 
-def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None) -> dict:
+def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None,
+        threads: int = 0) -> dict:
     var = {"n": n, "nsteps": steps}
     var.update(extra or {})
-    wd = WORK / f"speed_{method}_{n}_{nprocs}_{tag}"
-    rec = run_lmp(DECK[method], var, wd, nprocs=nprocs)
+    wd = WORK / f"speed_{method}_{n}_{nprocs}x{max(threads, 1)}_{tag}"
+    rec = run_lmp(DECK[method], var, wd, nprocs=nprocs, threads=threads)
     rec.update(method=method, n=n, ranks=nprocs, tag=tag, us_per_particle_step=us_per_particle_step(rec))
     if rec.get("loop_cpu") and rec.get("steps"):
         # the loop's CPU seconds per rank: what the cost would be with the cores to itself
@@ -81,6 +82,12 @@ def main(argv=None) -> int:
     steps = {9: a.steps9, 17: a.steps17}
     plan = [("main", m, n, r, rep) for rep in range(a.repeats) for n in (9, 17) for r in (1, 2)
             for m in ("pF-JST", "machdyn")]
+    # pair_style pfsph/omp, 1 rank x 2 threads, inside the same repeats (after the 1-rank runs)
+    plan_omp = [("omp", "pF-JST", n, 1, rep) for rep in range(a.repeats) for n in (9, 17)]
+    merged = []
+    for rep in range(a.repeats):
+        merged += [p for p in plan if p[4] == rep] + [p for p in plan_omp if p[4] == rep]
+    plan = merged
     if not a.no_hratio:
         plan += [("hratio", "pF-JST", n, 1, h) for h in (1.2, 1.3, 1.5) for n in (9, 17)]
     if not a.no_ranks:
@@ -89,6 +96,8 @@ def main(argv=None) -> int:
     for kind, m, n, r, x in tqdm(plan, desc="bending speed", unit="run"):
         if kind == "main":
             rec = one(m, n, r, steps[n], f"rep{x}")
+        elif kind == "omp":
+            rec = one(m, n, r, steps[n], f"rep{x}", threads=2)
         elif kind == "hratio":
             rec = one(m, n, r, max(50, steps[n] // 2), f"h{x}", {"hratio": x})
             rec["hratio"] = x
@@ -137,6 +146,22 @@ def main(argv=None) -> int:
                                                   "from_median": t1[f"{m}_us_median"] / t2[f"{m}_us_median"],
                                                   "from_cpu_median": t1[f"{m}_us_cpu_median"] /
                                                   t2[f"{m}_us_cpu_median"] if t2.get(f"{m}_us_cpu_median") else None}
+    # pair_style pfsph/omp, 1 rank x 2 threads, against pfsph on 1 rank (same repeats)
+    omp = {}
+    for n in (9, 17):
+        t1 = [x for x in runs if x["kind"] == "main" and x["method"] == "pF-JST" and x["n"] == n
+              and x["ranks"] == 1 and x.get("loop_time")]
+        t2 = [x for x in runs if x["kind"] == "omp" and x["n"] == n and x.get("loop_time")]
+        md = [x for x in runs if x["kind"] == "main" and x["method"] == "machdyn" and x["n"] == n
+              and x["ranks"] == 1 and x.get("loop_time")]
+        if t1 and t2:
+            c2 = [x["us_per_particle_step"] for x in t2]
+            omp[PARTICLES[n]] = {
+                "us_min": min(c2), "us_median": statistics.median(c2),
+                "speedup_median": statistics.median([p["us_per_particle_step"] / q["us_per_particle_step"]
+                                                     for p, q in zip(t1, t2)]),
+                "ratio_to_machdyn_1rank_median": statistics.median(
+                    [q["us_per_particle_step"] / r["us_per_particle_step"] for q, r in zip(t2, md)]) if md else None}
     marginal = {}
     for m in ("pF-JST", "machdyn"):
         a9 = next((x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == 9 and x["ranks"] == 1
@@ -164,9 +189,13 @@ def main(argv=None) -> int:
         ident = {k: max(abs(x["final"][k] - ref[k]) / max(abs(ref[k]), 1e-300) for x in ranks) for k in ref
                  if k not in ("Step", "Time")}
     r3969 = next((t for t in table if t["particles"] == 3969 and t["ranks"] == 1), {})
+    r28033 = next((t for t in table if t["particles"] == 28033 and t["ranks"] == 1), {})
     targets = {
         "cost_ratio_le_1": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 1.0,
                             "target": "pF-JST full RK2 step no slower than machdyn's step (ratio <= 1.0), 3969, 1 rank"},
+        "cost_ratio_le_1_28033": {"value": r28033.get("ratio_median"),
+                                  "met": (r28033.get("ratio_median") or 9) <= 1.0,
+                                  "target": "the same at 28033 particles, 1 rank"},
         "cost_ratio_le_0.5": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 0.5,
                               "target": "ambition ratio <= 0.5"},
         "speedup_2rank_ge_1.8": {"value": speedup.get("pF-JST_3969", {}).get("from_median"),
@@ -177,7 +206,7 @@ def main(argv=None) -> int:
                                       "of the final tip displacement and energies < 1e-10)"},
     }
     out = {"case": "bending", "machine": mach, "lammps_version": mach.get("lammps_version"), "table": table,
-           "speedup_2rank": speedup, "marginal_bytes_per_particle": marginal, "hratio": hr, "ranks": ranks,
+           "speedup_2rank": speedup, "omp_2threads": omp, "marginal_bytes_per_particle": marginal, "hratio": hr, "ranks": ranks,
            "ranks_max_relative_difference": ident, "targets": targets, "runs": runs,
            "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:])}
     write_json(RESULTS / "bending_speed.json", out)
@@ -204,8 +233,10 @@ def main(argv=None) -> int:
         fig, ax = plt.subplots(figsize=(7, 4.2))
         labels = [f"{t['particles']}\n{t['ranks']} rank{'s' if t['ranks'] > 1 else ''}" for t in table]
         xs = range(len(table))
-        ax.bar([i - 0.2 for i in xs], [t["pF-JST_us_min"] or 0 for t in table], 0.4, label="pF-JST (RK2 step)")
-        ax.bar([i + 0.2 for i in xs], [t["machdyn_us_min"] or 0 for t in table], 0.4, label="machdyn (VV step)")
+        ax.bar([i - 0.27 for i in xs], [t["pF-JST_us_min"] or 0 for t in table], 0.27, label="pF-JST (RK2 step)")
+        ax.bar([i for i in xs], [t["machdyn_us_min"] or 0 for t in table], 0.27, label="machdyn (VV step)")
+        ax.bar([i + 0.27 for i in xs], [omp.get(t["particles"], {}).get("us_min", 0) if t["ranks"] == 1 else 0
+                                        for t in table], 0.27, label="pF-JST, pfsph/omp 2 threads")
         ax.set_xticks(list(xs), labels)
         ax.set_ylabel("µs per particle-step (min over repeats)")
         ax.set_title("bending column: cost per particle-step")
@@ -218,6 +249,7 @@ def main(argv=None) -> int:
     for t in table:
         print(t)
     print("speed-up", speedup)
+    print("omp 2 threads", omp)
     print("marginal bytes/particle", marginal)
     print("hratio", hr)
     print("ranks identical", ident)

@@ -20,6 +20,9 @@
 #include <cstring>
 
 using namespace LAMMPS_NS;
+
+// the stage updates are per particle: pair_style pfsph/omp threads them too
+#define PFSPH_STAGE_LOOP _Pragma("omp parallel for schedule(static) num_threads(nth) if (nth > 1)")
 using namespace FixConst;
 
 namespace {
@@ -270,18 +273,22 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
   double **Fn = state->Fn;
   const double dt = update->dt;
   const bool pF = (pair->formulation == PairPfsph::PF);
+  const int nth = pair->nthreads;
   for (auto bc : bcs) bc->prepare();
 
   if (scheme == VERLET) {
+    PFSPH_STAGE_LOOP
     for (int i = 0; i < nlocal; i++) {
       const double dtm = 0.5 * dt / (state->vol[i] * pair->rho0(atom->type[i]));
       for (int a = 0; a < dim; a++) v[i][a] += dtm * f[i][a];
     }
     apply_bc();
+    PFSPH_STAGE_LOOP
     for (int i = 0; i < nlocal; i++)
       for (int a = 0; a < dim; a++) x[i][a] += dt * v[i][a];
     if (pF) {
       pair->defgrad_rate();
+      PFSPH_STAGE_LOOP
       for (int i = 0; i < nlocal; i++)
         for (int a = 0; a < 9; a++) F[i][a] += dt * dF[i][a];
     }
@@ -289,6 +296,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
   }
 
   // rk2 and rk3 share the first stage U1 = U^n + dt R(U^n)
+  PFSPH_STAGE_LOOP
   for (int i = 0; i < nlocal; i++) {
     const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
     for (int a = 0; a < dim; a++) {
@@ -319,9 +327,11 @@ void FixPfsphIntegrate::final_integrate()
   double **Fn = state->Fn;
   const double dt = update->dt;
   const bool pF = (pair->formulation == PairPfsph::PF);
+  const int nth = pair->nthreads;
 
   if (scheme == VERLET) {
     project(false);
+    PFSPH_STAGE_LOOP
     for (int i = 0; i < nlocal; i++) {
       const double dtm = 0.5 * dt / (state->vol[i] * pair->rho0(atom->type[i]));
       for (int a = 0; a < dim; a++) v[i][a] += dtm * f[i][a];
@@ -334,6 +344,7 @@ void FixPfsphIntegrate::final_integrate()
     // the stage-2 residual takes the end-of-step lever arm x^{n+1} = x* + dt/2 (v* - v^n)
     project(true);
     // U^{n+1} = (U^n + U* + dt R(U*)) / 2;  x^{n+1} = x* + dt/2 (v* - v^n)
+    PFSPH_STAGE_LOOP
     for (int i = 0; i < nlocal; i++) {
       const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
       for (int a = 0; a < dim; a++) {
@@ -358,6 +369,7 @@ void FixPfsphIntegrate::final_integrate()
     memory->destroy(vstage);
     memory->create(vstage, nmax_stage, 3, "pfsph:vstage");
   }
+  PFSPH_STAGE_LOOP
   for (int i = 0; i < nlocal; i++) {
     const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
     for (int a = 0; a < dim; a++) {
@@ -373,6 +385,7 @@ void FixPfsphIntegrate::final_integrate()
   pair->evaluate(false);
   project(false);
   // U^{n+1} = 1/3 U^n + 2/3 (U2 + dt R(U2));  x^{n+1} = x2 - dt (v^n + v1)/12 + 2/3 dt v2
+  PFSPH_STAGE_LOOP
   for (int i = 0; i < nlocal; i++) {
     const double dtm = dt / (state->vol[i] * pair->rho0(atom->type[i]));
     for (int a = 0; a < dim; a++) {

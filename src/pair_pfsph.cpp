@@ -33,8 +33,11 @@ using pfsph::Mat;
 
 // the particle loops of an evaluation are independent per particle (owner computes, every
 // write goes to particle i's own rows), so pair_style pfsph/omp threads them as they stand;
-// 'nth' is the thread count of the loop's function (1 for pair_style pfsph)
-#define PFSPH_PARALLEL_FOR _Pragma("omp parallel for schedule(dynamic, 64) num_threads(nth) if (nth > 1)")
+// 'nth' is the thread count of the loop's function (1 for pair_style pfsph).  Chunks of 256
+// particles: large enough that a thread's partners stay in its own cache, small enough to even
+// out the cost of the bonds D2 acts on (3969-particle column, 2 threads: 1.83x, against 1.7x
+// with chunks of 64 or a static split)
+#define PFSPH_PARALLEL_FOR _Pragma("omp parallel for schedule(dynamic, 256) num_threads(nth) if (nth > 1)")
 
 // an address inside this shared object, to find the folder it was installed in
 extern "C" void pfsph_plugin_anchor() {}

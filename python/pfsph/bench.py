@@ -1,9 +1,11 @@
 """Run the benchmark scripts of a pfsph source tree (they are not installed with the package).
 
     python -m pfsph.bench sweeps [args]   # rod1d + cube-lowdisp resolution sweeps, work-precision
-    python -m pfsph.bench speed  [args]   # bending column: cost per particle-step, ranks, memory
+    python -m pfsph.bench speed  [args]   # bending column: cost per particle-step, ranks, threads, memory
+    python -m pfsph.bench million [args]  # 10^6 particles on one rank against 16^3 of the same deck
+    python -m pfsph.bench checks [args]   # side checks quoted in benchmarks/notes.md
     python -m pfsph.bench report          # benchmarks/RESULTS.md from benchmarks/results/*.json
-    python -m pfsph.bench all             # the three in turn
+    python -m pfsph.bench all             # sweeps, speed, million, checks, report in turn
 
 The source tree is found from the current directory upwards (the folder that holds
 benchmarks/sweeps.py), or from the environment variable PFSPH_ROOT.  The full sweeps are run
@@ -16,7 +18,8 @@ import runpy
 import sys
 from pathlib import Path
 
-SCRIPTS = {"sweeps": "sweeps.py", "speed": "speed.py", "report": "report.py"}
+SCRIPTS = {"sweeps": "sweeps.py", "speed": "speed.py", "million": "million.py", "checks": "checks.py",
+           "report": "report.py"}
 
 
 def find_root() -> Path:
@@ -51,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         print(__doc__)
         return 0 if argv and argv[0] in ("-h", "--help") else 2
     if argv[0] == "all":
-        for name in ("sweeps", "speed", "report"):
+        for name in ("sweeps", "speed", "million", "checks", "report"):
             rc = run(name, [])
             if rc:
                 return rc

@@ -1,0 +1,83 @@
+"""10^6 particles on one rank: memory and cost per particle-step of pF-JST (defaults), against
+the same deck at 16^3 = 4096 particles in the same script (benchmarks.md "10^6 particles fit in
+24 GiB with the per-particle-step cost within 1.5x of the small case").
+
+    .venv/bin/python benchmarks/million.py [--n 100] [--steps 20] [--small 16] [--small-steps 300]
+                                           [--plugin SO]
+
+The deck is benchmarks/decks/million.in (a free, vibrating neo-Hookean block).  Runs the small
+block, then the big one, then the small one again (the cost of the small case is the mean of
+the two, which brackets any drift of the machine's load).  Writes results/million.json and
+copies the big run's log to results/million.log.  About 5 minutes on this machine.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import DECKS, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+
+MB = 1024.0 * 1024.0
+
+
+def run(n: int, steps: int, tag: str) -> dict:
+    wd = WORK / f"million_{n}_{tag}"
+    rec = run_lmp(DECKS / "million.in", {"n": n, "nsteps": steps}, wd, timeout=3600)
+    rec["n"] = n
+    rec["us_per_particle_step"] = us_per_particle_step(rec)
+    if rec.get("memory_mb") and rec.get("atoms"):
+        rec["bytes_per_particle"] = rec["memory_mb"][1] * MB / rec["atoms"]
+    log = wd / "log.lammps"
+    if log.exists():
+        for ln in log.read_text(errors="replace").splitlines():
+            if "reference bonds built" in ln:
+                rec["bonds_line"] = ln.strip()
+    return rec
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=100)
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--small", type=int, default=16)
+    ap.add_argument("--small-steps", type=int, default=300)
+    ap.add_argument("--plugin")
+    a = ap.parse_args(argv)
+    mach = machine()
+    mach["pinned_plugin"] = pin_plugin(a.plugin)
+    s1 = run(a.small, a.small_steps, "before")
+    big = run(a.n, a.steps, "big")
+    s2 = run(a.small, a.small_steps, "after")
+    small_cost = 0.5 * (s1["us_per_particle_step"] + s2["us_per_particle_step"])
+    ratio = big["us_per_particle_step"] / small_cost
+    gib = (big.get("memory_mb") or [0, 0, 0])[1] / 1024.0
+    out = {
+        "case": "million", "machine": mach, "particles": big.get("atoms"), "steps": big.get("steps"),
+        "loop_time_s": big.get("loop_time"), "us_per_particle_step": big["us_per_particle_step"],
+        "memory_mb_per_rank": (big.get("memory_mb") or [None, None])[1],
+        "bytes_per_particle": big.get("bytes_per_particle"), "bonds_line": big.get("bonds_line"),
+        "small": {"particles": s1.get("atoms"), "us_per_particle_step": [s1["us_per_particle_step"],
+                                                                         s2["us_per_particle_step"]]},
+        "cost_ratio_to_small": ratio,
+        "targets": {
+            "fits_24GiB": {"value": gib, "met": 0 < gib < 24.0, "target": "10^6 particles fit in 24 GiB (GiB per rank)"},
+            "cost_within_1.5x": {"value": ratio, "met": ratio <= 1.5,
+                                 "target": "cost per particle-step within 1.5x of the small case"},
+        },
+        "runs": [s1, big, s2],
+        "command": ".venv/bin/python benchmarks/million.py " + " ".join(argv or sys.argv[1:]),
+    }
+    write_json(RESULTS / "million.json", out)
+    log = WORK / f"million_{a.n}_big" / "log.lammps"
+    if log.exists():
+        shutil.copy(log, RESULTS / "million.log")
+    print(f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
+          f"{gib:.2f} GiB per rank; {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
