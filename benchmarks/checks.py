@@ -1,5 +1,6 @@
 """Side checks behind the findings in RESULTS.md ("Issues"): what the default D2 costs and does,
-the hratio 1.2 failure of the bending column, and how the cost per particle-step grows with N.
+the hratio 1.2 failure of the bending column, how the cost per particle-step grows with N, and
+what the D2 does to the 2-rank speed-up (the load imbalance it causes: LAMMPS's Pair time per rank).
 
     .venv/bin/python benchmarks/checks.py [--plugin SO] [--tree DIR]
 
@@ -40,7 +41,8 @@ def main(argv=None) -> int:
     plan += [("k2cube", (n, k2), 0) for n in (9, 17) for k2 in ("default", "0.5", "0")]
     plan += [("h12", v, 0) for v in ({}, {"kappa2": 0}, {"kappa2": 0, "kappa4": 0.25}, {"kappa2": 0, "kappa4": 0.0625})]
     plan += [("scale", (m, n), 0) for n in (9, 13, 17) for m in ("pF-JST", "machdyn")]
-    res: dict = {"k2cost": [], "k2cube": [], "h12": [], "scale": []}
+    plan += [("imbalance", (np_, k2), rep) for rep in range(a.repeats) for k2 in ("default", "0") for np_ in (1, 2)]
+    res: dict = {"k2cost": [], "k2cube": [], "h12": [], "scale": [], "imbalance": []}
     for kind, x, rep in tqdm(plan, desc="checks", unit="run"):
         if kind == "k2cost":
             r = run_lmp(DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": x}, WORK / f"chk_k2cost_{x}_{rep}")
@@ -58,6 +60,17 @@ def main(argv=None) -> int:
             for f in files:
                 Path(f).unlink()
             res[kind].append(dict(cost(r), n=n, kappa2=k2, **errs))
+        elif kind == "imbalance":
+            np_, k2 = x
+            wd = WORK / f"chk_imbalance_{np_}_{k2}_{rep}"
+            r = run_lmp(DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": k2}, wd, nprocs=np_)
+            pair = None
+            log = wd / "log.lammps"
+            if log.exists():
+                for ln in log.read_text(errors="replace").splitlines():
+                    if ln.startswith("Pair "):
+                        pair = [float(v) for v in ln.split("|")[1:4]]    # min, avg, max seconds
+            res[kind].append(dict(cost(r), ranks=np_, kappa2=k2, rep=rep, pair_min_avg_max=pair))
         elif kind == "h12":
             var = {"n": 9, "nsteps": 200, "hratio": 1.2}
             var.update(x)
@@ -73,8 +86,18 @@ def main(argv=None) -> int:
     z = [r["us_per_particle_step"] for r in res["k2cost"] if r["kappa2"] == "0"]
     out["k2cost_summary"] = {"default_median_us": statistics.median(d), "kappa2_0_median_us": statistics.median(z),
                              "ratio": statistics.median(d) / statistics.median(z)}
+    imb = {}
+    for k2 in ("default", "0"):
+        t1 = [r["loop_time"] for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 1 and r["loop_time"]]
+        t2 = [r for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 2 and r["loop_time"]]
+        if t1 and t2:
+            imb[k2] = {"speedup_median": statistics.median(t1) / statistics.median([r["loop_time"] for r in t2]),
+                       "pair_max_over_avg_median": statistics.median(
+                           [r["pair_min_avg_max"][2] / r["pair_min_avg_max"][1] for r in t2 if r["pair_min_avg_max"]])}
+    out["imbalance_summary"] = imb
     write_json(RESULTS / "checks.json", out)
     print("D2 cost:", out["k2cost_summary"])
+    print("2-rank speed-up and Pair max/avg by kappa2:", imb)
     for r in res["k2cube"]:
         print("cube", r["n"], "kappa2", r["kappa2"], {k: f"{r[k]:.3g}" for k in r if k.startswith("e_")})
     for r in res["h12"]:

@@ -39,7 +39,7 @@ def rod_section(out: list[str]) -> dict:
             "Tip-u RMS error as a fraction of the 1 mm amplitude (4 periods = 3.2 ms; also over 2 periods), "
             "velocity overshoot above v0, period error from the upward zero crossings of u "
             "(`pfsph.cases.rod_errors`). Wall = LAMMPS Loop time; CPU = Loop time × the log's CPU use "
-            "(the loop's CPU seconds, less sensitive to the other developers' load).", "",
+            "(the loop's CPU seconds, less sensitive to background load).", "",
             "| method | N | particles | steps | Loop time (s) | CPU use | µs/particle-step | RMS 4T | overshoot | "
             "period error | RMS 2T |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
