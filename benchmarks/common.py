@@ -18,8 +18,10 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 DECKS = BENCH / "decks"
-RESULTS = BENCH / "results"
-WORK = BENCH / "work"                      # run directories (logs, dumps); not under version control
+# PFSPH_BENCH_RESULTS / PFSPH_BENCH_WORK redirect the records and the run folders (the test suite's
+# smoke runs of the scripts write to a temporary folder, not over the committed results)
+RESULTS = Path(os.environ.get("PFSPH_BENCH_RESULTS", BENCH / "results"))
+WORK = Path(os.environ.get("PFSPH_BENCH_WORK", BENCH / "work"))   # run folders (logs, dumps); not versioned
 VENV = ROOT / ".venv" / "bin"
 LMP = str(VENV / "lmp")
 MPIRUN = str(VENV / "mpirun")
