@@ -5,6 +5,7 @@
  *                    [dim 1|2|3] [stretch X]
  *   pair_coeff I J linear|neohookean [rho R] [E E nu NU | mu MU kappa K]
  *   pair_coeff I J file FILE [model M] [rho R] [E E nu NU | mu MU kappa K]  (inline values win)
+ *   pair_style pfsph/omp ... (or -sf omp): the same, its particle loops on OpenMP threads
  *
  * Everything geometric is computed once, in the reference configuration, and stored per bond in
  * fix PFSPH_STATE: the corrected kernel gradients G_ab and G_ba and the corrected Laplacian
