@@ -1171,36 +1171,44 @@ template <int D> void PairPfsph::detectors_t(double **out)
   const int nlocal = atom->nlocal;
   double **x = atom->x;
   double **X0 = state->X0;
+  const int nth = nthreads;
+  PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
     for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
     pv[kStrideV * i + 3] = mat[atom->type[i]].pressure<D>(load_F<D>(state->F[i]));
   }
   comm_mode = COMM_UP;
   comm->forward_comm(this, D + 1);
+  // V_b W_ab from the stored V_b 2 |W'| / r: for the Wendland C2 kernel W / (2 |W'| / r) =
+  // (1 - q/2) (2q + 1) h^2 / 10, so no kernel evaluation is needed per bond
+  const double h2_10 = 0.1 * h * h;
+  const double w00 = kernel.eval(0.0).w;
+  PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
     const Mat<D> Fi = load_F<D>(state->F[i]);
-    Vec<D> ui;
+    double ui[D];
     for (int a = 0; a < D; a++) ui[a] = uvec[i][a];
-    const double w0 = state->vol[i] * kernel.eval(0.0).w;
+    const double w0 = state->vol[i] * w00;
     const double pi_i = pv[kStrideV * i + 3];
     double wsum = w0, psm = w0 * pi_i, hg = 0.0;
     const double *bx = state->bondC[i];
+    const int *pj = state->plocal[i], *pc = state->pcode[i];
     const int np = state->npartner[i];
     for (int k = 0; k < np; k++, bx += state->nc) {
-      const int j = state->plocal[i][k];
-      const int code = state->pcode[i][k];
+      const int j = pj[k];
+      const int code = pc[k];
       const double *s = img_sign[code];
       Vec<D> dX, dx;
       for (int a = 0; a < D; a++) {
         dX[a] = bx[1 + a];
         dx[a] = dX[a] + s[a] * uvec[j][a] - ui[a];
       }
-      // V_b W_ab, with V_b recovered from the stored V_b 2 |W'| / r
-      const auto kv = kernel.eval(dX.norm());
-      const double w = kv.dw_r != 0.0 ? bx[0] / (2.0 * std::fabs(kv.dw_r)) * kv.w : 0.0;
+      const double r = dX.norm();
+      const double q = r / h;
+      const double w = bx[0] * (1.0 - 0.5 * q) * (2.0 * q + 1.0) * h2_10;
       wsum += w;
       psm += w * img_psign[code] * pv[kStrideV * j + 3];
-      hg += (Fi * dX - dx).norm() / dX.norm();
+      hg += (Fi * dX - dx).norm() / r;
     }
     out[i][0] = wsum > 0.0 ? psm / wsum : pi_i;
     out[i][1] = np > 0 ? hg / np : 0.0;
