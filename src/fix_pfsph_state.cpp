@@ -191,9 +191,9 @@ void FixPfsphState::update_maxexchange()
 }
 
 /* ----------------------------------------------------------------------
-   the bond arrays are streamed at every evaluation: backing them with transparent huge pages
-   (where the kernel offers them on request, the usual 'madvise' setting) saves a TLB miss
-   per 4 KiB page; without THP support this is a no-op
+   the bond arrays are streamed at every evaluation: back them with transparent huge pages where
+   the kernel offers them on request (the usual 'madvise' setting), which can save a TLB miss
+   per 4 KiB page (no measurable gain on the development VM); without THP support a no-op
 ------------------------------------------------------------------------- */
 
 void FixPfsphState::advise_huge_pages(void *ptr, size_t bytes)
@@ -227,9 +227,11 @@ void FixPfsphState::grow_arrays(int nmax)
     memory->grow(bondA, nmax, maxpartner * na, "pfsph:bondA");
     memory->grow(bondB, nmax, maxpartner * nb, "pfsph:bondB");
     memory->grow(bondC, nmax, maxpartner * nc, "pfsph:bondC");
-    advise_huge_pages(bondA[0], (size_t) nmax * maxpartner * na * sizeof(double));
-    advise_huge_pages(bondB[0], (size_t) nmax * maxpartner * nb * sizeof(double));
-    advise_huge_pages(bondC[0], (size_t) nmax * maxpartner * nc * sizeof(double));
+    if (nmax > 0) {
+      advise_huge_pages(bondA[0], (size_t) nmax * maxpartner * na * sizeof(double));
+      advise_huge_pages(bondB[0], (size_t) nmax * maxpartner * nb * sizeof(double));
+      advise_huge_pages(bondC[0], (size_t) nmax * maxpartner * nc * sizeof(double));
+    }
     memory->grow(plocal, nmax, maxpartner, "pfsph:plocal");
   }
 }
