@@ -41,7 +41,8 @@ def main(argv=None) -> int:
     plan += [("k2cube", (n, k2), 0) for n in (9, 17) for k2 in ("default", "0.5", "0")]
     plan += [("h12", v, 0) for v in ({}, {"kappa2": 0}, {"kappa2": 0, "kappa4": 0.25}, {"kappa2": 0, "kappa4": 0.0625})]
     plan += [("scale", (m, n), 0) for n in (9, 13, 17) for m in ("pF-JST", "machdyn")]
-    plan += [("imbalance", (np_, k2), rep) for rep in range(a.repeats) for k2 in ("default", "0") for np_ in (1, 2)]
+    plan += [("imbalance", (np_, k2), rep) for rep in range(a.repeats) for k2 in ("default", "0", "0 angmom no")
+             for np_ in (1, 2)]
     res: dict = {"k2cost": [], "k2cube": [], "h12": [], "scale": [], "imbalance": []}
     for kind, x, rep in tqdm(plan, desc="checks", unit="run"):
         if kind == "k2cost":
@@ -62,8 +63,11 @@ def main(argv=None) -> int:
             res[kind].append(dict(cost(r), n=n, kappa2=k2, **errs))
         elif kind == "imbalance":
             np_, k2 = x
-            wd = WORK / f"chk_imbalance_{np_}_{k2}_{rep}"
-            r = run_lmp(DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": k2}, wd, nprocs=np_)
+            var = {"n": 9, "nsteps": 300, "kappa2": k2.split()[0]}
+            if "angmom" in k2:
+                var["extra"] = "angmom no"      # the projection off: its reductions' share
+            wd = WORK / f"chk_imbalance_{np_}_{k2.replace(' ', '_')}_{rep}"
+            r = run_lmp(DECKS / "bending_pfsph.in", var, wd, nprocs=np_)
             pair = None
             log = wd / "log.lammps"
             if log.exists():
@@ -87,7 +91,7 @@ def main(argv=None) -> int:
     out["k2cost_summary"] = {"default_median_us": statistics.median(d), "kappa2_0_median_us": statistics.median(z),
                              "ratio": statistics.median(d) / statistics.median(z)}
     imb = {}
-    for k2 in ("default", "0"):
+    for k2 in ("default", "0", "0 angmom no"):
         t1 = [r["loop_time"] for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 1 and r["loop_time"]]
         t2 = [r for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 2 and r["loop_time"]]
         if t1 and t2:
