@@ -100,7 +100,7 @@ target_link_options(pfsphplugin PRIVATE "-Wl,--exclude-libs,ALL")
 add_library(pfsphcore MODULE src/core_capi.cpp)
 set_target_properties(pfsphcore PROPERTIES PREFIX "" SUFFIX ".so" CXX_VISIBILITY_PRESET hidden)
 target_link_libraries(pfsphcore PRIVATE Eigen3::Eigen)
-target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN})
+target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN} -Wno-unknown-pragmas)    # no OpenMP here: one thread
 
 if(SKBUILD)
   set(PFSPH_INSTALL_DIR pfsph)

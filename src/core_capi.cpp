@@ -2,6 +2,8 @@
  * unit tests through ctypes.  Not used by the plugin itself. */
 #include "kernel.h"
 #include "material.h"
+#define PFSPH_NO_MPI
+#include "reproducible_sum.h"
 
 #include <cstring>
 #include <map>
@@ -61,5 +63,15 @@ __attribute__((visibility("default"))) int pfsph_material_eval(int model, int di
   } catch (...) {
     return 1;
   }
+}
+
+// the exact, order-independent sum of n doubles (the projection's accumulator), on nth threads
+__attribute__((visibility("default"))) double pfsph_exact_sum(const double *x, int n, int nth)
+{
+  pfsph::ExactSum s(1);
+  s.add_all(x, n, nth);
+  double out = 0.0;
+  s.local(&out);
+  return out;
 }
 }

@@ -427,7 +427,7 @@ void FixPfsphIntegrate::project(bool end_of_step)
   // any number of ranks
   constexpr int nt = 16;
   constexpr int upper[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
-  pfsph::ReproducibleSum rsum(nt, (double) atom->natoms);
+  pfsph::ExactSum rsum(nt);
   double all[nt];
   terms.resize((size_t) nt * std::max(nlocal, 1));
   const int nth = pair->nthreads;
@@ -452,10 +452,8 @@ void FixPfsphIntegrate::project(bool end_of_step)
       for (int b = a; b < 3; b++) term[4 + upper[a][b]] = K(a, b);
     }
   }
-  rsum.observe_all(terms.data(), nlocal, nth);
-  rsum.reduce_scales(world);
   rsum.add_all(terms.data(), nlocal, nth);
-  rsum.reduce_sums(world, all);
+  rsum.reduce(world, all);
   const double M = all[0];
   const Eigen::Vector3d c(all[1], all[2], all[3]);
   const Eigen::Vector3d dF = -Eigen::Vector3d(all[10], all[11], all[12]);

@@ -1,16 +1,21 @@
 /* pfsph -- global sums that do not depend on the order of their terms, so that results are
- * bitwise identical on any number of MPI ranks and after a restart (which reorders particles).
+ * bitwise identical on any number of MPI ranks and threads and after a restart (which reorders
+ * particles).
  *
- * Each term is scaled by a power of two chosen from the global maximum of its quantity and
- * accumulated exactly as a 128-bit integer; the integer sums are reduced with MPI and converted
- * back once.  The resolution is 2^-(125 - log2 N) of the largest term: about 1e-31 relative at
- * a million particles, far below double round-off.  Two collective calls per sum. */
+ * Every double is an integer mantissa m (53 bits) times 2^e, so a sum of doubles is exactly an
+ * integer times 2^-1074.  Each quantity is accumulated exactly in a long fixed-point number of
+ * 32-bit digits held in 64-bit limbs (kLimbs of them cover every finite double with room for
+ * carries): adding a term touches three limbs, and integer addition does not depend on the order.
+ * The limbs of all quantities are normalised (carries propagated) and summed over the ranks in
+ * ONE MPI_Allreduce of 64-bit integers; the exact sums are then rounded to double once, the same
+ * way on every rank.  No scaling pass, no data-dependent range: one collective call per sum. */
 #ifndef PFSPH_REPRODUCIBLE_SUM_H
 #define PFSPH_REPRODUCIBLE_SUM_H
 
+#ifndef PFSPH_NO_MPI
 #include <mpi.h>
+#endif
 
-#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -18,102 +23,118 @@
 
 namespace pfsph {
 
-class ReproducibleSum {
+class ExactSum {
  public:
-  ReproducibleSum(int n, double nterms_global) : n_(n), maxabs_(n, 0.0), scale_(n, 1.0), acc_(n, 0)
-  {
-    headroom_ = 125 - (int) std::ceil(std::log2(nterms_global + 2.0));
-  }
+  // bit 0 of the accumulator is 2^-1074 (the smallest subnormal); mantissas are shifted by up to
+  // 2046 bits and span 53 + 31 bits, so digits 0 .. 67 are touched; two more take the carries
+  static constexpr int kLimbs = 70;
+  static constexpr int kDigit = 32;
 
-  // first pass: every term of quantity k
-  void observe(int k, double v) { maxabs_[k] = std::max(maxabs_[k], std::fabs(v)); }
+  explicit ExactSum(int n) : n_(n), acc_((size_t) n * kLimbs, 0) {}
 
-  // after the first pass, on every rank
-  void reduce_scales(MPI_Comm comm)
-  {
-    std::vector<double> all(n_);
-    MPI_Allreduce(maxabs_.data(), all.data(), n_, MPI_DOUBLE, MPI_MAX, comm);
-    for (int k = 0; k < n_; k++) {
-      int e = 0;
-      if (all[k] > 0.0) std::frexp(all[k], &e);
-      scale_[k] = std::ldexp(1.0, headroom_ - e);
-    }
-  }
-
-  // second pass: the same terms again
-  void add(int k, double v) { acc_[k] += to_int128(v * scale_[k]); }
-
-  // both passes over nitems records of n_ terms each (terms[n_ * i + k]) on nth threads: the
-  // maxima and the integer sums do not depend on how the records are split among threads
-  void observe_all(const double *terms, int nitems, int nth)
-  {
-    #pragma omp parallel num_threads(nth) if (nth > 1)
-    {
-      std::vector<double> mx(n_, 0.0);
-      #pragma omp for schedule(static)
-      for (int i = 0; i < nitems; i++)
-        for (int k = 0; k < n_; k++) mx[k] = std::max(mx[k], std::fabs(terms[(size_t) n_ * i + k]));
-      #pragma omp critical(pfsph_rsum)
-      for (int k = 0; k < n_; k++) maxabs_[k] = std::max(maxabs_[k], mx[k]);
-    }
-  }
+  // add every term of nitems records of n_ values (terms[n_ * i + k] belongs to quantity k),
+  // on nth threads; the result does not depend on how the records are split
   void add_all(const double *terms, int nitems, int nth)
   {
     #pragma omp parallel num_threads(nth) if (nth > 1)
     {
-      std::vector<__int128> acc(n_, 0);
+      std::vector<int64_t> mine((size_t) n_ * kLimbs, 0);
       #pragma omp for schedule(static)
       for (int i = 0; i < nitems; i++)
-        for (int k = 0; k < n_; k++) acc[k] += to_int128(terms[(size_t) n_ * i + k] * scale_[k]);
-      #pragma omp critical(pfsph_rsum)
-      for (int k = 0; k < n_; k++) acc_[k] += acc[k];
+        for (int k = 0; k < n_; k++) deposit(&mine[(size_t) k * kLimbs], terms[(size_t) n_ * i + k]);
+      #pragma omp critical(pfsph_exact_sum)
+      for (size_t l = 0; l < mine.size(); l++) acc_[l] += mine[l];
     }
   }
 
-  // the sums, identical on every rank whatever the order of the terms
-  void reduce_sums(MPI_Comm comm, double *out)
+  // the local sums only (no communication; the unit tests use it)
+  void local(double *out) const
   {
-    std::vector<__int128> all(n_);
-    MPI_Op op;
-    MPI_Op_create(&sum_int128, 1, &op);
-    MPI_Datatype type;
-    MPI_Type_contiguous(sizeof(__int128), MPI_BYTE, &type);
-    MPI_Type_commit(&type);
-    MPI_Allreduce(acc_.data(), all.data(), n_, type, op, comm);
-    MPI_Type_free(&type);
-    MPI_Op_free(&op);
-    for (int k = 0; k < n_; k++) out[k] = (double) all[k] / scale_[k];
+    std::vector<int64_t> a(acc_);
+    for (int k = 0; k < n_; k++) {
+      normalise(&a[(size_t) k * kLimbs]);
+      out[k] = to_double(&a[(size_t) k * kLimbs]);
+    }
   }
 
-  // y (|y| < 2^126) truncated to an integer, exactly, from its bits: y = m 2^e with the 53-bit
-  // integer mantissa m, so the result is m shifted by e (no library conversion, no division)
-  static __int128 to_int128(double y)
+#ifndef PFSPH_NO_MPI
+  // the sums over all ranks, rounded to double identically on every rank
+  void reduce(MPI_Comm comm, double *out)
+  {
+    // normalise first: every limb but the last in [0, 2^32), so the rank sum cannot overflow
+    for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs]);
+    std::vector<int64_t> all(acc_.size());
+    MPI_Allreduce(acc_.data(), all.data(), (int) all.size(), MPI_INT64_T, MPI_SUM, comm);
+    for (int k = 0; k < n_; k++) {
+      int64_t *a = &all[(size_t) k * kLimbs];
+      normalise(a);
+      out[k] = to_double(a);
+    }
+  }
+#endif
+
+ private:
+  int n_;
+  std::vector<int64_t> acc_;
+
+  // a finite double into its three limbs (each change below 2^32 in magnitude: 2^31 terms per
+  // limb before a 64-bit limb could overflow, far more than any rank holds)
+  static void deposit(int64_t *a, double y)
   {
     uint64_t bits;
     std::memcpy(&bits, &y, sizeof(bits));
     const int biased = (int) ((bits >> 52) & 0x7ff);
-    if (biased == 0) return 0;    // zero or subnormal: |y| < 1
-    const uint64_t mant = (bits & ((UINT64_C(1) << 52) - 1)) | (UINT64_C(1) << 52);
-    const int e = biased - 1075;    // y = mant 2^e
-    __int128 r;
-    if (e >= 0) r = (__int128) mant << e;
-    else if (e > -53) r = (__int128) (mant >> -e);
-    else r = 0;
-    return (bits >> 63) ? -r : r;
+    uint64_t mant = bits & ((UINT64_C(1) << 52) - 1);
+    if (biased == 0x7ff) return;    // inf/nan never reach here (J and forces are checked)
+    int pos;                        // y = +- mant 2^(pos - 1074)
+    if (biased == 0) {
+      if (mant == 0) return;
+      pos = 0;
+    } else {
+      mant |= UINT64_C(1) << 52;
+      pos = biased - 1;
+    }
+    const int limb = pos / kDigit;
+    const unsigned __int128 v = (unsigned __int128) mant << (pos % kDigit);
+    const int64_t d0 = (int64_t) (uint64_t) (v & 0xffffffffu);
+    const int64_t d1 = (int64_t) (uint64_t) ((v >> 32) & 0xffffffffu);
+    const int64_t d2 = (int64_t) (uint64_t) (v >> 64);
+    if (bits >> 63) {
+      a[limb] -= d0;
+      a[limb + 1] -= d1;
+      a[limb + 2] -= d2;
+    } else {
+      a[limb] += d0;
+      a[limb + 1] += d1;
+      a[limb + 2] += d2;
+    }
   }
 
- private:
-  static constexpr __int128 two64_int() { return (__int128) 1 << 64; }
-  static void sum_int128(void *in, void *inout, int *len, MPI_Datatype *)
+  // carries upwards: limbs 0 .. kLimbs-2 in [0, 2^32), the last one signed
+  static void normalise(int64_t *a)
   {
-    auto a = static_cast<__int128 *>(in);
-    auto b = static_cast<__int128 *>(inout);
-    for (int i = 0; i < *len; i++) b[i] += a[i];
+    for (int l = 0; l < kLimbs - 1; l++) {
+      const int64_t carry = a[l] >> kDigit;    // floor division by 2^32 (arithmetic shift)
+      a[l] -= carry * (INT64_C(1) << kDigit);
+      a[l + 1] += carry;
+    }
   }
-  int n_;
-  int headroom_;
-  std::vector<double> maxabs_, scale_;
-  std::vector<__int128> acc_;
+
+  // the normalised number sum_l a[l] 2^(32 l - 1074), rounded from the four leading limbs of its
+  // magnitude (128 bits, far more than a double holds); deterministic, so every rank gets the
+  // same double
+  static double to_double(const int64_t *a)
+  {
+    int64_t m[kLimbs];
+    const bool negative = a[kLimbs - 1] < 0;
+    for (int l = 0; l < kLimbs; l++) m[l] = negative ? -a[l] : a[l];
+    if (negative) normalise(m);
+    int top = kLimbs - 1;
+    while (top > 0 && m[top] == 0) top--;
+    double v = 0.0;
+    for (int l = top; l >= 0 && l >= top - 3; l--) v += std::ldexp((double) m[l], kDigit * l - 1074);
+    return negative ? -v : v;
+  }
 };
 
 }    // namespace pfsph
