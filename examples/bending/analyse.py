@@ -7,11 +7,10 @@ History columns: step t KE SE TE minJ tip_ux tip_uz pmax pmin,
 then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 """
 import argparse
-import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, eta_history, print_detectors, print_energy, plot_histories
+from pfsph.analysis import read_history, print_eta, print_detectors, print_energy, plot_histories
 
 
 def main():
@@ -31,11 +30,7 @@ def main():
         print(f"tip-centre ux first returns through 0 at t = {t[s[0] + 1]:.4g} s (half period)")
     print(f"pressure range over the run [{h[:, 9].min():.4g}, {h[:, 8].max():.4g}] Pa")
     print_detectors(h, 10)
-    if os.path.exists(a.dump):
-        eta = eta_history(a.dump)
-        if len(eta):
-            print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, "
-                  f"fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
+    print_eta(a.dump)
     if a.plot:
         plot_histories(t, [(ux, "tip-centre $u_x$ (m)"), (E / E[0], "$E/E_0$")], "t (s)", a.plot)
 

@@ -10,11 +10,10 @@ spurious energy creation shows as a positive residual.  Then (if present) the de
 compute pfsph/global: eta_p c_N hg rough.
 """
 import argparse
-import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, eta_history, print_detectors, plot_histories
+from pfsph.analysis import read_history, print_eta, print_detectors, plot_histories
 
 
 def main():
@@ -40,11 +39,7 @@ def main():
     print(f"punch force -fy: end {-fy[-1]:.6g} N/m, largest magnitude {np.abs(fy).max():.6g} N/m")
     print(f"pressure range over the run [{h[:, 9].min():.4g}, {h[:, 8].max():.4g}] Pa")
     print_detectors(h, 10)
-    if os.path.exists(a.dump):
-        eta = eta_history(a.dump, dims=2)
-        if len(eta):
-            print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, "
-                  f"last {eta[-1, 1]:.4f}, fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
+    print_eta(a.dump, dims=2, last=True)
     if a.plot:
         plot_histories(1e3 * travel, [(-fy, "punch force (N/m)"), (minJ, "min J")], "punch travel (mm)", a.plot)
 

@@ -8,11 +8,10 @@ then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 The top-corner twist angle is unwrapped here from the corner's position about the Z axis.
 """
 import argparse
-import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, eta_history, print_detectors, print_energy, plot_histories
+from pfsph.analysis import read_history, print_eta, print_detectors, print_energy, plot_histories
 
 
 def main():
@@ -34,11 +33,7 @@ def main():
     print(f"top-corner height: min z = {h[:, 8].min():.6g} m")
     print(f"pressure range over the run [{h[:, 11].min():.4g}, {h[:, 10].max():.4g}] Pa")
     print_detectors(h, 12)
-    if os.path.exists(a.dump):
-        eta = eta_history(a.dump)
-        if len(eta):
-            print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, "
-                  f"fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
+    print_eta(a.dump)
     if a.plot:
         plot_histories(t, [(theta, "top-corner twist (rad)"), (E / E[0], "$E/E_0$")], "t (s)", a.plot)
 

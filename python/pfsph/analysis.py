@@ -5,6 +5,8 @@ import os
 
 import numpy as np
 
+from .cases import read_dump_frames
+
 
 def read_history(path):
     return np.loadtxt(path, comments="#", ndmin=2)
@@ -20,20 +22,9 @@ def energy_figures(t, E):
 def read_dump(path):
     """Frames of a LAMMPS text dump as (step, dict column -> array sorted by id)."""
     frames = []
-    with open(path) as f:
-        lines = f.readlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            n = int(lines[i + 3])
-            cols = lines[i + 8].split()[2:]
-            data = np.array([l.split() for l in lines[i + 9:i + 9 + n]], dtype=float)
-            data = data[np.argsort(data[:, 0])]
-            frames.append((step, {c: data[:, k] for k, c in enumerate(cols)}))
-            i += 9 + n
-        else:
-            i += 1
+    for step, cols, data in read_dump_frames(path):
+        data = data[np.argsort(data[:, 0])]
+        frames.append((step, {c: data[:, k] for k, c in enumerate(cols)}))
     return frames
 
 
@@ -79,6 +70,19 @@ def eta_history(dumpfile, dims=3):
     for step, fr in frames[1:]:
         out.append((step,) + shepard_eta(X, fr["pressure"]))
     return np.array(out)
+
+
+def print_eta(dumpfile, dims=3, last=False):
+    """The eta_p line the examples print, from the dump's pressure column (nothing without the
+    dump); returns the eta_p history (step, eta, |p - S p|, |p - mean p|) or None."""
+    if not os.path.exists(dumpfile):
+        return None
+    eta = eta_history(dumpfile, dims)
+    if len(eta):
+        tail = f"last {eta[-1, 1]:.4f}, " if last else ""
+        print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, {tail}"
+              f"fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
+    return eta
 
 
 def plugin_detectors(h, first, t=None, window=None):
