@@ -162,17 +162,23 @@ def examples(page: str) -> List[str]:
 # --------------------------------------------------------------------------- the C++ parsing
 
 
+def _literal_end(code: str, i: int) -> int:
+    """Index just past the string or char literal that opens at code[i] (escapes skipped)."""
+    j, n = i + 1, len(code)
+    while j < n and code[j] != code[i]:
+        j += 2 if code[j] == "\\" else 1
+    return j + 1
+
+
 def _mask_comments(code: str) -> str:
     """The code with comments replaced by spaces (string and char literals kept)."""
     out, i, n = [], 0, len(code)
     while i < n:
         c = code[i]
         if c in "\"'":
-            j = i + 1
-            while j < n and code[j] != c:
-                j += 2 if code[j] == "\\" else 1
-            out.append(code[i:j + 1])
-            i = j + 1
+            j = _literal_end(code, i)
+            out.append(code[i:j])
+            i = j
         elif code.startswith("//", i):
             j = code.find("\n", i)
             j = n if j < 0 else j
@@ -195,10 +201,7 @@ def _block(code: str, start: int) -> Tuple[int, int]:
     while i < n:
         c = code[i]
         if c in "\"'":
-            j = i + 1
-            while j < n and code[j] != c:
-                j += 2 if code[j] == "\\" else 1
-            i = j + 1
+            i = _literal_end(code, i)
             continue
         if c == "{":
             if depth == 0 and open_at < 0:
