@@ -4,7 +4,6 @@
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
-#include "reproducible_sum.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -425,9 +424,8 @@ void FixPfsphIntegrate::project(bool end_of_step)
   // sums: [0] V, [1-3] V xhat, [4-9] V (|x|^2 I - x x) (upper triangle), [10-12] f - m b,
   // [13-15] xhat x (f - m b), order-independent so that the trajectory is bitwise the same on
   // any number of ranks
-  constexpr int nt = 16;
+  constexpr int nt = kProjectionTerms;
   constexpr int upper[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
-  pfsph::ExactSum rsum(nt);
   double all[nt];
   terms.resize((size_t) nt * std::max(nlocal, 1));
   const int nth = pair->nthreads;
@@ -452,8 +450,8 @@ void FixPfsphIntegrate::project(bool end_of_step)
       for (int b = a; b < 3; b++) term[4 + upper[a][b]] = K(a, b);
     }
   }
-  rsum.add_all(terms.data(), nlocal, nth);
-  rsum.reduce(world, all);
+  projection_sums.add_all(terms.data(), nlocal, nth);
+  projection_sums.reduce(world, all);
   const double M = all[0];
   const Eigen::Vector3d c(all[1], all[2], all[3]);
   const Eigen::Vector3d dF = -Eigen::Vector3d(all[10], all[11], all[12]);

@@ -22,6 +22,8 @@
 
 #include "fix.h"
 
+#include "reproducible_sum.h"
+
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -57,7 +59,9 @@ class FixPfsphIntegrate : public Fix {
   int cfl_set = 0, kappa4_set = 0, kappa2_set = 0, dt_mode_cfl = -1, angmom_user = -1;
   double **lever = nullptr;    // lever arms of the last projection
   int nmax_lever = 0;
+  static constexpr int kProjectionTerms = 16;
   std::vector<double> terms;   // the projection's per-particle terms
+  pfsph::ExactSum projection_sums{kProjectionTerms};    // their exact global sums
   void project(bool end_of_step);
   int dim = 3;
   double **vstage = nullptr;   // rk3: the stage-1 velocity, within one final_integrate

@@ -96,11 +96,8 @@ class FixPfsphState : public Fix {
  private:
   static constexpr int kAtomValues = 3 + 1 + 9 + 3 + 9;    // X0, vol, F, vn, Fn
   void init_atom(int i);
- public:
-  static void advise_huge_pages(void *ptr, size_t bytes);
-
- private:
   void update_maxexchange();
+  static void advise_huge_pages(void *ptr, size_t bytes);
 };
 
 }    // namespace LAMMPS_NS

@@ -16,6 +16,11 @@
 #include <mpi.h>
 #endif
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -30,30 +35,38 @@ class ExactSum {
   static constexpr int kLimbs = 70;
   static constexpr int kDigit = 32;
 
-  explicit ExactSum(int n) : n_(n), acc_((size_t) n * kLimbs, 0) {}
+  explicit ExactSum(int n) : n_(n) {}
 
-  // add every term of nitems records of n_ values (terms[n_ * i + k] belongs to quantity k),
-  // on nth threads; the result does not depend on how the records are split
+  // the sums of nitems records of n_ values (terms[n_ * i + k] belongs to quantity k), computed
+  // on nth threads, replacing the previous ones; the buffers are kept between calls, and the
+  // result does not depend on how the records are split among the threads
   void add_all(const double *terms, int nitems, int nth)
   {
+    const size_t w = (size_t) n_ * kLimbs;
+    if (nth < 1) nth = 1;
+    if (acc_.size() < w * nth) acc_.resize(w * nth);
+    std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
     #pragma omp parallel num_threads(nth) if (nth > 1)
     {
-      std::vector<int64_t> mine((size_t) n_ * kLimbs, 0);
+#ifdef _OPENMP
+      int64_t *mine = &acc_[w * omp_get_thread_num()];
+#else
+      int64_t *mine = acc_.data();
+#endif
       #pragma omp for schedule(static)
       for (int i = 0; i < nitems; i++)
         for (int k = 0; k < n_; k++) deposit(&mine[(size_t) k * kLimbs], terms[(size_t) n_ * i + k]);
-      #pragma omp critical(pfsph_exact_sum)
-      for (size_t l = 0; l < mine.size(); l++) acc_[l] += mine[l];
     }
+    for (int t = 1; t < nth; t++)
+      for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
   }
 
   // the local sums only (no communication; the unit tests use it)
-  void local(double *out) const
+  void local(double *out)
   {
-    std::vector<int64_t> a(acc_);
     for (int k = 0; k < n_; k++) {
-      normalise(&a[(size_t) k * kLimbs]);
-      out[k] = to_double(&a[(size_t) k * kLimbs]);
+      normalise(&acc_[(size_t) k * kLimbs]);
+      out[k] = to_double(&acc_[(size_t) k * kLimbs]);
     }
   }
 
@@ -62,11 +75,12 @@ class ExactSum {
   void reduce(MPI_Comm comm, double *out)
   {
     // normalise first: every limb but the last in [0, 2^32), so the rank sum cannot overflow
+    const size_t w = (size_t) n_ * kLimbs;
     for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs]);
-    std::vector<int64_t> all(acc_.size());
-    MPI_Allreduce(acc_.data(), all.data(), (int) all.size(), MPI_INT64_T, MPI_SUM, comm);
+    all_.resize(w);
+    MPI_Allreduce(acc_.data(), all_.data(), (int) w, MPI_INT64_T, MPI_SUM, comm);
     for (int k = 0; k < n_; k++) {
-      int64_t *a = &all[(size_t) k * kLimbs];
+      int64_t *a = &all_[(size_t) k * kLimbs];
       normalise(a);
       out[k] = to_double(a);
     }
@@ -75,7 +89,8 @@ class ExactSum {
 
  private:
   int n_;
-  std::vector<int64_t> acc_;
+  std::vector<int64_t> acc_;    // nth slices of n_ kLimbs limbs; slice 0 holds the sums
+  std::vector<int64_t> all_;    // the rank sum
 
   // a finite double into its three limbs (each change below 2^32 in magnitude: 2^31 terms per
   // limb before a 64-bit limb could overflow, far more than any rank holds)
