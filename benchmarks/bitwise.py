@@ -1,0 +1,137 @@
+"""Bitwise fingerprints of trajectories: the hashes of the final x, v and F of every example deck
+at its test size (both formulations) and of the bending column for 200 steps (rk2 and rk3), on
+1 rank, 2 ranks and 1 rank x 2 OpenMP threads (pair_style pfsph/omp).
+
+A behaviour-preserving change must leave every hash unchanged.  Run it with the old and the new
+build (each installed in its own virtual environment) and compare:
+
+    python benchmarks/bitwise.py --venv /path/to/old/.venv --out old.json
+    python benchmarks/bitwise.py --venv .venv --out new.json
+    python benchmarks/bitwise.py --compare old.json new.json
+
+Rows are matched by reference position (create_atoms numbers atoms by owning rank, so IDs differ
+between decompositions); each hash is the SHA-256 of the float64 bytes of the array in that order.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+# the reduced sizes of the example tests (tests: the example decks' smoke runs)
+SMALL = {
+    "rod1d": {"N": 50, "periods": 1},
+    "cube_lowdisp": {"N": 5},
+    "bending": {"n": 5, "tend": 0.05},
+    "twisting": {"n": 5, "tend": 0.02},
+    "punch": {"ny": 5, "tend": 1e-4},
+    "tensile_cube": {"n": 5, "tend": 1e-3},
+    "spinning_cube": {"n": 5, "tend": 0.02},
+}
+BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+# 200 steps of the 3969-particle column: dt = 0.3 * 1.3 * 0.125 / c_p = 2.0136e-4 s
+BENDING200 = {"n": 9, "tend": 0.0402, "tdump": 1.0}
+
+WRAPPER = """\
+include         {deck}
+compute         bitref all pfsph/atom x0 y0 z0
+run             0 post no
+write_dump      all custom final.dump id x y z vx vy vz c_bitref[1] c_bitref[2] c_bitref[3] &
+                f_PFSPH_STATE[1] f_PFSPH_STATE[2] f_PFSPH_STATE[3] f_PFSPH_STATE[4] f_PFSPH_STATE[5] &
+                f_PFSPH_STATE[6] f_PFSPH_STATE[7] f_PFSPH_STATE[8] f_PFSPH_STATE[9] &
+                modify sort id format float %.17g
+"""
+
+CONFIGS = {"np1": (1, []), "np2": (2, []), "omp2": (1, ["-sf", "omp", "-pk", "omp", "2"])}
+ENV = {"MPIR_CVAR_CH4_PROGRESS_THROTTLE": "1", "MPIR_CVAR_CH4_PROGRESS_THROTTLE_NO_PROGRESS_COUNT": "16"}
+
+
+def runs() -> list[tuple[str, str, dict]]:
+    out = []
+    for case, small in SMALL.items():
+        out.append((case, "pF-JST", dict(small)))
+        out.append((case, "disp", dict(small, **BASELINE)))
+    out.append(("bending200", "pF-JST", dict(BENDING200)))
+    out.append(("bending200", "pF-rk3", dict(BENDING200, scheme="rk3")))
+    return out
+
+
+def read_final(path: Path) -> dict:
+    lines = path.read_text().splitlines()
+    n = int(lines[3])
+    cols = lines[8].split()[2:]
+    data = np.array([[float(w) for w in r.split()] for r in lines[9:9 + n]], dtype=np.float64)
+    c = {name: k for k, name in enumerate(cols)}
+    X = data[:, [c["c_bitref[1]"], c["c_bitref[2]"], c["c_bitref[3]"]]]
+    order = np.lexsort((X[:, 2], X[:, 1], X[:, 0]))
+    pick = lambda names: np.ascontiguousarray(data[order][:, [c[k] for k in names]])  # noqa: E731
+    arrays = {"x": pick(["x", "y", "z"]), "v": pick(["vx", "vy", "vz"]),
+              "F": pick([f"f_PFSPH_STATE[{k}]" for k in range(1, 10)])}
+    return {k: hashlib.sha256(a.tobytes()).hexdigest()[:16] for k, a in arrays.items()} | {"natoms": n}
+
+
+def one(venv: Path, case: str, method: str, vars_: dict, config: str) -> dict:
+    ranks, extra = CONFIGS[config]
+    deck_case = "bending" if case == "bending200" else case
+    with tempfile.TemporaryDirectory(prefix="pfsph_bitwise_") as wd:
+        wd = Path(wd)
+        (wd / "in.wrap").write_text(WRAPPER.format(deck=EXAMPLES / deck_case / f"in.{deck_case}"))
+        cmd = ([str(venv / "bin" / "mpirun"), "-np", str(ranks)] if ranks > 1 else []) + \
+            [str(venv / "bin" / "lmp"), "-in", "in.wrap", "-log", "log.lammps", "-screen", "none", "-nocite", *extra]
+        for k, v in vars_.items():
+            cmd += ["-var", k, str(v)]
+        env = dict(os.environ, **ENV, OMP_NUM_THREADS="2" if config == "omp2" else "1")
+        rc = subprocess.run(cmd, cwd=wd, env=env, timeout=900, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT).returncode
+        log = (wd / "log.lammps").read_text(errors="replace") if (wd / "log.lammps").exists() else ""
+        if rc != 0 or not (wd / "final.dump").exists():
+            return {"error": f"rc {rc}: " + "\n".join(ln for ln in log.splitlines() if "ERROR" in ln)[-500:]}
+        steps = [int(s) for s in re.findall(r"Loop time of \S+ on \d+ procs for (\d+) steps", log)]
+        return read_final(wd / "final.dump") | {"steps": max(steps)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--venv", type=Path, default=ROOT / ".venv", help="virtual environment with lmp and mpirun")
+    ap.add_argument("--out", type=Path, help="JSON file for the hashes")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"), help="compare two hash files")
+    ap.add_argument("-j", type=int, default=2, help="runs at a time")
+    a = ap.parse_args()
+    if a.compare:
+        old, new = (json.loads(p.read_text()) for p in a.compare)
+        bad = [k for k in old if old[k] != new.get(k)]
+        missing = [k for k in new if k not in old]
+        for k in sorted(old):
+            mark = "same" if old[k] == new.get(k) else "DIFFERENT"
+            print(f"{k:36s} {mark:9s} x {old[k].get('x', '-')} v {old[k].get('v', '-')} F {old[k].get('F', '-')}")
+        print(f"{len(old) - len(bad)} of {len(old)} runs bitwise identical" + (f"; only in NEW: {missing}" if missing else ""))
+        return 1 if bad else 0
+    jobs = [(c, m, v, cfg) for c, m, v in runs() for cfg in CONFIGS]
+    with ThreadPoolExecutor(a.j) as ex:
+        res = list(ex.map(lambda j: one(a.venv.resolve(), *j), jobs))
+    out = {f"{c}/{m}/{cfg}": r for (c, m, _, cfg), r in zip(jobs, res)}
+    errors = {k: r for k, r in out.items() if "error" in r}
+    text = json.dumps(out, indent=1, sort_keys=True)
+    if a.out:
+        a.out.write_text(text + "\n")
+    else:
+        print(text)
+    for k, r in errors.items():
+        print(f"{k}: {r['error']}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
