@@ -65,15 +65,16 @@ option(PFSPH_OPENMP "thread the /omp styles with OpenMP" ON)
 # ---- the LAMMPS-free numerics core and the plugin ----------------------------------------------
 set(PFSPH_WARN -Wall -Wextra -Wno-unused-parameter)
 add_library(pfsphplugin MODULE
-  src/pfsphplugin.cpp
-  src/fix_pfsph_state.cpp
-  src/pair_pfsph.cpp
-  src/fix_pfsph_integrate.cpp
-  src/fix_pfsph_velocity.cpp
-  src/fix_pfsph_symmetry.cpp
-  src/compute_pfsph_global.cpp
-  src/compute_pfsph_atom.cpp
-  src/command_pfsph_set.cpp)
+  src/lammps/pfsphplugin.cpp
+  src/lammps/fix_pfsph_state.cpp
+  src/lammps/pair_pfsph.cpp
+  src/lammps/fix_pfsph_integrate.cpp
+  src/lammps/fix_pfsph_velocity.cpp
+  src/lammps/fix_pfsph_symmetry.cpp
+  src/lammps/compute_pfsph_global.cpp
+  src/lammps/compute_pfsph_atom.cpp
+  src/lammps/command_pfsph_set.cpp)
+target_include_directories(pfsphplugin PRIVATE src/core src/lammps)
 set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen ${CMAKE_DL_LIBS})
@@ -97,7 +98,8 @@ endif()
 target_link_options(pfsphplugin PRIVATE "-Wl,--exclude-libs,ALL")
 
 # a tiny C API over the LAMMPS-free core, for unit tests of kernels and materials through ctypes
-add_library(pfsphcore MODULE src/core_capi.cpp)
+add_library(pfsphcore MODULE src/core/capi.cpp)
+target_include_directories(pfsphcore PRIVATE src/core)
 set_target_properties(pfsphcore PROPERTIES PREFIX "" SUFFIX ".so" CXX_VISIBILITY_PRESET hidden)
 target_link_libraries(pfsphcore PRIVATE Eigen3::Eigen)
 target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN} -Wno-unknown-pragmas)    # no OpenMP here: one thread

@@ -48,6 +48,13 @@ from lammps import lammps
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 SRC = ROOT / "src"
+
+
+def src_file(name: str) -> Path:
+    """A source file of src/ by its file name (whatever sub-folder holds it)."""
+    found = sorted(SRC.rglob(name))
+    assert len(found) == 1, f"src/**/{name}: found {found}"
+    return found[0]
 POTENTIALS = ROOT / "potentials"
 
 # --------------------------------------------------------------------------- base decks
@@ -323,7 +330,7 @@ RUN_AFTER_EXAMPLES = {p for p in PAGE_BASE if p != "pair_pfsph.md"}
 
 def pair_coeff_code() -> Tuple[CodeKeywords, Set[str]]:
     """(keywords of the pair_coeff line, keys of a material file) from PairPfsph::coeff."""
-    body = function_body(SRC / "pair_pfsph.cpp", r"\bPairPfsph::coeff\s*\(")
+    body = function_body(src_file("pair_pfsph.cpp"), r"\bPairPfsph::coeff\s*\(")
     m = re.search(r"while\s*\(\s*std::getline\s*\(", body)
     assert m, "PairPfsph::coeff: the material-file loop moved: update the test"
     a, b = _block(body, m.end())
@@ -343,7 +350,7 @@ def pair_coeff_code() -> Tuple[CodeKeywords, Set[str]]:
 
 
 def material_models() -> Set[str]:
-    body = function_body(SRC / "material.h", r"\bMaterial\s*\(\s*const\s+std::string\s*&\s*model\b")
+    body = function_body(src_file("material.h"), r"\bMaterial\s*\(\s*const\s+std::string\s*&\s*model\b")
     return {lit for _, expr, lit in comparisons(body) if expr == "model"}
 
 
@@ -354,13 +361,13 @@ def code_keywords(spec: Spec) -> CodeKeywords:
         return CodeKeywords(pair_coeff_code()[1], {})
     if spec.table == "materials pfsph":
         return CodeKeywords(material_models(), {})
-    body = function_body(SRC / spec.src, spec.signature)
+    body = function_body(src_file(spec.src), spec.signature)
     return classify(body, spec.key, spec.val, spec.ignore, f"{spec.src} {spec.signature}")
 
 
 def generator_alphabet(spec: Spec) -> str:
     """Characters the parser builds keywords from: its char literals and its character-set strings."""
-    body = function_body(SRC / spec.src, spec.signature)
+    body = function_body(src_file(spec.src), spec.signature)
     chars = set(re.findall(r"'([^'\\])'", body))
     for s in re.findall(r'const\s+char\s*\*\s*\w+\s*=\s*"([^"]*)"', body):
         chars |= set(s)

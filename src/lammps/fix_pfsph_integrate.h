@@ -22,7 +22,7 @@
 
 #include "fix.h"
 
-#include "reproducible_sum.h"
+#include "exact_sum.h"
 
 #include <vector>
 

@@ -3,7 +3,7 @@
 #include "kernel.h"
 #include "material.h"
 #define PFSPH_NO_MPI
-#include "reproducible_sum.h"
+#include "exact_sum.h"
 
 #include <cstring>
 #include <map>
