@@ -67,6 +67,7 @@ set(PFSPH_WARN -Wall -Wextra -Wno-unused-parameter)
 add_library(pfsphplugin MODULE
   src/lammps/pfsphplugin.cpp
   src/lammps/fix_pfsph_state.cpp
+  src/lammps/fix_pfsph_state_build.cpp
   src/lammps/pair_pfsph.cpp
   src/lammps/fix_pfsph_integrate.cpp
   src/lammps/fix_pfsph_velocity.cpp

@@ -2,7 +2,6 @@
  * unit tests through ctypes.  Not used by the plugin itself. */
 #include "kernel.h"
 #include "material.h"
-#define PFSPH_NO_MPI
 #include "exact_sum.h"
 
 #include <cstring>

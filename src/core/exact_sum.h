@@ -1,20 +1,16 @@
-/* pfsph -- global sums that do not depend on the order of their terms, so that results are
+/* pfsph core -- sums that do not depend on the order of their terms, so that global sums are
  * bitwise identical on any number of MPI ranks and threads and after a restart (which reorders
- * particles).
+ * particles); docs/theory.md @exact-sum.
  *
  * Every double is an integer mantissa m (53 bits) times 2^e, so a sum of doubles is exactly an
  * integer times 2^-1074.  Each quantity is accumulated exactly in a long fixed-point number of
  * 32-bit digits held in 64-bit limbs (kLimbs of them cover every finite double with room for
  * carries): adding a term touches three limbs, and integer addition does not depend on the order.
- * The limbs of all quantities are normalised (carries propagated) and summed over the ranks in
- * ONE MPI_Allreduce of 64-bit integers; the exact sums are then rounded to double once, the same
- * way on every rank.  No scaling pass, no data-dependent range: one collective call per sum. */
-#ifndef PFSPH_REPRODUCIBLE_SUM_H
-#define PFSPH_REPRODUCIBLE_SUM_H
-
-#ifndef PFSPH_NO_MPI
-#include <mpi.h>
-#endif
+ * Across ranks the normalised limbs (carries propagated, every limb but the last in [0, 2^32))
+ * are summed as 64-bit integers, in one reduction of limbs() (the caller's; this core has no
+ * MPI), and finish() rounds the exact sums to double once, the same way on every rank. */
+#ifndef PFSPH_CORE_EXACT_SUM_H
+#define PFSPH_CORE_EXACT_SUM_H
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -70,27 +66,29 @@ class ExactSum {
     }
   }
 
-#ifndef PFSPH_NO_MPI
-  // the sums over all ranks, rounded to double identically on every rank
-  void reduce(MPI_Comm comm, double *out)
+  // the normalised local limbs (n() * kLimbs int64), ready to be summed over ranks: with every
+  // limb but the last in [0, 2^32), a sum over ranks cannot overflow
+  const int64_t *limbs()
   {
-    // normalise first: every limb but the last in [0, 2^32), so the rank sum cannot overflow
-    const size_t w = (size_t) n_ * kLimbs;
     for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs]);
-    all_.resize(w);
-    MPI_Allreduce(acc_.data(), all_.data(), (int) w, MPI_INT64_T, MPI_SUM, comm);
+    return acc_.data();
+  }
+  int n() const { return n_; }
+  size_t size() const { return (size_t) n_ * kLimbs; }
+
+  // the doubles of limb sums over ranks (n() * kLimbs int64, modified), identical on every rank
+  void finish(int64_t *summed, double *out) const
+  {
     for (int k = 0; k < n_; k++) {
-      int64_t *a = &all_[(size_t) k * kLimbs];
+      int64_t *a = &summed[(size_t) k * kLimbs];
       normalise(a);
       out[k] = to_double(a);
     }
   }
-#endif
 
  private:
   int n_;
   std::vector<int64_t> acc_;    // nth slices of n_ kLimbs limbs; slice 0 holds the sums
-  std::vector<int64_t> all_;    // the rank sum
 
   // a finite double into its three limbs (each change below 2^32 in magnitude: 2^31 terms per
   // limb before a 64-bit limb could overflow, far more than any rank holds)

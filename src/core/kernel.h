@@ -1,13 +1,13 @@
-/* pfsph -- LAMMPS-free numerics: the Wendland C2 ("quintic") kernel.
+/* pfsph core -- the Wendland C2 ("quintic") kernel (docs/theory.md @kernel).
  *
- * formulation.md §2.1: with q = r/h and support q in [0, 2),
+ * With q = r/h and support q in [0, 2),
  *   W(q)    = alpha_d (1 - q/2)^4 (2q + 1),   alpha_1 = 3/(4h), alpha_2 = 7/(4 pi h^2),
  *                                             alpha_3 = 21/(16 pi h^3)
  *   (1/r) dW/dr = -(5 alpha_d / h^2) (1 - q/2)^3                  (finite as r -> 0)
  *   lap W   = -(5 alpha_d / h^2) (1 - q/2)^2 [ (1 - 2q) + (d - 1)(1 - q/2) ]
  * The same quintic formula is used in 1D, 2D and 3D (one code path). */
-#ifndef PFSPH_KERNEL_H
-#define PFSPH_KERNEL_H
+#ifndef PFSPH_CORE_KERNEL_H
+#define PFSPH_CORE_KERNEL_H
 
 #include <cmath>
 #include <stdexcept>
@@ -50,6 +50,14 @@ class WendlandC2 {
     k.dw_r = -c * s2 * s;
     k.lap = -c * s2 * ((1.0 - 2.0 * q) + (dim_ - 1) * s);
     return k;
+  }
+
+  // W(r) from the stored positive-weight Laplacian weight d2w = 2 |dW/dr| / r of a bond: for
+  // this kernel W / (2 |W'| / r) = (1 - q/2) (2q + 1) h^2 / 10, so no kernel evaluation is needed
+  double w_from_d2(double d2w, double r) const
+  {
+    const double q = r / h_;
+    return d2w * (1.0 - 0.5 * q) * (2.0 * q + 1.0) * (0.1 * h_ * h_);
   }
 
  private:

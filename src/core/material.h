@@ -1,6 +1,6 @@
-/* pfsph -- LAMMPS-free numerics: constitutive models.
+/* pfsph core -- constitutive models (docs/theory.md @materials).
  *
- * formulation.md §7.  Each material derives its constants once (mu, lambda, kappa and the
+ * Each material derives its constants once (mu, lambda, kappa and the
  * p-wave speed c_p) and returns the first Piola-Kirchhoff stress P(F) and the stored energy
  * density psi(F) in D = 1, 2 (plane strain) or 3 dimensions.
  *   linear      P = lambda tr(eps) I + 2 mu eps,  eps = sym(F - I)   (1D: P = E (F - 1))
@@ -8,8 +8,8 @@
  *               psi = kappa/2 (J - 1)^2 + mu/2 (J^{-2/3} F:F - 3)
  * In 2D and 1D the neo-Hookean F is embedded in 3D with F33 = 1 (and F22 = 1 in 1D), so F:F
  * carries the +1 (+2) of the out-of-plane directions. */
-#ifndef PFSPH_MATERIAL_H
-#define PFSPH_MATERIAL_H
+#ifndef PFSPH_CORE_MATERIAL_H
+#define PFSPH_CORE_MATERIAL_H
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -76,6 +76,11 @@ class Material {
   }
 
   static bool is_model(const std::string &name) { return name == "linear" || name == "neohookean"; }
+  // the parameter keywords of a material (pair_coeff line and material files)
+  static bool is_parameter(const std::string &key)
+  {
+    return key == "rho" || key == "E" || key == "nu" || key == "mu" || key == "kappa";
+  }
   Model model() const { return model_; }
   double rho0() const { return rho0_; }
   double E() const { return E_; }

@@ -60,13 +60,84 @@ void ComputePfsphAtom::init()
 {
   pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
   if (!pair) error->all(FLERR, "compute pfsph/atom needs pair_style pfsph");
-  state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
+  state = pair->state();
+}
+
+namespace {
+using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+}
+
+// the stresses and scalars of one particle, of the model dimension embedded in 3x3
+struct ComputePfsphAtom::Stress {
+  Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+  double J = 1.0, psi = 0.0, pressure = 0.0, vonmises = 0.0;
+};
+
+ComputePfsphAtom::Stress ComputePfsphAtom::stress_of(const pfsph::Material &m, const double *Frow, int D)
+{
+  Stress s;
+  const Row3 F3 = Eigen::Map<const Row3>(Frow);
+  const Eigen::Matrix3d F = F3;
+  if (D == 1) {
+    const Eigen::Matrix<double, 1, 1> F1 = F3.topLeftCorner<1, 1>();
+    s.J = F1(0, 0);
+    s.P(0, 0) = m.pk1<1>(F1)(0, 0);
+    s.psi = m.energy<1>(F1);
+    s.pressure = m.pressure<1>(F1);
+    if (m.model() == pfsph::Material::NEOHOOKEAN) s.P = m.pk1<3>(F);
+  } else if (D == 2) {
+    const Eigen::Matrix2d F2 = F3.topLeftCorner<2, 2>();
+    s.J = F2.determinant();
+    s.P = m.pk1<3>(F);    // plane strain: the 3D stress of the embedded F, with sigma_33
+    s.psi = m.energy<2>(F2);
+    s.pressure = m.pressure<2>(F2);
+  } else {
+    s.J = F.determinant();
+    s.P = m.pk1<3>(F);
+    s.psi = m.energy<3>(F);
+    s.pressure = m.pressure<3>(F);
+  }
+  const Eigen::Matrix3d sigma = (s.J > 0.0) ? Eigen::Matrix3d(s.P * F.transpose() / s.J) : Eigen::Matrix3d::Zero();
+  const Eigen::Matrix3d dev = sigma - sigma.trace() / 3.0 * Eigen::Matrix3d::Identity();
+  s.vonmises = std::sqrt(1.5 * dev.squaredNorm());
+  return s;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double ComputePfsphAtom::value(const Column &col, int i, const Stress &st) const
+{
+  switch (col.kind) {
+    case PRESSURE: return st.pressure;
+    case JAC: return st.J;
+    case VONMISES: return st.vonmises;
+    case ENERGY: return st.psi;
+    case VOL: return state->volume()[i];
+    case DISP: return atom->x[i][col.index] - state->x0()[i][col.index];
+    case REF: return state->x0()[i][col.index];
+    case FCOMP: return state->defgrad()[i][col.index];
+    case PCOMP: return st.P(col.index / 3, col.index % 3);
+    case NPARTNER: return state->npartner(i);
+    case HOURGLASS: return det[i][1];
+    case PSMOOTH: return det[i][0];
+    case SENSOR: return pair->switch_of(i);
+    case BONDHASH: {
+      // order-sensitive hash of the (partner tag, image code) list, exact in a double
+      uint64_t hsh = 1469598103934665603ULL;
+      for (int k = 0; k < state->npartner(i); k++) {
+        hsh = (hsh ^ (uint64_t) state->partner(i, k)) * 1099511628211ULL;
+        hsh = (hsh ^ (uint64_t) state->image_code(i, k)) * 1099511628211ULL;
+      }
+      return (double) (hsh >> 11);
+    }
+  }
+  return 0.0;
 }
 
 void ComputePfsphAtom::compute_peratom()
 {
   invoked_peratom = update->ntimestep;
-  if (!state) state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
+  if (!state) state = pair->state();
   if (atom->nmax > nmax) {
     nmax = atom->nmax;
     memory->destroy(vec);
@@ -79,9 +150,6 @@ void ComputePfsphAtom::compute_peratom()
       array_atom = arr;
     }
   }
-  const int nlocal = atom->nlocal;
-  const int *mask = atom->mask;
-  const int D = pair->dim;
   bool need_det = false;
   for (auto &c : cols) need_det |= (c.kind == HOURGLASS || c.kind == PSMOOTH);
   if (need_det) {
@@ -92,76 +160,15 @@ void ComputePfsphAtom::compute_peratom()
     }
     pair->detectors(det);
   }
-  using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
-  for (int i = 0; i < nlocal; i++) {
+  const int *mask = atom->mask;
+  for (int i = 0; i < atom->nlocal; i++) {
     double *out = size_peratom_cols ? arr[i] : &vec[i];
     if (!(mask[i] & groupbit)) {
       for (size_t c = 0; c < cols.size(); c++) out[c] = 0.0;
       continue;
     }
-    const pfsph::Material &m = pair->material(atom->type[i]);
-    const Row3 F3 = Eigen::Map<const Row3>(state->F[i]);
-    // stresses of the model dimension, embedded in 3x3
-    Eigen::Matrix3d P = Eigen::Matrix3d::Zero(), sigma = Eigen::Matrix3d::Zero();
-    double J = 1.0, psi = 0.0, press = 0.0;
-    if (D == 1) {
-      const Eigen::Matrix<double, 1, 1> F1 = F3.topLeftCorner<1, 1>();
-      J = F1(0, 0);
-      P(0, 0) = m.pk1<1>(F1)(0, 0);
-      psi = m.energy<1>(F1);
-      press = m.pressure<1>(F1);
-      if (m.model() == pfsph::Material::NEOHOOKEAN) {
-        const Eigen::Matrix3d F = F3;
-        P = m.pk1<3>(F);
-      }
-    } else if (D == 2) {
-      const Eigen::Matrix2d F2 = F3.topLeftCorner<2, 2>();
-      J = F2.determinant();
-      const Eigen::Matrix3d F = F3;
-      P = m.pk1<3>(F);    // plane strain: the 3D stress of the embedded F, with sigma_33
-      psi = m.energy<2>(F2);
-      press = m.pressure<2>(F2);
-    } else {
-      const Eigen::Matrix3d F = F3;
-      J = F.determinant();
-      P = m.pk1<3>(F);
-      psi = m.energy<3>(F);
-      press = m.pressure<3>(F);
-    }
-    const Eigen::Matrix3d F = F3;
-    sigma = (J > 0.0) ? Eigen::Matrix3d(P * F.transpose() / J) : Eigen::Matrix3d::Zero();
-    const Eigen::Matrix3d dev = sigma - sigma.trace() / 3.0 * Eigen::Matrix3d::Identity();
-    const double vm = std::sqrt(1.5 * dev.squaredNorm());
-    for (size_t c = 0; c < cols.size(); c++) {
-      const Column &col = cols[c];
-      double val = 0.0;
-      switch (col.kind) {
-        case PRESSURE: val = press; break;
-        case JAC: val = J; break;
-        case VONMISES: val = vm; break;
-        case ENERGY: val = psi; break;
-        case VOL: val = state->vol[i]; break;
-        case DISP: val = atom->x[i][col.index] - state->X0[i][col.index]; break;
-        case REF: val = state->X0[i][col.index]; break;
-        case FCOMP: val = state->F[i][col.index]; break;
-        case PCOMP: val = P(col.index / 3, col.index % 3); break;
-        case NPARTNER: val = state->npartner[i]; break;
-        case HOURGLASS: val = det[i][1]; break;
-        case PSMOOTH: val = det[i][0]; break;
-        case SENSOR: val = pair->switch_of(i); break;
-        case BONDHASH: {
-          // order-sensitive hash of the (partner tag, image code) list, exact in a double
-          uint64_t hsh = 1469598103934665603ULL;
-          for (int k = 0; k < state->npartner[i]; k++) {
-            hsh = (hsh ^ (uint64_t) state->partner[i][k]) * 1099511628211ULL;
-            hsh = (hsh ^ (uint64_t) state->pcode[i][k]) * 1099511628211ULL;
-          }
-          val = (double) (hsh >> 11);
-          break;
-        }
-      }
-      out[c] = val;
-    }
+    const Stress st = stress_of(pair->material(atom->type[i]), state->defgrad()[i], pair->dim());
+    for (size_t c = 0; c < cols.size(); c++) out[c] = value(cols[c], i, st);
   }
 }
 

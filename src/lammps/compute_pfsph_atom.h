@@ -12,13 +12,15 @@
  * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests,
  * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0),
  * hourglass = mean over bonds of |F_a X_ab - x_ab| / |X_ab|, psmooth = the Shepard average
- * of the pressure sum_b V_b p_b W_ab / sum_b V_b W_ab (formulation.md §10).  One keyword gives a per-atom vector, several an array. */
+ * of the pressure sum_b V_b p_b W_ab / sum_b V_b W_ab (docs/theory.md @detectors).  One keyword gives a per-atom vector, several an array. */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_ATOM_H
 #define PFSPH_COMPUTE_PFSPH_ATOM_H
 
 #include "compute.h"
+
+#include "material.h"
 
 #include <vector>
 
@@ -46,6 +48,9 @@ class ComputePfsphAtom : public Compute {
   int nmax_det = 0;
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;
+  struct Stress;
+  static Stress stress_of(const pfsph::Material &m, const double *Frow, int D);
+  double value(const Column &col, int i, const Stress &st) const;
 };
 
 }    // namespace LAMMPS_NS

@@ -4,6 +4,8 @@
 #include "fix_pfsph_state.h"
 #include "pair_pfsph.h"
 
+#include "detectors.h"
+
 #include "atom.h"
 #include "error.h"
 #include "force.h"
@@ -36,30 +38,32 @@ void ComputePfsphGlobal::init()
 {
   pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
   if (!pair) error->all(FLERR, "compute pfsph/global needs pair_style pfsph");
-  state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
+  state = pair->state();
 }
 
-void ComputePfsphGlobal::compute_vector()
+/* ----------------------------------------------------------------------
+   energies, momenta and min J: [0] kinetic, [1] strain, [3-5] linear, [6-8] angular momentum
+------------------------------------------------------------------------- */
+
+void ComputePfsphGlobal::totals(double *sum, double &minJ)
 {
-  invoked_vector = update->ntimestep;
-  if (!state) state = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
   const int *type = atom->type;
   double **x = atom->x;
   double **v = atom->v;
-  const int D = pair->dim;
-  double sum[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-  double minJ = 1.0e300;
+  double **F = state->defgrad();
+  const double *vol = state->volume();
+  const int D = pair->dim();
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const pfsph::Material &m = pair->material(type[i]);
-    const double V = state->vol[i] > 0.0 ? state->vol[i] : pair->particle_volume(i);
+    const double V = vol[i] > 0.0 ? vol[i] : state->particle_volume(i);
     const double mass = V * m.rho0();
     Eigen::Vector3d vi(v[i][0], v[i][1], v[i][2]), xi(x[i][0], x[i][1], x[i][2]);
     for (int a = D; a < 3; a++) vi[a] = 0.0;
     sum[0] += 0.5 * mass * vi.squaredNorm();
-    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> F3(state->F[i]);
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> F3(F[i]);
     double J, psi;
     if (D == 1) {
       J = F3(0, 0);
@@ -80,6 +84,16 @@ void ComputePfsphGlobal::compute_vector()
     }
     minJ = std::min(minJ, J);
   }
+}
+
+void ComputePfsphGlobal::compute_vector()
+{
+  invoked_vector = update->ntimestep;
+  if (!state) state = pair->state();
+  const int nlocal = atom->nlocal;
+  double sum[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  double minJ = 1.0e300;
+  totals(sum, minJ);
   double all[9];
   MPI_Allreduce(sum, all, 8, MPI_DOUBLE, MPI_SUM, world);
   double minall;
@@ -90,50 +104,29 @@ void ComputePfsphGlobal::compute_vector()
   for (int a = 0; a < 6; a++) vector[3 + a] = all[2 + a];
   vector[9] = minall;
 
-  // pressure-oscillation and hourglass detectors (formulation.md §10)
+  // pressure-oscillation and hourglass detectors (docs/theory.md @detectors)
   if (atom->nmax > nmax) {
     nmax = atom->nmax;
     memory->destroy(det);
     memory->create(det, nmax, 3, "pfsph/global:det");
   }
   pair->detectors(det);
-  // pass 1: V, V p, V hg, max |p|;  pass 2: V (p - S p)^2, V (p - pbar)^2, V |p - pbar|,
-  // V (p - pbar) s
-  double s1[3] = {0.0, 0.0, 0.0}, pmax = 0.0;
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const double V = state->vol[i];
-    s1[0] += V;
-    s1[1] += V * det[i][2];
-    s1[2] += V * det[i][1];
-    pmax = std::max(pmax, std::fabs(det[i][2]));
-  }
+  namespace dt = pfsph::detectors;
+  dt::Sums s;
+  const double *vol = state->volume();
+  dt::first_sums(nlocal, atom->mask, groupbit, vol, det, s);
   double a1[3], pmaxall;
-  MPI_Allreduce(s1, a1, 3, MPI_DOUBLE, MPI_SUM, world);
-  MPI_Allreduce(&pmax, &pmaxall, 1, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(s.first, a1, 3, MPI_DOUBLE, MPI_SUM, world);
+  MPI_Allreduce(&s.pmax, &pmaxall, 1, MPI_DOUBLE, MPI_MAX, world);
   const double pbar = a1[0] > 0.0 ? a1[1] / a1[0] : 0.0;
-  double s2[4] = {0.0, 0.0, 0.0, 0.0};
-  const double dx = pair->dx;
   // lattice indices counted from the body's lowest reference coordinate
+  double **X0 = state->x0();
   double lo[3] = {1e300, 1e300, 1e300}, loall[3];
   for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 3; a++) lo[a] = std::min(lo[a], state->X0[i][a]);
+    for (int a = 0; a < 3; a++) lo[a] = std::min(lo[a], X0[i][a]);
   MPI_Allreduce(lo, loall, 3, MPI_DOUBLE, MPI_MIN, world);
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const double V = state->vol[i];
-    const double p = det[i][2];
-    s2[0] += V * (p - det[i][0]) * (p - det[i][0]);
-    s2[1] += V * (p - pbar) * (p - pbar);
-    s2[2] += V * std::fabs(p - pbar);
-    long parity = 0;
-    for (int a = 0; a < D; a++) parity += std::lround((state->X0[i][a] - loall[a]) / dx);
-    s2[3] += V * (p - pbar) * ((parity & 1) ? -1.0 : 1.0);
-  }
+  dt::second_sums(nlocal, pair->dim(), atom->mask, groupbit, vol, det, X0, loall, pair->dx(), pbar, s);
   double a2[4];
-  MPI_Allreduce(s2, a2, 4, MPI_DOUBLE, MPI_SUM, world);
-  vector[10] = a2[1] > 0.0 ? std::sqrt(a2[0] / a2[1]) : 0.0;                    // eta_p
-  vector[11] = a2[2] > 0.0 ? std::fabs(a2[3]) / a2[2] : 0.0;                    // c_N
-  vector[12] = a1[0] > 0.0 ? a1[2] / a1[0] : 0.0;                               // hourglass
-  vector[13] = (pmaxall > 0.0 && a1[0] > 0.0) ? std::sqrt(a2[0] / a1[0]) / pmaxall : 0.0;
+  MPI_Allreduce(s.second, a2, 4, MPI_DOUBLE, MPI_SUM, world);
+  dt::finish(a1, pmaxall, a2, vector + 10);
 }

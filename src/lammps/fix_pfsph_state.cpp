@@ -1,9 +1,9 @@
 /* pfsph -- fix PFSPH_STATE, see fix_pfsph_state.h */
 #include "fix_pfsph_state.h"
 
-#include <sys/mman.h>
-#include <unistd.h>
-#include <cstdint>
+#include "correction.h"
+#include "kernel.h"
+#include "layout.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -11,21 +11,29 @@
 #include "error.h"
 #include "force.h"
 #include "memory.h"
-#include "pair_pfsph.h"
+#include "neigh_list.h"
+#include "neighbor.h"
 #include "update.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <string>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
+namespace layout = pfsph::layout;
+using pfsph::Vec;
 
 /* ---------------------------------------------------------------------- */
 
 FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
 {
-  if (narg != 3) error->all(FLERR, "fix PFSPH_STATE is internal (created by pair_style pfsph) and takes no arguments");
+  if (narg != 3)
+    error->all(FLERR, "fix PFSPH_STATE is internal (created by pair_style pfsph) and takes no arguments");
   if (igroup != 0) error->all(FLERR, "fix PFSPH_STATE must be defined for group all");
   if (std::string(id) != std::string(style))
     error->all(FLERR, "fix PFSPH_STATE is internal: pair_style pfsph creates it with the ID {}, not {}", style, id);
@@ -45,8 +53,6 @@ FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
   update_maxexchange();
 }
 
-/* ---------------------------------------------------------------------- */
-
 FixPfsphState::~FixPfsphState()
 {
   atom->delete_callback(id, Atom::GROW);
@@ -57,16 +63,15 @@ FixPfsphState::~FixPfsphState()
   memory->destroy(vn);
   memory->destroy(Fn);
   memory->destroy(dF);
-  memory->destroy(npartner);
-  memory->destroy(partner);
-  memory->destroy(pcode);
+  memory->destroy(npartner_);
+  memory->destroy(partner_);
+  memory->destroy(pcode_);
   memory->destroy(bondA);
   memory->destroy(bondB);
   memory->destroy(bondC);
   memory->destroy(plocal);
+  memory->destroy(corr);
 }
-
-/* ---------------------------------------------------------------------- */
 
 int FixPfsphState::setmask()
 {
@@ -79,21 +84,29 @@ void FixPfsphState::init()
 {
   if (!force->pair_match("^pfsph", 0))
     error->all(FLERR, "fix PFSPH_STATE: pair_style pfsph is not defined (it owns this fix)");
-  if (built && atom->natoms != natoms_built)
+  if (built_ && atom->natoms != natoms_built)
     error->all(FLERR,
                "pfsph: the number of particles changed from {} to {} after the reference "
                "configuration was built; particles cannot be added to or removed from a pfsph body",
                natoms_built, atom->natoms);
+  // the neighbours of the reference configuration and the correction data of the ghosts, once,
+  // at the first run
+  comm_forward = built_ ? 0 : layout::correction_size(settings_.dim);
+  if (!built_) neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
+}
+
+void FixPfsphState::init_list(int /*id*/, NeighList *ptr)
+{
+  list = ptr;
 }
 
 /* ----------------------------------------------------------------------
-   first run: the pair style builds the reference partner lists and operators
+   first run: build the reference partner lists and operators
 ------------------------------------------------------------------------- */
 
 void FixPfsphState::setup_post_neighbor()
 {
-  auto pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
-  if (!built) pair->build_bonds(this);
+  if (!built_) build_bonds();
   map_partners();
 }
 
@@ -102,23 +115,95 @@ void FixPfsphState::post_neighbor()
   map_partners();
 }
 
+/* ----------------------------------------------------------------------
+   reference volumes V = m / rho0 (docs/theory.md @volume)
+------------------------------------------------------------------------- */
+
+double FixPfsphState::particle_volume(int i) const
+{
+  const int t = atom->type[i];
+  const double m = atom->rmass_flag ? atom->rmass[i] : atom->mass[t];
+  return m / rho0_[t];
+}
+
+void FixPfsphState::volume_range(double &vmin, double &vmax)
+{
+  double lo = 1.0e300, hi = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double v = particle_volume(i);
+    if (!(v > 0.0))
+      error->one(FLERR, "pair_style pfsph: particle {} has reference volume {} (mass / rho0); set the mass",
+                 atom->tag[i], v);
+    hi = std::max(hi, v);
+    lo = std::min(lo, v);
+  }
+  double g[2] = {-hi, lo}, gall[2];
+  MPI_Allreduce(g, gall, 2, MPI_DOUBLE, MPI_MIN, world);
+  vmax = -gall[0];
+  vmin = gall[1];
+}
+
+/* ----------------------------------------------------------------------
+   the settings of the build; the bonds of a built body carry image codes of the planes they
+   were built with and operators of its h, so these cannot change (also after read_restart)
+------------------------------------------------------------------------- */
+
+void FixPfsphState::configure(const BuildSettings &s)
+{
+  pfsph::MirrorImages img;
+  try {
+    img = pfsph::MirrorImages(s.planes);
+  } catch (std::exception &e) {
+    error->all(FLERR, "fix pfsph/symmetry: {}", e.what());
+  }
+  BuildSettings sorted = s;
+  sorted.planes = img.planes();
+  check_configuration(sorted);
+  settings_ = sorted;
+  images_ = img;
+}
+
+void FixPfsphState::check_configuration(const BuildSettings &s) const
+{
+  if (!built_) return;
+  if (dim_ != s.dim)
+    error->all(FLERR, "pair_style pfsph: the bonds were built for dim {}, the pair style now says dim {}", dim_, s.dim);
+  if (std::fabs(s.h - h_built) > 1.0e-12 * h_built)
+    error->all(FLERR, "pair_style pfsph: h = {} differs from the h = {} the bonds were built with; "
+               "hratio and h cannot change after the first run", s.h, h_built);
+  bool same = s.planes.size() == planes_built.size();
+  for (size_t p = 0; same && p < s.planes.size(); p++)
+    same = s.planes[p].axis == planes_built[p].axis && s.planes[p].coord == planes_built[p].coord &&
+        s.planes[p].type == planes_built[p].type;
+  if (!same) {
+    auto describe = [](const std::vector<pfsph::Plane> &planes) {
+      std::string out;
+      for (auto &p : planes) out += fmt::format(" {}={:g}({})", "xyz"[p.axis], p.coord, pfsph::kPlaneTypeNames[p.type]);
+      return out;
+    };
+    error->all(FLERR, "fix pfsph/symmetry: the reference bonds were built with the mirror planes [{} ] "
+               "but the planes now are [{} ]; define the same fix pfsph/symmetry planes before the "
+               "first run and again after read_restart", describe(planes_built), describe(s.planes));
+  }
+}
+
 /* ---------------------------------------------------------------------- */
 
 void FixPfsphState::map_partners()
 {
-  if (!built) return;
-  bond_epoch++;
+  if (!built_) return;
+  bond_epoch_++;
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   int nmissing = 0;
   tagint bad_i = 0, bad_j = 0;
   for (int i = 0; i < nlocal; i++) {
-    for (int k = 0; k < npartner[i]; k++) {
-      int j = atom->map(partner[i][k]);
+    for (int k = 0; k < npartner_[i]; k++) {
+      int j = atom->map(partner_[i][k]);
       if (j < 0) {
         if (nmissing++ == 0) {
           bad_i = tag[i];
-          bad_j = partner[i][k];
+          bad_j = partner_[i][k];
         }
         plocal[i][k] = -1;
         continue;
@@ -158,36 +243,49 @@ void FixPfsphState::init_atom(int i)
     Fn[i][a] = F[i][a];
     dF[i][a] = 0.0;
   }
-  npartner[i] = 0;
+  npartner_[i] = 0;
 }
 
 /* ---------------------------------------------------------------------- */
 
 void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
 {
-  memory->destroy(partner);
-  memory->destroy(pcode);
+  memory->destroy(partner_);
+  memory->destroy(pcode_);
   memory->destroy(bondA);
   memory->destroy(bondB);
   memory->destroy(bondC);
   memory->destroy(plocal);
-  partner = nullptr;
-  pcode = nullptr;
+  partner_ = nullptr;
+  pcode_ = nullptr;
   bondA = bondB = bondC = nullptr;
   plocal = nullptr;
   maxpartner = maxpartner_new;
-  dim = dim_new;
-  nbv = bond_width(dim);
-  na = dim + 1;
-  nb = dim + 1;
-  nc = dim + 1;
+  dim_ = dim_new;
+  nbv = layout::bond_width(dim_);
+  na = nb = nc = layout::stream_width(dim_);
   grow_arrays(atom->nmax);
   update_maxexchange();
 }
 
 void FixPfsphState::update_maxexchange()
 {
-  maxexchange = kAtomValues + 1 + maxpartner * (2 + nbv);
+  maxexchange = layout::kAtomExchange + 1 + maxpartner * (layout::kBondHeader + nbv);
+}
+
+pfsph::BondStreams FixPfsphState::bonds() const
+{
+  pfsph::BondStreams b;
+  b.npartner = npartner_;
+  b.plocal = plocal;
+  b.pcode = pcode_;
+  b.A = bondA;
+  b.B = bondB;
+  b.C = bondC;
+  b.na = na;
+  b.nb = nb;
+  b.nc = nc;
+  return b;
 }
 
 /* ----------------------------------------------------------------------
@@ -220,10 +318,10 @@ void FixPfsphState::grow_arrays(int nmax)
   memory->grow(vn, nmax, 3, "pfsph:vn");
   memory->grow(Fn, nmax, 9, "pfsph:Fn");
   memory->grow(dF, nmax, 9, "pfsph:dF");
-  memory->grow(npartner, nmax, "pfsph:npartner");
+  memory->grow(npartner_, nmax, "pfsph:npartner");
   if (maxpartner > 0) {
-    memory->grow(partner, nmax, maxpartner, "pfsph:partner");
-    memory->grow(pcode, nmax, maxpartner, "pfsph:pcode");
+    memory->grow(partner_, nmax, maxpartner, "pfsph:partner");
+    memory->grow(pcode_, nmax, maxpartner, "pfsph:pcode");
     memory->grow(bondA, nmax, maxpartner * na, "pfsph:bondA");
     memory->grow(bondB, nmax, maxpartner * nb, "pfsph:bondB");
     memory->grow(bondC, nmax, maxpartner * nc, "pfsph:bondC");
@@ -246,11 +344,11 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
   memcpy(vn[j], vn[i], 3 * sizeof(double));
   memcpy(Fn[j], Fn[i], 9 * sizeof(double));
   memcpy(dF[j], dF[i], 9 * sizeof(double));
-  npartner[j] = npartner[i];
-  const int np = npartner[i];
+  npartner_[j] = npartner_[i];
+  const int np = npartner_[i];
   if (np > 0) {
-    memcpy(partner[j], partner[i], np * sizeof(tagint));
-    memcpy(pcode[j], pcode[i], np * sizeof(int));
+    memcpy(partner_[j], partner_[i], np * sizeof(tagint));
+    memcpy(pcode_[j], pcode_[i], np * sizeof(int));
     memcpy(plocal[j], plocal[i], np * sizeof(int));
     memcpy(bondA[j], bondA[i], (size_t) np * na * sizeof(double));
     memcpy(bondB[j], bondB[i], (size_t) np * nb * sizeof(double));
@@ -259,35 +357,51 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
 }
 
 /* ----------------------------------------------------------------------
-   one bond in the canonical order of bond_width() <-> the three storage blocks
+   one bond in the canonical order <-> the three storage streams (layout.h)
 ------------------------------------------------------------------------- */
 
 void FixPfsphState::get_bond(int i, int k, double *c) const
 {
-  const int D = dim;
-  const double *a = &bondA[i][k * na], *b = &bondB[i][k * nb], *x = &bondC[i][k * nc];
-  for (int d = 0; d < D; d++) {
-    c[d] = a[d];
-    c[D + d] = b[d];
-    c[2 * D + 3 + d] = x[1 + d];
-  }
-  c[2 * D] = a[D];
-  c[2 * D + 1] = b[D];
-  c[2 * D + 2] = x[0];
+  layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc], c);
 }
 
 void FixPfsphState::set_bond(int i, int k, const double *c)
 {
-  const int D = dim;
-  double *a = &bondA[i][k * na], *b = &bondB[i][k * nb], *x = &bondC[i][k * nc];
-  for (int d = 0; d < D; d++) {
-    a[d] = c[d];
-    b[d] = c[D + d];
-    x[1 + d] = c[2 * D + 3 + d];
+  layout::split_bond(dim_, c, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc]);
+}
+
+// a particle's bonds, as exchange buffers and restart records carry them:
+// npartner, then per bond the partner tag, the image code and the canonical record
+int FixPfsphState::pack_bonds(int i, double *buf) const
+{
+  int m = 0;
+  const int np = npartner_[i];
+  buf[m++] = ubuf(np).d;
+  for (int k = 0; k < np; k++) {
+    buf[m++] = ubuf(partner_[i][k]).d;
+    buf[m++] = ubuf(pcode_[i][k]).d;
+    get_bond(i, k, &buf[m]);
+    m += nbv;
   }
-  a[D] = c[2 * D];
-  b[D] = c[2 * D + 1];
-  x[0] = c[2 * D + 2];
+  return m;
+}
+
+int FixPfsphState::unpack_bonds(int i, const double *buf)
+{
+  int m = 0;
+  const int np = (int) ubuf(buf[m++]).i;
+  if (np > maxpartner)
+    error->one(FLERR, "fix PFSPH_STATE: the record of particle {} has {} partners, more than the {} of the "
+               "restart header", atom->tag[i], np, maxpartner);
+  npartner_[i] = np;
+  for (int k = 0; k < np; k++) {
+    partner_[i][k] = (tagint) ubuf(buf[m++]).i;
+    pcode_[i][k] = (int) ubuf(buf[m++]).i;
+    set_bond(i, k, &buf[m]);
+    m += nbv;
+    plocal[i][k] = -1;
+  }
+  return m;
 }
 
 /* ----------------------------------------------------------------------
@@ -299,7 +413,9 @@ void FixPfsphState::set_arrays(int i)
   init_atom(i);
 }
 
-/* ---------------------------------------------------------------------- */
+/* ----------------------------------------------------------------------
+   exchange record: X0 vol F vn Fn, then the bonds
+------------------------------------------------------------------------- */
 
 int FixPfsphState::pack_exchange(int i, double *buf)
 {
@@ -309,18 +425,8 @@ int FixPfsphState::pack_exchange(int i, double *buf)
   for (int a = 0; a < 9; a++) buf[m++] = F[i][a];
   for (int a = 0; a < 3; a++) buf[m++] = vn[i][a];
   for (int a = 0; a < 9; a++) buf[m++] = Fn[i][a];
-  const int np = npartner[i];
-  buf[m++] = ubuf(np).d;
-  for (int k = 0; k < np; k++) {
-    buf[m++] = ubuf(partner[i][k]).d;
-    buf[m++] = ubuf(pcode[i][k]).d;
-    get_bond(i, k, &buf[m]);
-    m += nbv;
-  }
-  return m;
+  return m + pack_bonds(i, &buf[m]);
 }
-
-/* ---------------------------------------------------------------------- */
 
 int FixPfsphState::unpack_exchange(int nlocal, double *buf)
 {
@@ -330,21 +436,13 @@ int FixPfsphState::unpack_exchange(int nlocal, double *buf)
   for (int a = 0; a < 9; a++) F[nlocal][a] = buf[m++];
   for (int a = 0; a < 3; a++) vn[nlocal][a] = buf[m++];
   for (int a = 0; a < 9; a++) Fn[nlocal][a] = buf[m++];
-  const int np = (int) ubuf(buf[m++]).i;
-  npartner[nlocal] = np;
-  for (int k = 0; k < np; k++) {
-    partner[nlocal][k] = (tagint) ubuf(buf[m++]).i;
-    pcode[nlocal][k] = (int) ubuf(buf[m++]).i;
-    set_bond(nlocal, k, &buf[m]);
-    m += nbv;
-    plocal[nlocal][k] = -1;
-  }
+  m += unpack_bonds(nlocal, &buf[m]);
   for (int a = 0; a < 9; a++) dF[nlocal][a] = 0.0;
   return m;
 }
 
 /* ----------------------------------------------------------------------
-   restart record per particle: [count] X0 vol F npartner {tag code bond...}
+   restart record per particle: [count] X0 vol F, then the bonds
    (vn, Fn and dF are stage scratch: a restart is written between steps)
 ------------------------------------------------------------------------- */
 
@@ -354,20 +452,11 @@ int FixPfsphState::pack_restart(int i, double *buf)
   for (int a = 0; a < 3; a++) buf[m++] = X0[i][a];
   buf[m++] = vol[i];
   for (int a = 0; a < 9; a++) buf[m++] = F[i][a];
-  const int np = npartner[i];
-  buf[m++] = ubuf(np).d;
-  for (int k = 0; k < np; k++) {
-    buf[m++] = ubuf(partner[i][k]).d;
-    buf[m++] = ubuf(pcode[i][k]).d;
-    get_bond(i, k, &buf[m]);
-    m += nbv;
-  }
+  m += pack_bonds(i, &buf[m]);
   // other fixes skip this record by its leading count
   buf[0] = m;
   return m;
 }
-
-/* ---------------------------------------------------------------------- */
 
 void FixPfsphState::unpack_restart(int nlocal, int nth)
 {
@@ -377,22 +466,11 @@ void FixPfsphState::unpack_restart(int nlocal, int nth)
   const int count = static_cast<int>(extra[nlocal][m]);
   const int start = m;
   m++;
-  double *buf = extra[nlocal];
+  const double *buf = extra[nlocal];
   for (int a = 0; a < 3; a++) X0[nlocal][a] = buf[m++];
   vol[nlocal] = buf[m++];
   for (int a = 0; a < 9; a++) F[nlocal][a] = buf[m++];
-  const int np = (int) ubuf(buf[m++]).i;
-  if (np > maxpartner)
-    error->one(FLERR, "fix PFSPH_STATE: restart record of particle {} has {} partners, more than "
-               "the {} of the restart header", atom->tag[nlocal], np, maxpartner);
-  npartner[nlocal] = np;
-  for (int k = 0; k < np; k++) {
-    partner[nlocal][k] = (tagint) ubuf(buf[m++]).i;
-    pcode[nlocal][k] = (int) ubuf(buf[m++]).i;
-    set_bond(nlocal, k, &buf[m]);
-    m += nbv;
-    plocal[nlocal][k] = -1;
-  }
+  m += unpack_bonds(nlocal, &buf[m]);
   if (m - start != count)
     error->one(FLERR, "fix PFSPH_STATE: corrupt restart record of particle {} ({} values, expected {})",
                atom->tag[nlocal], m - start, count);
@@ -403,16 +481,14 @@ void FixPfsphState::unpack_restart(int nlocal, int nth)
   }
 }
 
-/* ---------------------------------------------------------------------- */
-
 int FixPfsphState::size_restart(int i)
 {
-  return 1 + 3 + 1 + 9 + 1 + npartner[i] * (2 + nbv);
+  return layout::kAtomRestart + npartner_[i] * (layout::kBondHeader + nbv);
 }
 
 int FixPfsphState::maxsize_restart()
 {
-  return 1 + 3 + 1 + 9 + 1 + maxpartner * (2 + nbv);
+  return layout::kAtomRestart + maxpartner * (layout::kBondHeader + nbv);
 }
 
 /* ----------------------------------------------------------------------
@@ -421,9 +497,9 @@ int FixPfsphState::maxsize_restart()
 
 void FixPfsphState::write_restart(FILE *fp)
 {
-  std::vector<double> list = {(double) built, (double) dim, (double) maxpartner, (double) nbv, h_built,
-                              (double) natoms_built, pressure_peak, (double) planes.size()};
-  for (auto &p : planes) list.insert(list.end(), p.begin(), p.end());
+  std::vector<double> list = {(double) built_, (double) dim_, (double) maxpartner, (double) nbv, h_built,
+                              (double) natoms_built, pressure_peak_, (double) planes_built.size()};
+  for (auto &p : planes_built) list.insert(list.end(), {(double) p.axis, p.coord, (double) p.type});
   if (comm->me == 0) {
     int size = list.size() * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -437,17 +513,36 @@ void FixPfsphState::restart(char *buf)
   int dim_r = (int) list[1];
   int maxp = (int) list[2];
   allocate_bonds(maxp, dim_r > 0 ? dim_r : 3);
-  built = (int) list[0];
+  built_ = (int) list[0];
   h_built = list[4];
   natoms_built = (bigint) list[5];
-  pressure_peak = list[6];
-  planes.clear();
+  pressure_peak_ = list[6];
+  planes_built.clear();
   const int nplanes = (int) list[7];
-  for (int p = 0; p < nplanes; p++) planes.push_back({list[8 + 3 * p], list[9 + 3 * p], list[10 + 3 * p]});
-  if (nbv != (int) list[3] && built)
-    error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}",
-               (int) list[3], nbv);
-  for (int i = 0; i < atom->nlocal; i++) npartner[i] = 0;
+  for (int p = 0; p < nplanes; p++)
+    planes_built.push_back({(int) list[8 + 3 * p], list[9 + 3 * p], (int) list[10 + 3 * p]});
+  if (nbv != (int) list[3] && built_)
+    error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}", (int) list[3], nbv);
+  for (int i = 0; i < atom->nlocal; i++) npartner_[i] = 0;
+}
+
+/* ----------------------------------------------------------------------
+   forward communication of the correction data during the build
+------------------------------------------------------------------------- */
+
+int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
+{
+  int m = 0;
+  for (int ii = 0; ii < n; ii++)
+    for (int a = 0; a < comm_forward; a++) buf[m++] = corr[list_[ii]][a];
+  return m;
+}
+
+void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++)
+    for (int a = 0; a < comm_forward; a++) corr[i][a] = buf[m++];
 }
 
 /* ---------------------------------------------------------------------- */

@@ -1,7 +1,9 @@
-/* pfsph -- fix PFSPH_STATE: the per-particle state of the method (internal, created by
- * pair_style pfsph).  The LAMMPS plugin loader cannot register atom styles, so the state that
- * must travel with a particle lives here and implements the whole migration contract of a fix:
- * grow, copy, exchange (variable-length bond lists), restart and memory usage.
+/* pfsph -- fix PFSPH_STATE: the per-particle state of the method and its reference bonds
+ * (internal, created by pair_style pfsph).  The LAMMPS plugin loader cannot register atom
+ * styles, so the state that must travel with a particle lives here and implements the whole
+ * migration contract of a fix: grow, copy, exchange (variable-length bond lists), restart and
+ * memory usage.  Like LAMMPS's peridynamics partner fix it builds its bonds itself, once, at the
+ * first run, from an occasional full neighbour list and the settings pair_style pfsph gives it.
  *
  * Per particle:
  *   X0[3]   reference position          vol     reference volume V = m / rho0
@@ -9,8 +11,8 @@
  *   vn[3], Fn[9]                        the U^n backup of the Runge-Kutta schemes
  *   dF[9]   dF/dt of the last evaluation (not migrated: consumed before any exchange)
  *   npartner, partner[k] (tag), pcode[k] (mirror-image code, 0 = the particle itself),
- *   bondA, bondB, bondC: the reference-configuration operators of the bonds (layout below)
- *   plocal[k] the local index of partner k (rebuilt at every reneighbouring, not migrated) */
+ *   the bond records in three streams (src/core/layout.h), and plocal[k], the local index of
+ *   partner k (rebuilt at every reneighbouring, not migrated) */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_STATE_H
@@ -18,37 +20,29 @@
 
 #include "fix.h"
 
-#include <array>
+#include "mirror.h"
+#include "operators.h"
+
+#include <algorithm>
 #include <vector>
 
 namespace LAMMPS_NS {
 
 class FixPfsphState : public Fix {
  public:
-  // the nbv values of a bond for dimension D:
-  //   [0, D)   V_b G_ab            (gradient of b's kernel at a, corrected)
-  //   [D, 2D)  V_b T G_b'a         (gradient of a's kernel at b's image, mapped back by T)
-  //   2D       V_b Lambda_ab       (corrected Laplacian weight of b at a)
-  //   2D+1     V_b Lambda_b'a      (weight of a at b's image, for the adjoint Laplacian)
-  //   2D+2     V_b 2 |dW/dr| / r   (positive-weight Laplacian of the shock-capturing D2)
-  //   [2D+3, 3D+3)  X_b' - X_a     (the reference bond vector, to the image where there is one)
-  static constexpr int bond_width(int dim) { return 3 * dim + 3; }
-  // That is the canonical order of one bond (restart files, exchange buffers, get/set_bond).
-  // In memory a bond's values are split over three per-atom arrays of maxpartner records each,
-  // so that each pass of an evaluation streams one array, particle after particle:
-  //   bondA[i][k * na]:   V_b G_ab, V_b Lambda_ab          (first JST pass, F rate)    na = D+1
-  //   bondB[i][k * nb]:   V_b T G_b'a, V_b Lambda_b'a      (flux loop)                 nb = D+1
-  //   bondC[i][k * nc]:   V_b 2 |dW/dr| / r, X_b' - X_a   (switched D2, detectors)    nc = D+1
-  int na = 0, nb = 0, nc = 0;
-  // incremented whenever the partners' local indices are remapped (reneighbouring, build)
-  long bond_epoch = 0;
-  void get_bond(int i, int k, double *canonical) const;
-  void set_bond(int i, int k, const double *canonical);
+  // what the reference bonds are built with (pair_style pfsph gives it in its init_style)
+  struct BuildSettings {
+    int dim;
+    double h;                              // smoothing length: support 2h
+    bool mixed;                            // mixed kernel and gradient correction, else gradient only
+    std::vector<pfsph::Plane> planes;      // mirror planes
+  };
 
   FixPfsphState(class LAMMPS *, int, char **);
   ~FixPfsphState() override;
   int setmask() override;
   void init() override;
+  void init_list(int, class NeighList *) override;
   void setup_post_neighbor() override;
   void post_neighbor() override;
 
@@ -63,21 +57,54 @@ class FixPfsphState : public Fix {
   int maxsize_restart() override;
   void write_restart(FILE *) override;
   void restart(char *) override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
   double memory_usage() override;
 
-  // (re)allocate the bond arrays for maxpartner bonds per particle, nbv values per bond
-  void allocate_bonds(int maxpartner_new, int dim_new);
-  // map partner tags to local indices; a missing partner is an error naming both particles
-  void map_partners();
-  // reference-configuration quantities fixed when the bonds were built
-  int built = 0;               // 1 once bonds exist
-  int dim = 0;                 // dimension the operators were built for
+  // reference densities by type: the volumes are V = m / rho0 from then on
+  void set_reference_density(const std::vector<double> &rho0_by_type) { rho0_ = rho0_by_type; }
+  double particle_volume(int i) const;
+  // smallest and largest reference volume of all particles (an error names a particle with V <= 0)
+  void volume_range(double &vmin, double &vmax);
+  // the settings of the build; once built, they must be the ones the bonds were built with
+  void configure(const BuildSettings &s);
+
+  bool built() const { return built_; }
+  int dim() const { return dim_; }
+  // incremented whenever the partners' local indices are remapped (reneighbouring, build)
+  long bond_epoch() const { return bond_epoch_; }
+  const pfsph::MirrorImages &images() const { return images_; }
+  pfsph::BondStreams bonds() const;
+  int npartner(int i) const { return npartner_[i]; }
+  tagint partner(int i, int k) const { return partner_[i][k]; }
+  int image_code(int i, int k) const { return pcode_[i][k]; }
+  // the largest |pressure| of the run so far (the scale of the D2 pressure sensor; restarted)
+  double pressure_peak() const { return pressure_peak_; }
+  void raise_pressure_peak(double p) { pressure_peak_ = std::max(pressure_peak_, p); }
+
+  // the per-atom state (owned particles), integrated by fix pfsph/integrate
+  double **x0() const { return X0; }
+  double *volume() const { return vol; }
+  double **defgrad() const { return F; }
+  double **defgrad_rate() const { return dF; }
+  double **v_backup() const { return vn; }
+  double **F_backup() const { return Fn; }
+
+ private:
+  BuildSettings settings_{3, 0.0, true, {}};
+  std::vector<double> rho0_;
+  pfsph::MirrorImages images_;
+  class NeighList *list = nullptr;
+  int built_ = 0;
+  int dim_ = 0;                // dimension the operators were built for
   int maxpartner = 0;
-  int nbv = 0;
-  double h_built = 0.0;        // smoothing length the operators were built with
+  int nbv = 0;                 // values of a canonical bond record
+  int na = 0, nb = 0, nc = 0;  // values of a record in the streams A, B, C
+  double h_built = 0.0;
   bigint natoms_built = 0;
-  double pressure_peak = 0.0;
-  std::vector<std::array<double, 3>> planes;    // mirror planes (axis, coord, type) of the build  // largest |pressure| so far: the scale of the D2 pressure sensor
+  double pressure_peak_ = 0.0;
+  std::vector<pfsph::Plane> planes_built;
+  long bond_epoch_ = 0;
 
   double **X0 = nullptr;
   double *vol = nullptr;
@@ -85,18 +112,28 @@ class FixPfsphState : public Fix {
   double **vn = nullptr;
   double **Fn = nullptr;
   double **dF = nullptr;
-  int *npartner = nullptr;
-  tagint **partner = nullptr;
-  int **pcode = nullptr;
+  int *npartner_ = nullptr;
+  tagint **partner_ = nullptr;
+  int **pcode_ = nullptr;
   double **bondA = nullptr;
   double **bondB = nullptr;
   double **bondC = nullptr;
   int **plocal = nullptr;
+  double **corr = nullptr;     // per-particle correction data during the build (owned + ghosts)
 
- private:
-  static constexpr int kAtomValues = 3 + 1 + 9 + 3 + 9;    // X0, vol, F, vn, Fn
   void init_atom(int i);
   void update_maxexchange();
+  void allocate_bonds(int maxpartner_new, int dim_new);
+  void map_partners();
+  int pack_bonds(int i, double *buf) const;
+  int unpack_bonds(int i, const double *buf);
+  void get_bond(int i, int k, double *canonical) const;
+  void set_bond(int i, int k, const double *canonical);
+  void check_configuration(const BuildSettings &s) const;
+  void build_bonds();
+  template <int D> void build_bonds_t();
+  template <int D> void check_geometry() const;
+  void report_singular(const std::vector<tagint> &singular) const;
   static void advise_huge_pages(void *ptr, size_t bytes);
 };
 

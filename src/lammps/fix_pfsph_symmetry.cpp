@@ -17,29 +17,31 @@ FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
   if (igroup != 0)
     error->all(FLERR, "fix pfsph/symmetry: mirror images are built for the whole body; use group all, not {}", arg[1]);
   const std::string ax = arg[3];
+  int &axis = plane_.axis;
   if (ax == "x") axis = 0;
   else if (ax == "y") axis = 1;
   else if (ax == "z") axis = 2;
   else error->all(FLERR, "fix pfsph/symmetry: axis must be x, y or z, got {}", ax);
   if (axis >= domain->dimension)
     error->all(FLERR, "fix pfsph/symmetry: axis {} does not exist in a {}D simulation", ax, domain->dimension);
-  coord = utils::numeric(FLERR, arg[4], false, lmp);
-  type = SYMMETRIC;
+  plane_.coord = utils::numeric(FLERR, arg[4], false, lmp);
+  int &type = plane_.type;
+  type = pfsph::SYMMETRIC;
   int iarg = 5;
   while (iarg < narg) {
     if (strcmp(arg[iarg], "type") == 0) {
       if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/symmetry type", error);
       const std::string t = arg[iarg + 1];
-      if (t == "symmetric") type = SYMMETRIC;
-      else if (t == "skew") type = SKEW;
-      else if (t == "antisymmetric") type = ANTISYMMETRIC;
+      if (t == "symmetric") type = pfsph::SYMMETRIC;
+      else if (t == "skew") type = pfsph::SKEW;
+      else if (t == "antisymmetric") type = pfsph::ANTISYMMETRIC;
       else error->all(FLERR, "fix pfsph/symmetry: type must be symmetric, skew or antisymmetric, got {}", t);
       iarg += 2;
     } else {
       error->all(FLERR, "fix pfsph/symmetry: unknown keyword {}", arg[iarg]);
     }
   }
-  if (domain->periodicity[axis])
+  if (domain->periodicity[plane_.axis])
     error->all(FLERR, "fix pfsph/symmetry: the box is periodic along {}; a mirror plane needs a non-periodic boundary", ax);
 }
 

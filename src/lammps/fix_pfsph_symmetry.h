@@ -1,5 +1,6 @@
 /* pfsph -- fix pfsph/symmetry: a symmetry, skew-symmetry or antisymmetry (clamp) plane
- * realised with mirror-image ghost particles (formulation.md §C4).
+ * realised with mirror-image ghost particles (docs/theory.md @mirror; the image maps are
+ * src/core/mirror.h).
  *
  *   fix ID all pfsph/symmetry x|y|z coord [type symmetric|skew|antisymmetric]
  *
@@ -20,26 +21,20 @@
 
 #include "fix.h"
 
+#include "mirror.h"
+
 namespace LAMMPS_NS {
 
 class FixPfsphSymmetry : public Fix {
  public:
-  enum Type { SYMMETRIC = 0, SKEW = 1, ANTISYMMETRIC = 2 };
   FixPfsphSymmetry(class LAMMPS *, int, char **);
   int setmask() override { return 0; }
   void init() override;
+  // the plane: axis (0, 1, 2), position along it, pfsph::PlaneType
+  const pfsph::Plane &plane() const { return plane_; }
 
-  int axis;          // 0, 1, 2
-  double coord;      // plane position along the axis
-  int type;          // Type
-
-  // sign applied to component c of an image's velocity/displacement
-  double state_sign(int c) const
-  {
-    if (type == SYMMETRIC) return c == axis ? -1.0 : 1.0;
-    if (type == SKEW) return c == axis ? 1.0 : -1.0;
-    return -1.0;
-  }
+ private:
+  pfsph::Plane plane_;
 };
 
 }    // namespace LAMMPS_NS

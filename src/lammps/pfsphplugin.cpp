@@ -23,9 +23,7 @@ void *pair_pfsph_creator(LAMMPS *lmp) { return new PairPfsph(lmp); }
 // pfsph/omp (picked by -sf omp): the same style with its particle loops on OpenMP threads
 void *pair_pfsph_omp_creator(LAMMPS *lmp)
 {
-  auto pair = new PairPfsph(lmp);
-  pair->omp_style = 1;
-  return pair;
+  return new PairPfsph(lmp, true);
 }
 template <class T> void *fix_creator(LAMMPS *lmp, int argc, char **argv)
 {

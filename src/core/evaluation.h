@@ -1,0 +1,203 @@
+/* pfsph core -- one evaluation of the right-hand side of the p-F system over plain arrays:
+ *   1. stress pass:  P, pressure (and strain energy) of every owned particle        (@neohookean)
+ *   2. first pass:   w = rho0 L v, the pressure sensor and switch, grad v and W F    (@D4, @sensor)
+ *   3. flux pass:    f = V (flux + D4 + D2 + rho0 b), dF/dt                         (@M1, @Frate)
+ * The caller (pair_style pfsph) fills the partners' copies of the fields between the passes
+ * (forward communication of layout::Comm::STRESS after 1, LAPLACIAN after 2).  Each pass is a
+ * loop over the owned particles that writes only particle i's rows (owner computes), so it is
+ * threaded as it stands: 'nth' OpenMP threads, chunks of 256 particles (large enough that a
+ * thread's partners stay in its cache, small enough to even out the bonds D2 acts on).  The hot
+ * loops accumulate in plain D-unrolled scalars, which stay in registers. */
+#ifndef PFSPH_CORE_EVALUATION_H
+#define PFSPH_CORE_EVALUATION_H
+
+#include "flux.h"
+#include "jst.h"
+#include "layout.h"
+#include "material.h"
+#include "mirror.h"
+#include "operators.h"
+
+#include <algorithm>
+#include <cmath>
+
+#define PFSPH_PARALLEL_FOR _Pragma("omp parallel for schedule(dynamic, 256) num_threads(nth) if (nth > 1)")
+
+namespace pfsph {
+
+// software prefetch distance in the bond streams (doubles ahead of the record being read)
+constexpr int kPrefetch = 64;
+
+struct Evaluation {
+  // the owned particles and their per-atom arrays (rows of 3 / row-major 3x3 F)
+  int nlocal = 0;
+  int nth = 1;
+  const int *type = nullptr;
+  const double *vol = nullptr;
+  double *const *v = nullptr;
+  double *const *F = nullptr;
+  double *const *dF = nullptr;
+  double *const *f = nullptr;
+  const Material *mat = nullptr;    // indexed by type
+  BondStreams bonds;
+  const MirrorImages *images = nullptr;
+  const double *bsum = nullptr;     // layout::kSumStride reference sums per owned particle
+  // the flat scratch fields (owned + ghosts), layout::kStride*
+  double *pv = nullptr, *pw = nullptr, *wf = nullptr, *gvo = nullptr;
+  jst::Coefficients jst;
+  const double *body = nullptr;     // body force per unit mass (3)
+  bool want_dF = true;              // formulation pF: dF/dt is part of the state's rate
+
+  // 1: stress and pressure of the owned particles into pw / pv, with eng[i] = V psi(F) when
+  // eng is given; returns the inverted (J <= 0 or non-finite) particles, pmax = max |pressure|
+  template <int D> int stress_pass(double *eng, double &pmax) const
+  {
+    int nbad = 0;
+    double pm = 0.0;
+    #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : nbad) reduction(max : pm)
+    for (int i = 0; i < nlocal; i++) {
+      double *pvi = pv + layout::kStrideV * i;
+      for (int a = 0; a < 3; a++) pvi[a] = v[i][a];
+      const Mat<D> Fi = load_F<D>(F[i]);
+      const Material &m = mat[type[i]];
+      const double J = Fi.determinant();
+      if (!(J > 0.0) || !std::isfinite(J)) {
+        nbad++;
+        pvi[layout::kSlotPressure] = 0.0;
+        continue;
+      }
+      Eigen::Map<RowMat<D>> Pi(pw + layout::kStrideW * i);
+      Pi = m.pk1<D>(Fi);
+      pvi[layout::kSlotPressure] = m.pressure<D>(Fi);
+      pm = std::max(pm, std::fabs(pvi[layout::kSlotPressure]));
+      if (eng) eng[i] = vol[i] * m.energy<D>(Fi);
+    }
+    pmax = pm;
+    return nbad;
+  }
+
+  // 2: the first JST pass (needs the partners' v and pressure, layout::Comm::STRESS)
+  template <int D, bool IMG> void first_pass() const
+  {
+    const bool jst4 = jst.d4(), jst2 = jst.d2();
+    static const double ones[3] = {1.0, 1.0, 1.0};
+    const BondStreams &b = bonds;
+    PFSPH_PARALLEL_FOR
+    for (int i = 0; i < nlocal; i++) {
+      const double *pvi = pv + layout::kStrideV * i;
+      double vi[D], lv[D] = {}, gva[D * D] = {};
+      for (int a = 0; a < D; a++) vi[a] = pvi[a];
+      double num = 0.0, den = 0.0;
+      const double *ba = b.A[i];
+      const int *pj = b.plocal[i], *pc = b.pcode[i];
+      const int np = b.npartner[i];
+      for (int k = 0; k < np; k++, ba += b.na) {
+        __builtin_prefetch(ba + kPrefetch);
+        __builtin_prefetch(pj + k + kPrefetch / 2);
+        const int j = pj[k];
+        const double *s = IMG ? images->sign(pc[k]) : ones;
+        const double *pvj = pv + layout::kStrideV * j;
+        const double lab = ba[D];
+        double dv[D];
+        for (int a = 0; a < D; a++) dv[a] = image_value<IMG>(s, a, pvj[a]) - vi[a];
+        if (jst4) jst::laplacian_bond<D>(lv, lab, dv);
+        if (jst2) {
+          gradient_bond<D>(gva, dv, ba);
+          const double pi_j = IMG ? images->pressure_sign(pc[k]) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
+          jst::sensor_bond(num, den, lab, pi_j);
+        }
+      }
+      const double r0 = mat[type[i]].rho0();
+      double *pwi = pw + layout::kStrideW * i;
+      for (int a = 0; a < D; a++) pwi[layout::kSlotW + a] = r0 * lv[a];
+      if (jst2) {
+        const double *sums = bsum + (size_t) layout::kSumStride * i;
+        pwi[layout::kSlotSwitch] =
+            jst::sensor_switch(num, den, pvi[layout::kSlotPressure], sums, mat[type[i]].kappa(), jst);
+        const Mat<D> gv = Eigen::Map<const RowMat<D>>(gva);
+        jst::store_rigid_rotation<D>(wf + layout::kStrideF * i, gv, load_F<D>(F[i]));
+        Eigen::Map<RowMat<D>>(gvo + layout::kStrideF * i) = gv;
+      }
+    }
+  }
+
+  // 3: fluxes, F rate, the adjoint D4 and the switched D2 (needs the partners' w, switch and
+  // W F, layout::Comm::LAPLACIAN); stream B for every bond, A only for the F rate without D2 (the
+  // first pass has grad v then), C only for the bonds D2 acts on
+  template <int D, bool IMG> void flux_pass() const
+  {
+    const bool jst4 = jst.d4(), jst2 = jst.d2();
+    const bool sum_dF = want_dF && !jst2;
+    static const double ones[3] = {1.0, 1.0, 1.0};
+    const BondStreams &b = bonds;
+    PFSPH_PARALLEL_FOR
+    for (int i = 0; i < nlocal; i++) {
+      const double *pvi = pv + layout::kStrideV * i, *pwi = pw + layout::kStrideW * i;
+      const double *sums = bsum + (size_t) layout::kSumStride * i;
+      double vi[D], R[D] = {}, d4[D] = {}, d2[D] = {}, dFa[D * D] = {};
+      double wdx[D] = {};    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
+      for (int a = 0; a < D; a++) vi[a] = pvi[a];
+      const double theta_i = jst2 ? pwi[layout::kSlotSwitch] : 0.0;
+      const double rho_i = mat[type[i]].rho0();
+      const double *ba = b.A[i], *bb = b.B[i], *bc = b.C[i];
+      const int *pj = b.plocal[i], *pc = b.pcode[i];
+      const int np = b.npartner[i];
+      for (int k = 0; k < np; k++, ba += b.na, bb += b.nb, bc += b.nc) {
+        __builtin_prefetch(bb + kPrefetch);
+        __builtin_prefetch(pj + k + kPrefetch / 2);
+        const int j = pj[k];
+        const double *s = IMG ? images->sign(pc[k]) : ones;
+        const double *pwj = pw + layout::kStrideW * j;
+        flux::stress_bond<D, IMG>(R, pwj, bb, s);
+        if (sum_dF) flux::defgrad_bond<D, IMG>(dFa, pv + layout::kStrideV * j, vi, ba, s);
+        if (jst4) jst::d4_bond<D, IMG>(d4, bb[D], pwj + layout::kSlotW, s);
+        if (jst2) {
+          // switched by the larger sensor of the pair: antisymmetric in a, b, so it conserves
+          // linear momentum
+          const double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
+          if (eps > 0.0) {
+            const double *t = IMG ? images->geom(pc[k]) : ones;
+            const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
+            jst::d2_bond<D, IMG>(d2, wdx, wgt, pv + layout::kStrideV * j, wf + layout::kStrideF * j, bc + 1, vi, s, t);
+          }
+        }
+      }
+      Vec<D> Rv, sigma, wi;
+      for (int a = 0; a < D; a++) {
+        Rv[a] = R[a];
+        sigma[a] = sums[layout::kSumGrad + a];
+        wi[a] = jst4 ? pwi[layout::kSlotW + a] : 0.0;
+      }
+      flux::add_self_flux<D>(Rv, pwi, sigma);
+      if (jst4) jst::add_d4<D>(Rv, jst, d4, sums[layout::kSumLap], wi);
+      if (jst2) jst::add_d2<D>(Rv, jst, d2, wf + layout::kStrideF * i, wdx);
+      const double Vi = vol[i];
+      for (int a = 0; a < D; a++) f[i][a] = Vi * (Rv[a] + rho_i * body[a]);
+      for (int a = D; a < 3; a++) f[i][a] = 0.0;
+      if (want_dF) {
+        for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
+        if (jst2) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
+        else store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(dFa)));
+      }
+    }
+  }
+};
+
+// the per-particle sums of reference constants over the bonds (layout::kSum*), kSumStride each
+template <int D> void bond_sums(int nlocal, const BondStreams &b, double *out_all, int nth)
+{
+  PFSPH_PARALLEL_FOR
+  for (int i = 0; i < nlocal; i++) {
+    const double *ba = b.A[i], *bc = b.C[i];
+    double *out = out_all + (size_t) layout::kSumStride * i;
+    for (int k = 0; k < b.npartner[i]; k++, ba += b.na, bc += b.nc) {
+      for (int a = 0; a < D; a++) out[layout::kSumGrad + a] += ba[a];
+      out[layout::kSumLap] += ba[D];
+      out[layout::kSumAbsLap] += std::fabs(ba[D]);
+      out[layout::kSumD2] += bc[0];
+    }
+  }
+}
+
+}    // namespace pfsph
+#endif

@@ -1,0 +1,76 @@
+/* pfsph core -- the reference-configuration operators over a particle's stored bonds: the bond
+ * streams as plain arrays, and the corrected gradient of a vector field (docs/theory.md @G):
+ *   (grad u)_a = sum_b V_b (u_b' - u_a) (x) G_ab,   u_b' = S u_b for a mirror image
+ * It is exact for affine fields at every particle, corners included. */
+#ifndef PFSPH_CORE_OPERATORS_H
+#define PFSPH_CORE_OPERATORS_H
+
+#include "layout.h"
+#include "material.h"
+#include "mirror.h"
+
+#include <Eigen/Dense>
+
+namespace pfsph {
+
+template <int D> using RowMat = Eigen::Matrix<double, D, D, Eigen::RowMajor>;
+using Row3 = Eigen::Matrix<double, 3, 3, Eigen::RowMajor>;
+
+// F (or any D x D block) from / into a row-major 3x3 per-atom row
+template <int D> inline Mat<D> load_F(const double *row)
+{
+  return Eigen::Map<const Row3>(row).topLeftCorner<D, D>();
+}
+template <int D> inline void store_F(double *row, const Mat<D> &F)
+{
+  Eigen::Map<Row3>(row).topLeftCorner<D, D>() = F;
+}
+
+// the bonds of the owned particles: per particle, npartner records in each of three streams
+// (layout::split_bond), the partners' local indices and their mirror-image codes
+struct BondStreams {
+  const int *npartner = nullptr;
+  int *const *plocal = nullptr;
+  int *const *pcode = nullptr;
+  double *const *A = nullptr;    // V_b G_ab, V_b Lambda_ab
+  double *const *B = nullptr;    // V_b T G_b'a, V_b Lambda_b'a
+  double *const *C = nullptr;    // V_b 2 |W'| / r, X_b' - X_a
+  int na = 0, nb = 0, nc = 0;
+};
+
+// the value of component a of the image: S_a x, or x itself without mirror planes
+template <bool IMG> inline double image_value(const double *s, int a, double x)
+{
+  return IMG ? s[a] * x : x;
+}
+
+// one bond's share of a corrected gradient: g[D a + c] += d_a G_c
+template <int D> inline void gradient_bond(double *g, const double *d, const double *G)
+{
+  for (int a = 0; a < D; a++)
+    for (int c = 0; c < D; c++) g[D * a + c] += d[a] * G[c];
+}
+
+// init + (grad u)_i of the vector field u (rows of 3, owned + ghosts) at owned particle i
+template <int D, bool IMG>
+Mat<D> gradient(int i, const double *const *u, const BondStreams &b, const MirrorImages &img, const Mat<D> &init)
+{
+  Vec<D> ui;
+  for (int a = 0; a < D; a++) ui[a] = u[i][a];
+  Mat<D> g = init;
+  const double *G = b.A[i];
+  for (int k = 0; k < b.npartner[i]; k++, G += b.na) {
+    const int j = b.plocal[i][k];
+    const double *s = img.sign(b.pcode[i][k]);
+    Vec<D> du, gk;
+    for (int a = 0; a < D; a++) {
+      du[a] = image_value<IMG>(s, a, u[j][a]) - ui[a];
+      gk[a] = G[a];
+    }
+    g.noalias() += du * gk.transpose();
+  }
+  return g;
+}
+
+}    // namespace pfsph
+#endif

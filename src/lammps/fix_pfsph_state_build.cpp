@@ -1,0 +1,230 @@
+/* pfsph -- fix PFSPH_STATE: building the reference bonds and their corrected operators, once,
+ * at the first run (docs/theory.md @G, @Lambda, @mirror).
+ *
+ * 1. every owned particle's neighbours inside the kernel support, from an occasional full
+ *    neighbour list, each the partner itself or one of its mirror images (a tag and an image
+ *    code), sorted by (tag, code) so that the bond order does not depend on the decomposition;
+ * 2. the correction of every owned particle (src/core/correction.h), forwarded to the ghosts;
+ * 3. the canonical record of every bond from the two particles' corrections. */
+#include "fix_pfsph_state.h"
+
+#include "correction.h"
+#include "kernel.h"
+#include "layout.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "memory.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+using namespace LAMMPS_NS;
+namespace layout = pfsph::layout;
+using pfsph::Vec;
+
+namespace {
+// how many particle IDs an error message lists
+constexpr int kMaxReported = 10;
+
+// a bond candidate: the partner's tag, the image code and the partner's local index
+struct Candidate {
+  tagint tag;
+  int code;
+  int j;
+};
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+void FixPfsphState::build_bonds()
+{
+  if (settings_.dim == 1) build_bonds_t<1>();
+  else if (settings_.dim == 2) build_bonds_t<2>();
+  else build_bonds_t<3>();
+}
+
+/* ----------------------------------------------------------------------
+   a 1D model has every particle on one line along x; every particle lies on the body's side of
+   each mirror plane
+------------------------------------------------------------------------- */
+
+template <int D> void FixPfsphState::check_geometry() const
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  const double h = settings_.h;
+  if (D == 1) {
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    for (int i = 0; i < nlocal; i++)
+      for (int a = 0; a < 2; a++) {
+        lo[a] = std::min(lo[a], x[i][a + 1]);
+        hi[a] = std::max(hi[a], x[i][a + 1]);
+      }
+    double glo[2], ghi[2];
+    MPI_Allreduce(lo, glo, 2, MPI_DOUBLE, MPI_MIN, world);
+    MPI_Allreduce(hi, ghi, 2, MPI_DOUBLE, MPI_MAX, world);
+    const double yz[2] = {ghi[0] - glo[0], ghi[1] - glo[1]};
+    if (yz[0] > 1e-12 * h || (domain->dimension == 3 && yz[1] > 1e-12 * h))
+      error->all(FLERR, "pair_style pfsph dim 1: all particles must lie on one line along x "
+                 "(their y/z spread is {:.3g}/{:.3g})", yz[0], yz[1]);
+  }
+  for (auto &pl : images_.planes()) {
+    int loc[2] = {0, 0}, glob[2];
+    for (int i = 0; i < nlocal; i++) {
+      if (x[i][pl.axis] < pl.coord - 1e-9 * h) loc[0]++;
+      if (x[i][pl.axis] > pl.coord + 1e-9 * h) loc[1]++;
+    }
+    MPI_Allreduce(loc, glob, 2, MPI_INT, MPI_SUM, world);
+    if (glob[0] && glob[1])
+      error->all(FLERR, "fix pfsph/symmetry: particles lie on both sides of the plane {} = {}", "xyz"[pl.axis],
+                 pl.coord);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+template <int D> void FixPfsphState::build_bonds_t()
+{
+  const pfsph::WendlandC2 kernel(D, settings_.h);
+  const double support = kernel.support();
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  double **x = atom->x;
+  const tagint *tag = atom->tag;
+  const bool mixed = settings_.mixed;
+  auto pos = [&](int i) {
+    Vec<D> X;
+    for (int a = 0; a < D; a++) X[a] = x[i][a];
+    return X;
+  };
+  check_geometry<D>();
+
+  // reference state of the owned particles
+  for (int i = 0; i < nlocal; i++) {
+    for (int a = 0; a < 3; a++) X0[i][a] = x[i][a];
+    vol[i] = particle_volume(i);
+  }
+
+  // 1. candidate bonds inside the support, in the reference configuration
+  neighbor->build_one(list);
+  const std::vector<int> codes = images_.codes(D);
+  const double support_sq = support * support;
+  std::vector<std::vector<Candidate>> cand(nlocal);
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    const Vec<D> Xi = pos(i);
+    std::vector<int> js(list->firstneigh[i], list->firstneigh[i] + list->numneigh[i]);
+    js.push_back(i);
+    for (int jraw : js) {
+      const int j = jraw & NEIGHMASK;
+      for (int code : codes) {
+        if (j == i && code == 0) continue;
+        if ((images_.position<D>(x[j], code) - Xi).squaredNorm() >= support_sq) continue;
+        // a particle on a plane is its own image there: a code that reflects it across a
+        // plane it lies on duplicates the code without that reflection
+        if (code != 0 && images_.on_reflected_plane<D>(x[j], code, 1.0e-10 * settings_.h)) continue;
+        cand[i].push_back({tag[j], code, j});
+      }
+    }
+    std::sort(cand[i].begin(), cand[i].end(), [](const Candidate &a, const Candidate &b) {
+      return a.tag != b.tag ? a.tag < b.tag : a.code < b.code;
+    });
+    for (size_t k = 1; k < cand[i].size(); k++)
+      if (cand[i][k].tag == cand[i][k - 1].tag && cand[i][k].code == cand[i][k - 1].code)
+        error->one(FLERR, "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
+                   "the periodic box is smaller than twice the support 2h = {}", tag[i], cand[i][k].tag, support);
+  }
+  int maxp = 0;
+  bigint count[2] = {0, 0};    // bonds, bonds to images
+  for (int i = 0; i < nlocal; i++) {
+    maxp = std::max(maxp, (int) cand[i].size());
+    count[0] += cand[i].size();
+    for (auto &c : cand[i]) count[1] += (c.code != 0);
+  }
+  int maxall = 0;
+  MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
+  allocate_bonds(std::max(maxall, 1), D);
+
+  // 2. the correction of every owned particle, then of the ghosts by forward communication
+  const int ncorr = layout::correction_size(D);
+  memory->destroy(corr);
+  memory->create(corr, std::max(nall, 1), ncorr, "pfsph:corr");
+  std::vector<tagint> singular;
+  std::vector<pfsph::Neighbour<D>> nb;
+  for (int i = 0; i < nlocal; i++) {
+    nb.clear();
+    for (auto &c : cand[i]) nb.push_back({images_.position<D>(x[c.j], c.code), particle_volume(c.j)});
+    const pfsph::Correction<D> ci = pfsph::correct<D>(kernel, pos(i), vol[i], nb, mixed);
+    if (!ci.ok) singular.push_back(tag[i]);
+    ci.pack(corr[i]);
+  }
+  report_singular(singular);
+  comm->forward_comm(this, ncorr);
+
+  // 3. per-bond operators, pre-multiplied by the partner volume
+  double b[layout::bond_width(3)];
+  for (int i = 0; i < nlocal; i++) {
+    const Vec<D> Xi = pos(i);
+    const auto ci = pfsph::Correction<D>::unpack(corr[i]);
+    npartner_[i] = cand[i].size();
+    for (size_t k = 0; k < cand[i].size(); k++) {
+      const auto &c = cand[i][k];
+      const auto cj = pfsph::Correction<D>::unpack(corr[c.j]);
+      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[c.j], c.code), particle_volume(c.j),
+                            images_.geom(c.code), ci, cj, b);
+      set_bond(i, k, b);
+      partner_[i][k] = c.tag;
+      pcode_[i][k] = c.code;
+      plocal[i][k] = c.j;
+    }
+  }
+  memory->destroy(corr);
+  corr = nullptr;
+
+  built_ = 1;
+  bond_epoch_++;
+  planes_built = images_.planes();
+  h_built = settings_.h;
+  natoms_built = atom->natoms;
+  bigint glob[2];
+  MPI_Allreduce(count, glob, 2, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (comm->me == 0)
+    utils::logmesg(lmp, "pfsph: reference bonds built: dim {}, h = {:.6g} (support {:.6g}), {} bonds, "
+                   "{:.2f} per particle (max {}), {} to mirror images, {} correction\n",
+                   D, settings_.h, support, glob[0], (double) glob[0] / atom->natoms, maxall, glob[1],
+                   mixed ? "mixed" : "gradient");
+}
+
+/* ----------------------------------------------------------------------
+   singular or ill-conditioned corrections: an error on every rank with particle IDs
+------------------------------------------------------------------------- */
+
+void FixPfsphState::report_singular(const std::vector<tagint> &singular) const
+{
+  int nsing = singular.size(), nsing_all = 0;
+  MPI_Allreduce(&nsing, &nsing_all, 1, MPI_INT, MPI_SUM, world);
+  if (!nsing_all) return;
+  std::vector<tagint> mine(kMaxReported, 0);
+  for (int k = 0; k < std::min(nsing, kMaxReported); k++) mine[k] = singular[k];
+  std::vector<tagint> all(kMaxReported * comm->nprocs);
+  MPI_Allgather(mine.data(), kMaxReported, MPI_LMP_TAGINT, all.data(), kMaxReported, MPI_LMP_TAGINT, world);
+  std::string ids;
+  int listed = 0;
+  for (auto t : all)
+    if (t && listed < kMaxReported) {
+      ids += fmt::format(" {}", t);
+      listed++;
+    }
+  error->all(FLERR, "pair pfsph: the kernel-correction matrix is singular or ill-conditioned "
+             "(rcond < {:g} or sigma_min < {:g}) at {} particle(s), IDs:{}{}. These particles have too few "
+             "neighbours inside the kernel support 2h = {:g}: increase hratio, or check for isolated particles",
+             pfsph::kMinRcond, pfsph::kMinSingular, nsing_all, ids, nsing_all > listed ? " ..." : "",
+             2.0 * settings_.h);
+}
