@@ -2,11 +2,11 @@
  *
  * For a particle a with the neighbours b inside the support (each the partner itself or a
  * mirror image, with its reference position X_b and volume V_b):
- *   mixed correction (docs/theory.md @mixed): S_a = sum_b V_b W_ab (self included),
+ *   mixed correction (docs/theory.md (11)-(13)): S_a = sum_b V_b W_ab (self included),
  *     gamma_a = grad S_a / S_a, gbar_ab = (grad W_ab - W_ab gamma_a) / S_a;
  *   gradient-only correction: gamma_a = 0, S_a = 1.
- *   L_a = [sum_b V_b gbar_ab (x) (X_b - X_a)]^-1,   G_ab = L_a gbar_ab                (@G)
- *   corrected Laplacian (@Lambda): beta_a = sum_b V_b lap W_ab (X_b - X_a),
+ *   L_a = [sum_b V_b gbar_ab (x) (X_b - X_a)]^-1,   G_ab = L_a gbar_ab                (docs/theory.md (13), (15))
+ *   corrected Laplacian (docs/theory.md (17)-(18)): beta_a = sum_b V_b lap W_ab (X_b - X_a),
  *     q_a = sum_b V_b |X_ab|^2/2 G_ab,
  *     gamma_L = (1/D) sum_b V_b lap W_ab (|X_ab|^2/2 - q_a . (X_b - X_a)),
  *     Lambda_ab = (lap W_ab - beta_a . G_ab) / gamma_L

@@ -1,4 +1,4 @@
-/* pfsph core -- failure detectors of the discrete solution (docs/theory.md @detectors).
+/* pfsph core -- failure detectors of the discrete solution (docs/theory.md (66)-(69)).
  *
  * Per particle, from the current state:
  *   smoothed pressure  S(pi)_a = sum_b V_b pi_b' W_ab / sum_b V_b W_ab   (the particle included)

@@ -1,7 +1,7 @@
 /* pfsph core -- one evaluation of the right-hand side of the p-F system over plain arrays:
- *   1. stress pass:  P, pressure (and strain energy) of every owned particle        (@neohookean)
- *   2. first pass:   w = rho0 L v, the pressure sensor and switch, grad v and W F    (@D4, @sensor)
- *   3. flux pass:    f = V (flux + D4 + D2 + rho0 b), dF/dt                         (@M1, @Frate)
+ *   1. stress pass:  P, pressure (and strain energy) of every owned particle        (docs/theory.md (59))
+ *   2. first pass:   w = rho0 L v, the pressure sensor and switch, grad v and W F    (docs/theory.md (30)-(31), (33)-(35))
+ *   3. flux pass:    f = V (flux + D4 + D2 + rho0 b), dF/dt                         (docs/theory.md (20)-(21), (22))
  * The caller (pair_style pfsph) fills the partners' copies of the fields between the passes
  * (forward communication of layout::Comm::STRESS after 1, LAPLACIAN after 2).  Each pass is a
  * loop over the owned particles that writes only particle i's rows (owner computes), so it is

@@ -1,6 +1,6 @@
 /* pfsph core -- sums that do not depend on the order of their terms, so that global sums are
  * bitwise identical on any number of MPI ranks and threads and after a restart (which reorders
- * particles); docs/theory.md @exact-sum.
+ * particles); docs/theory.md §7.
  *
  * Every double is an integer mantissa m (53 bits) times 2^e, so a sum of doubles is exactly an
  * integer times 2^-1074.  Each quantity is accumulated exactly in a long fixed-point number of

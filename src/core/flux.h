@@ -1,7 +1,7 @@
 /* pfsph core -- the momentum flux and the deformation-gradient rate of the p-F system.
  *
- *   dp_a/dt = sum_b V_b (P_a G_ab - P_b G_b'a) + rho0 b_a                   docs/theory.md (@M1)
- *   dF_a/dt = sum_b V_b (v_b' - v_a) (x) G_ab                                        (@Frate)
+ *   dp_a/dt = sum_b V_b (P_a G_ab - P_b G_b'a) + rho0 b_a   (docs/theory.md (20)-(21))
+ *   dF_a/dt = sum_b V_b (v_b' - v_a) (x) G_ab                                        (docs/theory.md (22))
  * With the stored T G_b'a and the image stress P_b' = S P_b T the bond term is
  * -S (P_b (T G_b'a)); the self part P_a sum_b V_b G_ab is added once after the loop (its sum is a
  * reference constant, layout::kSumGrad). */

@@ -1,13 +1,13 @@
-/* pfsph core -- Jameson-Schmidt-Turkel dissipation on the momentum (docs/theory.md @JST).
+/* pfsph core -- Jameson-Schmidt-Turkel dissipation on the momentum (docs/theory.md §5).
  *
- * D4, energy-stable adjoint form (@D4):
+ * D4, energy-stable adjoint form (docs/theory.md (30)-(31)):
  *   (L v)_a  = sum_b V_b Lambda_ab (v_b' - v_a),  w_a = rho0_a (L v)_a
  *   D4_a     = -kappa4 c_p hmin^3 (sum_b V_b Lambda_b'a w_b' - s_a w_a),  s_a = sum_b V_b Lambda_ab
  * It vanishes on affine motion, conserves linear momentum exactly and only removes energy.
- * Pressure sensor (@sensor), from the first pass:
+ * Pressure sensor (docs/theory.md (33)-(35)), from the first pass:
  *   theta_a = |sum_b V_b Lambda_ab (pi_b' - pi_a)| / (sum_b V_b |Lambda_ab| (|pi_b'| + |pi_a| + pi_peak) + floor)
  *   eps_a   = min(cap_a, (theta_a / sensor)^2), set to 0 below kSwitchMin
- * D2, switched positive-weight Laplacian of the motion less its local rigid rotation (@D2):
+ * D2, switched positive-weight Laplacian of the motion less its local rigid rotation (docs/theory.md (36)):
  *   D2_a = kappa2 c_p hmin sum_b max(eps_a, eps_b') V_b 2|W'|/r rho0_ab (v_b' - v_a - (W F)_ab X_ab)
  * with W F = skew(grad v F^-1) F, split half and half between the two ends of the bond. */
 #ifndef PFSPH_CORE_JST_H
@@ -24,7 +24,7 @@ namespace pfsph {
 namespace jst {
 
   // defaults of formulation pF: kappa4 above the TVD-RK2 minimum (alpha h/dx)^3/8 = 1/135 at
-  // cfl 0.3, hratio 1.3 (@kappa4-min); a sensor-switched kappa2, so smooth fields see none
+  // cfl 0.3, hratio 1.3 (docs/theory.md (54)-(55)); a sensor-switched kappa2, so smooth fields see none
   constexpr double kKappa4Default = 1.0 / 8.0;
   constexpr double kKappa2Default = 1.0;
   // D2 switch eps = min(1, (theta / sensor)^2); kappa2 and sensor were chosen on the rod

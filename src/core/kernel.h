@@ -1,4 +1,4 @@
-/* pfsph core -- the Wendland C2 ("quintic") kernel (docs/theory.md @kernel).
+/* pfsph core -- the Wendland C2 ("quintic") kernel (docs/theory.md (7)-(9)).
  *
  * With q = r/h and support q in [0, 2),
  *   W(q)    = alpha_d (1 - q/2)^4 (2q + 1),   alpha_1 = 3/(4h), alpha_2 = 7/(4 pi h^2),

@@ -11,11 +11,11 @@ namespace layout {
 
   /* ---- one bond (a, b') between particle a and partner b, or b's mirror image b' ----------
    * Canonical order of the values of a bond in dimension D (restart files, exchange buffers):
-   *   [0, D)       V_b G_ab          corrected gradient of b's kernel (docs/theory.md @G)
-   *   [D, 2D)      V_b T G_b'a       a's kernel gradient at the image, mapped back by T (@mirror-G)
-   *   2D           V_b Lambda_ab     corrected Laplacian weight of b at a (@Lambda)
-   *   2D+1         V_b Lambda_b'a    weight of a at the image, for the adjoint D4 (@D4)
-   *   2D+2         V_b 2 |W'| / r    positive-weight Laplacian weight of D2 (@D2)
+   *   [0, D)       V_b G_ab          corrected gradient of b's kernel (docs/theory.md (13), (15))
+   *   [D, 2D)      V_b T G_b'a       a's kernel gradient at the image, mapped back by T (docs/theory.md (41))
+   *   2D           V_b Lambda_ab     corrected Laplacian weight of b at a (docs/theory.md (17)-(18))
+   *   2D+1         V_b Lambda_b'a    weight of a at the image, for the adjoint D4 (docs/theory.md (30)-(31))
+   *   2D+2         V_b 2 |W'| / r    positive-weight Laplacian weight of D2 (docs/theory.md (36))
    *   [2D+3, 3D+3) X_b' - X_a        the reference bond vector                                */
   constexpr int bond_width(int D) { return 3 * D + 3; }
 

@@ -1,4 +1,4 @@
-/* pfsph core -- constitutive models (docs/theory.md @materials).
+/* pfsph core -- constitutive models (docs/theory.md §9).
  *
  * Each material derives its constants once (mu, lambda, kappa and the
  * p-wave speed c_p) and returns the first Piola-Kirchhoff stress P(F) and the stored energy

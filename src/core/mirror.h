@@ -1,4 +1,4 @@
-/* pfsph core -- mirror images across symmetry planes (docs/theory.md @mirror).
+/* pfsph core -- mirror images across symmetry planes (docs/theory.md §6).
  *
  * A plane is normal to axis k at coordinate c.  The image of a particle across it has the
  * reflected reference position X' = T X + o (T = diag(+-1), o = 2c on the reflected axis) and a

@@ -1,5 +1,5 @@
 /* pfsph core -- the reference-configuration operators over a particle's stored bonds: the bond
- * streams as plain arrays, and the corrected gradient of a vector field (docs/theory.md @G):
+ * streams as plain arrays, and the corrected gradient of a vector field (docs/theory.md (13), (15)):
  *   (grad u)_a = sum_b V_b (u_b' - u_a) (x) G_ab,   u_b' = S u_b for a mirror image
  * It is exact for affine fields at every particle, corners included. */
 #ifndef PFSPH_CORE_OPERATORS_H
@@ -24,6 +24,14 @@ template <int D> inline Mat<D> load_F(const double *row)
 template <int D> inline void store_F(double *row, const Mat<D> &F)
 {
   Eigen::Map<Row3>(row).topLeftCorner<D, D>() = F;
+}
+
+// the first D components of a per-atom row as a vector
+template <int D> inline Vec<D> vec_of(const double *row)
+{
+  Vec<D> X;
+  for (int a = 0; a < D; a++) X[a] = row[a];
+  return X;
 }
 
 // the bonds of the owned particles: per particle, npartner records in each of three streams

@@ -1,4 +1,4 @@
-/* pfsph core -- the angular-momentum projection of the momentum residual (docs/theory.md @projection).
+/* pfsph core -- the angular-momentum projection of the momentum residual (docs/theory.md (44)-(47)).
  *
  *   R~_a = R_a + lambda x xhat_a + beta
  * the V-weighted least change of the residual that gives it the external force and torque (here
@@ -7,7 +7,7 @@
  *   dF = -sum (f - m b),  dT = -sum xhat x (f - m b)
  * the multipliers solve (K + [c]x [c]x / M) lambda = dT - [c]x dF / M,  beta = (dF + [c]x lambda) / M;
  * in 2D only lambda_z couples to the in-plane residual, in 1D only beta exists.  The lever arm
- * xhat is the position at which the stage's residual acts (@lever): x at the start of a step,
+ * xhat is the position at which the stage's residual acts (docs/theory.md (48)): x at the start of a step,
  * the end-of-step position x + dt/2 (v - v^n) in the second TVD-RK2 stage. */
 #ifndef PFSPH_CORE_PROJECTION_H
 #define PFSPH_CORE_PROJECTION_H

@@ -1,4 +1,4 @@
-/* pfsph core -- the explicit time schemes of (p, F, x) (docs/theory.md @schemes).  Each stage
+/* pfsph core -- the explicit time schemes of (p, F, x) (docs/theory.md (50)-(52)).  Each stage
  * update is a loop over the owned particles with U = (v, F, x), R = (f / m, dF/dt, v):
  *   rk2 (TVD-RK2, Heun; the seed paper's scheme)         two evaluations per step
  *     U1 = U^n + dt R(U^n);  U^{n+1} = (U^n + U1 + dt R(U1)) / 2
@@ -19,7 +19,7 @@ namespace scheme {
 
   enum Kind { RK2 = 0, RK3 = 1, VERLET = 2 };
   constexpr const char *kNames[] = {"rk2", "rk3", "verlet"};
-  // stability limits of dt c_p / h enforced for each scheme (@cfl)
+  // stability limits of dt c_p / h enforced for each scheme (docs/theory.md (53))
   constexpr double kMaxCfl[] = {0.6, 1.0, 1.0};
   constexpr double kDefaultCfl = 0.3;
 

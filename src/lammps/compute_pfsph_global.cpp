@@ -104,7 +104,7 @@ void ComputePfsphGlobal::compute_vector()
   for (int a = 0; a < 6; a++) vector[3 + a] = all[2 + a];
   vector[9] = minall;
 
-  // pressure-oscillation and hourglass detectors (docs/theory.md @detectors)
+  // pressure-oscillation and hourglass detectors (docs/theory.md (66)-(69))
   if (atom->nmax > nmax) {
     nmax = atom->nmax;
     memory->destroy(det);

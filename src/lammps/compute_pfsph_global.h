@@ -4,7 +4,7 @@
  *
  * Global vector of 14: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
  * [3] total energy, [4-6] linear momentum sum m v, [7-9] angular momentum sum m x cross v
- * (about the origin), [10] min J = det F, and the detectors of docs/theory.md @detectors:
+ * (about the origin), [10] min J = det F, and the detectors of docs/theory.md (66)-(69):
  * [11] eta_p = |p - S(p)|_V / |p - pbar|_V, the pressure roughness against its Shepard average
  *      S(p)_a = sum_b V_b p_b W_ab / sum_b V_b W_ab (time-average it: the normaliser passes near
  *      zero at turning points),

@@ -132,10 +132,10 @@ void FixPfsphIntegrate::init()
   pair->set_dissipation(kappa2_, kappa4_, s.sensor);
   if (s.scheme == scheme::RK2 && kappa4_ == 0.0 && kappa2_ == 0.0 && comm->me == 0)
     error->warning(FLERR, "fix pfsph/integrate: scheme rk2 without dissipation (kappa4 0, kappa2 0) "
-                   "is weakly unstable (docs/theory.md @kappa4-min); use scheme verlet or rk3, or kappa4 > 0");
+                   "is weakly unstable (docs/theory.md (54)-(55)); use scheme verlet or rk3, or kappa4 > 0");
 
   // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
-  // docs/theory.md @projection); mirror planes exert reactions on the body, so there it is not defined
+  // docs/theory.md (44)-(47)); mirror planes exert reactions on the body, so there it is not defined
   const bool mirrors = !modify->get_fix_by_style("^pfsph/symmetry").empty();
   if (s.angmom == 1 && mirrors)
     error->all(FLERR, "fix pfsph/integrate: angmom yes cannot be used with fix pfsph/symmetry planes "
@@ -158,7 +158,7 @@ void FixPfsphIntegrate::init()
 }
 
 /* ----------------------------------------------------------------------
-   the time step: from cfl (docs/theory.md @cfl), unless the user set 'timestep' and no cfl
+   the time step: from cfl (docs/theory.md (53)), unless the user set 'timestep' and no cfl
    keyword; then a timestep above the scheme's limit gives a warning
 ------------------------------------------------------------------------- */
 
@@ -325,7 +325,7 @@ void FixPfsphIntegrate::final_integrate()
 }
 
 /* ----------------------------------------------------------------------
-   angular-momentum projection (docs/theory.md @projection): f_a += V_a (lambda x xhat_a +
+   angular-momentum projection (docs/theory.md (44)-(47)): f_a += V_a (lambda x xhat_a +
    beta), with sums that do not depend on the order of the particles (exact, so that the
    trajectory is bitwise the same on any number of ranks and threads) and one MPI_Allreduce.
    With end_of_step the lever arm is x + dt/2 (v - v^n), otherwise the current x.

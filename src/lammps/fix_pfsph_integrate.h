@@ -5,13 +5,13 @@
  *                              [body gx gy gz]
  * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
  *
- * The stage updates are the core's (src/core/schemes.h, docs/theory.md @schemes):
+ * The stage updates are the core's (src/core/schemes.h, docs/theory.md (50)-(52)):
  * rk2    TVD-RK2 (Heun), the seed's scheme; two evaluations per step
  * rk3    SSP-RK3; three evaluations per step; stable without dissipation
  * verlet leapfrog / velocity Verlet (kick-drift-kick, F drifted with x); one evaluation per
  *        step: the classical baseline's integrator
  * The energy-stable fourth-order JST dissipation D4 = -kappa4 c_p hmin^3 L*(rho0 L v)
- * (docs/theory.md @D4) is on by default for formulation pF, and the angular-momentum projection
+ * (docs/theory.md (30)-(31)) is on by default for formulation pF, and the angular-momentum projection
  * (src/core/projection.h) for pF bodies of objective materials without mirror planes.
  *
  * One step of rk2: initial_integrate saves U^n and makes U1 = U^n + dt R(U^n) with the R(U^n)

@@ -116,7 +116,7 @@ void FixPfsphState::post_neighbor()
 }
 
 /* ----------------------------------------------------------------------
-   reference volumes V = m / rho0 (docs/theory.md @volume)
+   reference volumes V = m / rho0 (docs/theory.md (10))
 ------------------------------------------------------------------------- */
 
 double FixPfsphState::particle_volume(int i) const

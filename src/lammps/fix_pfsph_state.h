@@ -130,7 +130,14 @@ class FixPfsphState : public Fix {
   void get_bond(int i, int k, double *canonical) const;
   void set_bond(int i, int k, const double *canonical);
   void check_configuration(const BuildSettings &s) const;
+  // a bond candidate: the partner's tag, the image code and the partner's local index
+  struct Candidate {
+    tagint tag;
+    int code;
+    int j;
+  };
   void build_bonds();
+  template <int D> std::vector<std::vector<Candidate>> find_candidates(double support);
   template <int D> void build_bonds_t();
   template <int D> void check_geometry() const;
   void report_singular(const std::vector<tagint> &singular) const;

@@ -1,5 +1,5 @@
 /* pfsph -- fix PFSPH_STATE: building the reference bonds and their corrected operators, once,
- * at the first run (docs/theory.md @G, @Lambda, @mirror).
+ * at the first run (docs/theory.md (13), (15), (17)-(18), §6).
  *
  * 1. every owned particle's neighbours inside the kernel support, from an occasional full
  *    neighbour list, each the partner itself or one of its mirror images (a tag and an image
@@ -33,12 +33,6 @@ namespace {
 // how many particle IDs an error message lists
 constexpr int kMaxReported = 10;
 
-// a bond candidate: the partner's tag, the image code and the partner's local index
-struct Candidate {
-  tagint tag;
-  int code;
-  int j;
-};
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -88,35 +82,20 @@ template <int D> void FixPfsphState::check_geometry() const
   }
 }
 
-/* ---------------------------------------------------------------------- */
+/* ----------------------------------------------------------------------
+   every owned particle's neighbours inside the support (the partners themselves and their
+   mirror images), sorted by (tag, image code)
+------------------------------------------------------------------------- */
 
-template <int D> void FixPfsphState::build_bonds_t()
+template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphState::find_candidates(double support)
 {
-  const pfsph::WendlandC2 kernel(D, settings_.h);
-  const double support = kernel.support();
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
   double **x = atom->x;
   const tagint *tag = atom->tag;
-  const bool mixed = settings_.mixed;
-  auto pos = [&](int i) {
-    Vec<D> X;
-    for (int a = 0; a < D; a++) X[a] = x[i][a];
-    return X;
-  };
-  check_geometry<D>();
-
-  // reference state of the owned particles
-  for (int i = 0; i < nlocal; i++) {
-    for (int a = 0; a < 3; a++) X0[i][a] = x[i][a];
-    vol[i] = particle_volume(i);
-  }
-
-  // 1. candidate bonds inside the support, in the reference configuration
+  auto pos = [&](int i) { return pfsph::vec_of<D>(x[i]); };
   neighbor->build_one(list);
   const std::vector<int> codes = images_.codes(D);
   const double support_sq = support * support;
-  std::vector<std::vector<Candidate>> cand(nlocal);
+  std::vector<std::vector<Candidate>> cand(atom->nlocal);
   for (int ii = 0; ii < list->inum; ii++) {
     const int i = list->ilist[ii];
     const Vec<D> Xi = pos(i);
@@ -141,6 +120,31 @@ template <int D> void FixPfsphState::build_bonds_t()
         error->one(FLERR, "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
                    "the periodic box is smaller than twice the support 2h = {}", tag[i], cand[i][k].tag, support);
   }
+  return cand;
+}
+
+/* ---------------------------------------------------------------------- */
+
+template <int D> void FixPfsphState::build_bonds_t()
+{
+  const pfsph::WendlandC2 kernel(D, settings_.h);
+  const double support = kernel.support();
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  double **x = atom->x;
+  const tagint *tag = atom->tag;
+  const bool mixed = settings_.mixed;
+  auto pos = [&](int i) { return pfsph::vec_of<D>(x[i]); };
+  check_geometry<D>();
+
+  // reference state of the owned particles
+  for (int i = 0; i < nlocal; i++) {
+    for (int a = 0; a < 3; a++) X0[i][a] = x[i][a];
+    vol[i] = particle_volume(i);
+  }
+
+  // 1. candidate bonds inside the support, in the reference configuration
+  const std::vector<std::vector<Candidate>> cand = find_candidates<D>(support);
   int maxp = 0;
   bigint count[2] = {0, 0};    // bonds, bonds to images
   for (int i = 0; i < nlocal; i++) {

@@ -1,5 +1,5 @@
 /* pfsph -- fix pfsph/symmetry: a symmetry, skew-symmetry or antisymmetry (clamp) plane
- * realised with mirror-image ghost particles (docs/theory.md @mirror; the image maps are
+ * realised with mirror-image ghost particles (docs/theory.md §6; the image maps are
  * src/core/mirror.h).
  *
  *   fix ID all pfsph/symmetry x|y|z coord [type symmetric|skew|antisymmetric]

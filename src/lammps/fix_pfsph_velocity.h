@@ -5,7 +5,7 @@
  *
  * Each component is a number, NULL (free) or v_name of an equal-style variable (evaluated once
  * per step at the end time of the step).  0 0 0 clamps the group.  The deformation gradient of a
- * prescribed particle keeps evolving (formulation.md §6). */
+ * prescribed particle keeps evolving (docs/theory.md (64)). */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_VELOCITY_H

@@ -364,7 +364,7 @@ void PairPfsph::evaluate(bool energy)
 }
 
 /* ----------------------------------------------------------------------
-   plain views of the arrays of one evaluation (docs/theory.md @M1)
+   plain views of the arrays of one evaluation (docs/theory.md (20)-(21))
 ------------------------------------------------------------------------- */
 
 pfsph::Evaluation PairPfsph::evaluation() const
@@ -496,7 +496,7 @@ double PairPfsph::laplacian_bound()
 
 /* ----------------------------------------------------------------------
    F_a = I + sum_b V_b (u_b' - u_a) (x) G_ab from the current positions, u = x - X0
-   (the displacement baseline's F, docs/theory.md @disp; exact for affine motion)
+   (the displacement baseline's F, docs/theory.md (24); exact for affine motion)
 ------------------------------------------------------------------------- */
 
 void PairPfsph::defgrad_from_positions()
@@ -558,7 +558,7 @@ template <int D> void PairPfsph::defgrad_rate_t()
 }
 
 /* ----------------------------------------------------------------------
-   detectors (docs/theory.md @detectors) of the owned particles, from the current state:
+   detectors (docs/theory.md (66)-(69)) of the owned particles, from the current state:
    out[i] = {Shepard average of the pressure, hourglass error, pressure}
 ------------------------------------------------------------------------- */
 

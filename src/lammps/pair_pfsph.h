@@ -1,5 +1,5 @@
 /* pfsph -- pair_style pfsph: the right-hand side of the Total Lagrangian p-F CSPH method and of
- * the classical displacement-based TL-CSPH baseline (docs/theory.md @M1, @disp).
+ * the classical displacement-based TL-CSPH baseline (docs/theory.md (20)-(21), (24)).
  *
  *   pair_style pfsph [hratio X | h X] [correction mixed|gradient] [formulation pF|disp]
  *                    [dim 1|2|3] [stretch X]
