@@ -62,8 +62,13 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 file(GLOB PFSPH_GOMP "${PFSPH_LAMMPS_DIR}/../lammps.libs/libgomp*.so*")
 option(PFSPH_OPENMP "thread the /omp styles with OpenMP" ON)
 
-# ---- the LAMMPS-free numerics core and the plugin ----------------------------------------------
+# ---- the LAMMPS-free numerics core (header-only: src/core) -----------------------------------------
 set(PFSPH_WARN -Wall -Wextra -Wno-unused-parameter)
+add_library(pfsph_core INTERFACE)
+target_include_directories(pfsph_core INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/src/core")
+target_link_libraries(pfsph_core INTERFACE Eigen3::Eigen)
+
+# ---- the plugin: the styles of src/lammps over the core ---------------------------------------------
 add_library(pfsphplugin MODULE
   src/lammps/pfsphplugin.cpp
   src/lammps/fix_pfsph_state.cpp
@@ -75,10 +80,10 @@ add_library(pfsphplugin MODULE
   src/lammps/compute_pfsph_global.cpp
   src/lammps/compute_pfsph_atom.cpp
   src/lammps/command_pfsph_set.cpp)
-target_include_directories(pfsphplugin PRIVATE src/core src/lammps)
+target_include_directories(pfsphplugin PRIVATE src/lammps)
 set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_link_libraries(pfsphplugin PRIVATE LAMMPS::headers Eigen3::Eigen ${CMAKE_DL_LIBS})
+target_link_libraries(pfsphplugin PRIVATE pfsph_core LAMMPS::headers ${CMAKE_DL_LIBS})
 target_compile_options(pfsphplugin PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
 target_compile_definitions(pfsphplugin PRIVATE EIGEN_NO_DEBUG)
 # -march=native: ~10-15 % faster evaluations on the build machine (AVX2/FMA), but the plugin then
@@ -100,10 +105,21 @@ target_link_options(pfsphplugin PRIVATE "-Wl,--exclude-libs,ALL")
 
 # a tiny C API over the LAMMPS-free core, for unit tests of kernels and materials through ctypes
 add_library(pfsphcore MODULE src/core/capi.cpp)
-target_include_directories(pfsphcore PRIVATE src/core)
 set_target_properties(pfsphcore PROPERTIES PREFIX "" SUFFIX ".so" CXX_VISIBILITY_PRESET hidden)
-target_link_libraries(pfsphcore PRIVATE Eigen3::Eigen)
+target_link_libraries(pfsphcore PRIVATE pfsph_core)
 target_compile_options(pfsphcore PRIVATE ${PFSPH_WARN} -Wno-unknown-pragmas)    # no OpenMP here: one thread
+
+# the C++ unit tests of the core: one binary that links neither LAMMPS nor MPI (ctest, and
+# tests/core/test_core_cpp.py runs the installed copy)
+option(PFSPH_BUILD_TESTS "build the C++ unit tests of the core (pfsph_core_tests)" ON)
+if(PFSPH_BUILD_TESTS)
+  file(GLOB PFSPH_CORE_TESTS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/core/cpp/*.cpp")
+  add_executable(pfsph_core_tests ${PFSPH_CORE_TESTS})
+  target_link_libraries(pfsph_core_tests PRIVATE pfsph_core)
+  target_compile_options(pfsph_core_tests PRIVATE ${PFSPH_WARN} -Wno-unknown-pragmas)
+  enable_testing()
+  add_test(NAME pfsph_core_tests COMMAND pfsph_core_tests)
+endif()
 
 if(SKBUILD)
   set(PFSPH_INSTALL_DIR pfsph)
@@ -111,5 +127,8 @@ else()
   set(PFSPH_INSTALL_DIR lib/pfsph)
 endif()
 install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION ${PFSPH_INSTALL_DIR})
+if(PFSPH_BUILD_TESTS)
+  install(TARGETS pfsph_core_tests RUNTIME DESTINATION ${PFSPH_INSTALL_DIR})
+endif()
 # material files, found by pair_coeff ... file NAME when NAME is not in the current folder
 install(DIRECTORY potentials/ DESTINATION ${PFSPH_INSTALL_DIR}/potentials FILES_MATCHING PATTERN "*.pfsph")

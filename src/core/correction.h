@@ -100,9 +100,13 @@ Correction<D> correct(const WendlandC2 &kernel, const Vec<D> &Xi, double Vi, con
   if (D == 1) {
     smin = smax = std::fabs(M(0, 0));
   } else {
+    // (GCC 12 sees Eigen's SVD result as maybe uninitialised: a false positive)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
     Eigen::JacobiSVD<Mat<D>> svd(M);
     smax = svd.singularValues()[0];
     smin = svd.singularValues()[D - 1];
+#pragma GCC diagnostic pop
   }
   Mat<D> L = Mat<D>::Zero();
   if (!(smin > kMinRcond * smax) || !(smin > kMinSingular) || !std::isfinite(smax)) out.ok = false;

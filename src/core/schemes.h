@@ -40,7 +40,7 @@ namespace scheme {
   // leapfrog half kick: v += dt/2 f / m
   inline void kick(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++) {
       const double dtm = 0.5 * dt / s.mass(i);
@@ -51,7 +51,7 @@ namespace scheme {
   // leapfrog drift of the positions: x += dt v
   inline void drift(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++)
       for (int a = 0; a < s.dim; a++) s.x[i][a] += dt * s.v[i][a];
@@ -60,7 +60,7 @@ namespace scheme {
   // leapfrog drift of F with the rate of the drifted velocities: F += dt dF/dt
   inline void drift_F(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++)
       for (int a = 0; a < 9; a++) s.F[i][a] += dt * s.dF[i][a];
@@ -69,7 +69,7 @@ namespace scheme {
   // rk2 and rk3, first stage: save U^n, U1 = U^n + dt R(U^n)
   inline void first_stage(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++) {
       const double dtm = dt / s.mass(i);
@@ -89,7 +89,7 @@ namespace scheme {
   // rk2, second stage: U^{n+1} = (U^n + U1 + dt R(U1)) / 2;  x^{n+1} = x1 + dt/2 (v1 - v^n)
   inline void rk2_final(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++) {
       const double dtm = dt / s.mass(i);
@@ -106,7 +106,7 @@ namespace scheme {
   // rk3, second stage: U2 = 3/4 U^n + 1/4 (U1 + dt R(U1));  x2 = x1 + dt/4 (v1 - 3 v^n)
   inline void rk3_second(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++) {
       const double dtm = dt / s.mass(i);
@@ -124,7 +124,7 @@ namespace scheme {
   // rk3, third stage: U^{n+1} = 1/3 U^n + 2/3 (U2 + dt R(U2));  x^{n+1} = x2 - dt (v^n + v1)/12 + 2/3 dt v2
   inline void rk3_final(const Arrays &s, double dt)
   {
-    const int nth = s.nth;
+    [[maybe_unused]] const int nth = s.nth;
     PFSPH_STAGE_LOOP
     for (int i = 0; i < s.n; i++) {
       const double dtm = dt / s.mass(i);

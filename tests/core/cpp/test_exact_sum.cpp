@@ -1,0 +1,134 @@
+/* exact_sum.h: the sums equal the correctly rounded exact sums of an independent reference
+ * (error-free two-sum expansions, as Python's math.fsum), whatever the order of the terms or the
+ * split into parts (docs/theory.md §7); limbs summed across parts as ranks would be give the
+ * same doubles. */
+#include "check.h"
+#include "exact_sum.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace {
+// the correctly rounded sum (Shewchuk's partials with the half-way correction of fsum)
+double reference_sum(const std::vector<double> &x)
+{
+  std::vector<double> partials;
+  for (double y : x) {
+    size_t k = 0;
+    for (double p : partials) {
+      if (std::fabs(y) < std::fabs(p)) std::swap(y, p);
+      const double hi = y + p;
+      const double lo = p - (hi - y);
+      if (lo != 0.0) partials[k++] = lo;
+      y = hi;
+    }
+    partials.resize(k);
+    partials.push_back(y);
+  }
+  if (partials.empty()) return 0.0;
+  int n = partials.size() - 1;
+  double hi = partials[n], lo = 0.0;
+  while (n > 0) {
+    const double y = partials[--n];
+    const double s = hi + y;
+    lo = y - (s - hi);
+    hi = s;
+    if (lo != 0.0) break;
+  }
+  if (n > 0 && ((lo < 0 && partials[n - 1] < 0) || (lo > 0 && partials[n - 1] > 0))) {
+    const double y = lo * 2.0, s = hi + y;
+    if (y == s - hi) hi = s;
+  }
+  return hi;
+}
+
+double exact(const std::vector<double> &x)
+{
+  pfsph::ExactSum s(1);
+  s.add_all(x.data(), (int) x.size(), 1);
+  double out = 0.0;
+  s.local(&out);
+  return out;
+}
+
+std::vector<double> nasty(std::mt19937 &rng, int n)
+{
+  // values over 600 binades with heavy cancellation, subnormals and exact opposites
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> e(-300, 300);
+  std::vector<double> x;
+  for (int i = 0; i < n; i++) {
+    const double y = std::ldexp(u(rng), e(rng));
+    x.push_back(y);
+    if (i % 7 == 0) x.push_back(-y);
+  }
+  x.push_back(1e308);
+  x.push_back(-1e308);
+  x.push_back(4.9e-324);
+  x.push_back(1.0);
+  x.push_back(std::ldexp(1.0, -60));
+  return x;
+}
+}    // namespace
+
+TEST(exact_sum_equals_the_correctly_rounded_sum)
+{
+  std::mt19937 rng(17);
+  for (int trial = 0; trial < 200; trial++) {
+    const auto x = nasty(rng, 1 + trial * 3);
+    const double r = reference_sum(x), s = exact(x);
+    CHECK_MSG(s == r, "trial " << trial << ": " << s << " vs " << r);
+  }
+  CHECK(exact({}) == 0.0);
+  CHECK(exact({0.1, 0.2, -0.3}) == reference_sum({0.1, 0.2, -0.3}));
+  CHECK(exact({1e16, 1.0, -1e16}) == 1.0);
+}
+
+TEST(exact_sum_independent_of_order_and_split)
+{
+  std::mt19937 rng(23);
+  auto x = nasty(rng, 5000);
+  const double first = exact(x);
+  for (int k = 0; k < 5; k++) {
+    std::shuffle(x.begin(), x.end(), rng);
+    CHECK(exact(x) == first);
+  }
+  // four parts summed as four ranks would: normalised limbs added as integers
+  const int n = x.size(), q = n / 4;
+  pfsph::ExactSum part(1);
+  std::vector<int64_t> total;
+  for (int r = 0; r < 4; r++) {
+    const int lo = r * q, hi = r == 3 ? n : (r + 1) * q;
+    part.add_all(&x[lo], hi - lo, 1);
+    const int64_t *l = part.limbs();
+    if (total.empty()) total.assign(l, l + part.size());
+    else
+      for (size_t k = 0; k < part.size(); k++) total[k] += l[k];
+  }
+  double out = 0.0;
+  part.finish(total.data(), &out);
+  CHECK(out == first);
+}
+
+TEST(exact_sum_several_quantities)
+{
+  // records of 3 values: quantity k sums terms[3 i + k]
+  std::vector<double> terms;
+  std::vector<double> cols[3];
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n01;
+  for (int i = 0; i < 1000; i++)
+    for (int k = 0; k < 3; k++) {
+      const double y = std::ldexp(n01(rng), 10 * k - 10);
+      terms.push_back(y);
+      cols[k].push_back(y);
+    }
+  pfsph::ExactSum s(3);
+  s.add_all(terms.data(), 1000, 1);
+  double out[3];
+  s.local(out);
+  for (int k = 0; k < 3; k++) CHECK(out[k] == reference_sum(cols[k]));
+}

@@ -1,0 +1,153 @@
+/* jst.h through the evaluation passes: the adjoint D4 vanishes on affine velocity fields,
+ * conserves linear momentum exactly and only removes energy (docs/theory.md (32)); the sensor is
+ * off on an affine pressure field and on at a jump (docs/theory.md (33)-(35)); D2 conserves
+ * linear momentum and leaves a rigid rotation alone (docs/theory.md (36)-(38)). */
+#include "body.h"
+#include "check.h"
+
+#include <random>
+
+namespace {
+// F = I everywhere: P = 0, so f = V (D4 + D2)
+template <int D> void random_velocity(testbody::Fields<D> &fl, std::mt19937 &rng)
+{
+  std::normal_distribution<double> n01;
+  for (int i = 0; i < fl.body->n; i++)
+    for (int a = 0; a < D; a++) fl.v[i][a] = n01(rng);
+}
+
+template <int D> void check_d4(std::array<int, 3> n)
+{
+  std::mt19937 rng(21);
+  auto b = testbody::lattice<D>(n, 0.1);
+  testbody::Fields<D> fl(b, testbody::neohookean(D));
+  random_velocity<D>(fl, rng);
+  fl.evaluate(0.125);
+  double total[3] = {0, 0, 0}, scale = 0.0, power = 0.0;
+  for (int i = 0; i < b.n; i++)
+    for (int a = 0; a < D; a++) {
+      total[a] += fl.f[i][a];
+      scale += std::fabs(fl.f[i][a]);
+      power += fl.v[i][a] * fl.f[i][a];
+    }
+  CHECK(scale > 0.0);
+  for (int a = 0; a < D; a++) CHECK_MSG(std::fabs(total[a]) < 1e-13 * scale, "dim " << D << ": sum f " << total[a]);
+  CHECK_MSG(power < 0.0, "dim " << D << ": D4 power " << power);
+  // an affine velocity field is not damped
+  pfsph::Mat<D> A = pfsph::Mat<D>::Identity() * 0.3;
+  A(0, D - 1) += 1.1;
+  for (int i = 0; i < b.n; i++) {
+    const pfsph::Vec<D> v = A * b.pos(i) + pfsph::Vec<D>::Constant(2.0);
+    for (int a = 0; a < D; a++) fl.v[i][a] = v[a];
+  }
+  fl.evaluate(0.125);
+  double worst = 0.0;
+  for (int i = 0; i < b.n; i++)
+    for (int a = 0; a < D; a++) worst = std::max(worst, std::fabs(fl.f[i][a]));
+  CHECK_MSG(worst < 1e-9 * scale / b.n, "dim " << D << ": D4 of an affine field " << worst);
+}
+}    // namespace
+
+TEST(jst_d4_conserves_momentum_removes_energy_spares_affine_motion)
+{
+  check_d4<1>({12, 1, 1});
+  check_d4<2>({7, 6, 1});
+  check_d4<3>({5, 4, 4});
+}
+
+namespace {
+// a 2D block whose left half is compressed isotropically (J = s^2) and right half not
+testbody::Fields<2> jump(testbody::Body<2> &b, double s)
+{
+  testbody::Fields<2> fl(b, testbody::neohookean(2));
+  for (int i = 0; i < b.n; i++)
+    if (b.X[i][0] < 0.35) fl.F[i][0] = fl.F[i][4] = s;
+  return fl;
+}
+}    // namespace
+
+TEST(jst_sensor_off_on_affine_pressure_on_at_a_jump)
+{
+  auto b = testbody::lattice<2>({8, 6, 1}, 0.1);
+  // J affine in X: the pressure -kappa (J - 1) is linear, which the corrected Laplacian is exact for
+  testbody::Fields<2> smooth(b, testbody::neohookean(2));
+  for (int i = 0; i < b.n; i++) smooth.F[i][0] = 1.0 + 0.01 * b.X[i][0] - 0.02 * b.X[i][1];
+  smooth.evaluate(0.0, 1.0);
+  for (int i = 0; i < b.n; i++) CHECK(smooth.pw[pfsph::layout::kStrideW * i + pfsph::layout::kSlotSwitch] == 0.0);
+  // a pressure jump between x = 0.3 and 0.4 switches D2 fully on beside it, not far from it
+  auto fl = jump(b, 0.99);
+  fl.evaluate(0.0, 1.0);
+  for (int i = 0; i < b.n; i++) {
+    const double sw = fl.pw[pfsph::layout::kStrideW * i + pfsph::layout::kSlotSwitch];
+    const double x = b.X[i][0];
+    if (x > 0.25 && x < 0.45) CHECK_MSG(sw == 1.0, "x = " << x << ": switch " << sw);
+    if (x < 0.05 || x > 0.65) CHECK_MSG(sw == 0.0, "x = " << x << ": switch " << sw);
+  }
+}
+
+TEST(jst_d2_conserves_momentum_and_spares_rigid_rotation)
+{
+  std::mt19937 rng(5);
+  auto b = testbody::lattice<2>({8, 6, 1}, 0.1);
+  auto off = jump(b, 0.99), on = jump(b, 0.99);
+  random_velocity<2>(off, rng);
+  on.v = off.v;
+  off.evaluate(0.0, 0.0);
+  on.evaluate(0.0, 1.0);
+  double total[2] = {0, 0}, scale = 0.0;
+  for (int i = 0; i < b.n; i++)
+    for (int a = 0; a < 2; a++) {
+      total[a] += on.f[i][a] - off.f[i][a];
+      scale += std::fabs(on.f[i][a] - off.f[i][a]);
+    }
+  CHECK(scale > 0.0);
+  for (int a = 0; a < 2; a++) CHECK_MSG(std::fabs(total[a]) < 1e-13 * scale, "sum D2 " << total[a]);
+  // v = omega x X: D2 (the velocity less its local rigid rotation W F X) is zero
+  for (int i = 0; i < b.n; i++) {
+    on.v[i][0] = off.v[i][0] = -3.0 * b.X[i][1];
+    on.v[i][1] = off.v[i][1] = 3.0 * b.X[i][0];
+  }
+  off.evaluate(0.0, 0.0);
+  on.evaluate(0.0, 1.0);
+  double worst = 0.0;
+  for (int i = 0; i < b.n; i++)
+    for (int a = 0; a < 2; a++) worst = std::max(worst, std::fabs(on.f[i][a] - off.f[i][a]));
+  CHECK_MSG(worst < 1e-10 * scale / b.n, "D2 of a rigid rotation " << worst);
+}
+
+TEST(jst_d2_cap_and_coefficients)
+{
+  // the switch is capped so that dt times the D2 rate bound stays at kD2MaxStep
+  const double sums[pfsph::layout::kSumStride] = {0, 0, 0, 0.0, 1.0, 2.0, 0, 0};
+  auto c = pfsph::jst::coefficients(0.0, 1.0, 0.015, 100.0, 0.1, 1e-3, 0.0);
+  CHECK_NEAR(c.c2, 10.0, 1e-12);
+  CHECK_NEAR(c.z2, 0.02, 1e-15);
+  // theta = |num| / den = 1: the switch (1 / 0.015)^2 is capped at 1 when z2 sum = 0.04 <= 0.75
+  CHECK(pfsph::jst::sensor_switch(1.0, 1.0, 0.0, sums, 1.0, c) == 1.0);
+  c.z2 = 1.5;    // dt rate bound 3: the cap is 0.75 / 3
+  CHECK_NEAR(pfsph::jst::sensor_switch(1.0, 1.0, 0.0, sums, 1.0, c), 0.25, 1e-15);
+  // below kSwitchMin the switch is exactly zero
+  c.z2 = 0.0;
+  CHECK(pfsph::jst::sensor_switch(0.0014, 1.0, 0.0, sums, 1.0, c) == 0.0);
+  CHECK(pfsph::jst::sensor_switch(0.0016, 1.0, 0.0, sums, 1.0, c) > pfsph::jst::kSwitchMin);
+}
+
+TEST(jst_laplacian_bound_dominates_the_d4_rate)
+{
+  // the Gershgorin bound times c4 bounds |D4 v| / |v| for a chequerboard velocity
+  auto b = testbody::lattice<2>({8, 8, 1}, 0.1);
+  testbody::Fields<2> fl(b, testbody::neohookean(2));
+  for (int i = 0; i < b.n; i++) {
+    const long parity = std::lround(b.X[i][0] / 0.1) + std::lround(b.X[i][1] / 0.1);
+    fl.v[i][0] = (parity & 1) ? -1.0 : 1.0;
+  }
+  fl.evaluate(1.0);
+  double r[2] = {0, 0};
+  const auto s = b.streams();
+  for (int i = 0; i < b.n; i++) pfsph::jst::laplacian_bound_bonds<2>(i, s, r);
+  const double c4 = 1.0 * fl.mat[1].cp() * std::pow(0.1, 3);
+  double rate = 0.0;
+  for (int i = 0; i < b.n; i++) rate = std::max(rate, std::fabs(fl.f[i][0]) / (b.V[i] * 1000.0));
+  CHECK(rate > 0.0);
+  CHECK_MSG(rate <= c4 * r[0] * r[1], "D4 rate " << rate << " above the bound " << c4 * r[0] * r[1]);
+}
