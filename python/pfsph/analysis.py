@@ -1,15 +1,14 @@
 """Helpers shared by the example analysis scripts (examples/*/analyse.py): history files,
-dumps, energy figures and the pressure-smoothness indicator eta_p of formulation.md §10."""
+dumps, energy figures and the pressure-smoothness indicator eta_p of formulation.md §10.
+
+The files are read by :mod:`pfsph.io`; ``read_history`` is that module's, kept here for the
+scripts that import it from ``pfsph.analysis``."""
 
 import os
 
 import numpy as np
 
-from .cases import read_dump_frames
-
-
-def read_history(path):
-    return np.loadtxt(path, comments="#", ndmin=2)
+from .io import read_frames, read_history
 
 
 def energy_figures(t, E):
@@ -21,11 +20,7 @@ def energy_figures(t, E):
 
 def read_dump(path):
     """Frames of a LAMMPS text dump as (step, dict column -> array sorted by id)."""
-    frames = []
-    for step, cols, data in read_dump_frames(path):
-        data = data[np.argsort(data[:, 0])]
-        frames.append((step, {c: data[:, k] for k, c in enumerate(cols)}))
-    return frames
+    return [(fr.timestep, fr.sorted("id").as_dict()) for fr in read_frames(path)]
 
 
 def shepard_eta(X, p, hratio=1.3):
@@ -118,7 +113,7 @@ def pick(frames, k):
 def steptime(hist, fmt="t = {:.3g} s", scale=1.0):
     """step -> panel title, from the history file's step and time columns (else 'step N')."""
     if hist and os.path.exists(hist):
-        h = np.loadtxt(hist, comments="#", ndmin=2)
+        h = read_history(hist)
         return lambda step: fmt.format(scale * np.interp(step, h[:, 0], h[:, 1]))
     return lambda step: f"step {step}"
 

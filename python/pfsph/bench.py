@@ -10,29 +10,20 @@
 The source tree is found from the current directory upwards (the folder that holds
 benchmarks/sweeps.py), or from the environment variable PFSPH_ROOT.  The full sweeps are run
 by hand, not in CI (benchmarks.md "Output").
+
+The scripts are plain files of the source tree (``.venv/bin/python benchmarks/speed.py`` works as
+well); the code they share is the installed module :mod:`pfsph.benchlib`, so none of them edits
+``sys.path``.
 """
 from __future__ import annotations
 
-import os
 import runpy
 import sys
-from pathlib import Path
+
+from .benchlib import find_root
 
 SCRIPTS = {"sweeps": "sweeps.py", "speed": "speed.py", "million": "million.py", "checks": "checks.py",
            "report": "report.py"}
-
-
-def find_root() -> Path:
-    cands = []
-    if os.environ.get("PFSPH_ROOT"):
-        cands.append(Path(os.environ["PFSPH_ROOT"]))
-    here = Path.cwd().resolve()
-    cands += [here, *here.parents, *Path(__file__).resolve().parents]
-    for c in cands:
-        if (c / "benchmarks" / "sweeps.py").exists():
-            return c
-    raise SystemExit("pfsph.bench: no benchmarks/sweeps.py found from the current directory upwards; "
-                     "run it inside the pfsph source tree or set PFSPH_ROOT")
 
 
 def run(name: str, args: list[str]) -> int:

@@ -6,12 +6,13 @@ the same thing.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
+from .io import read_frames, read_history  # noqa: F401  (read_history: kept for pfsph.cases users)
 
 # ------------------------------------------------------------------------------------ 1D rod
 
@@ -54,11 +55,6 @@ def rod_errors(t: np.ndarray, u: np.ndarray, v: np.ndarray, rod: Rod = Rod()) ->
           for i in range(len(u) - 1) if u[i] < 0.0 <= u[i + 1] and t[i] > 0.5 * T]
     period = float(np.mean(np.diff(zc))) if len(zc) > 1 else float("nan")
     return {"rms": rms, "overshoot": overshoot, "period_error": (period - T) / T}
-
-
-def read_history(path: str | Path) -> np.ndarray:
-    """A fix ave/time file: rows of (step, values...)."""
-    return np.loadtxt(path, comments="#", ndmin=2)
 
 
 # ------------------------------------------------------------------------ low-dispersion cube
@@ -127,19 +123,10 @@ class LowDispersionCube:
 
 
 def read_dump_frames(path: str | Path) -> Iterable[tuple[int, list[str], np.ndarray]]:
-    """Frames (step, column names, data) of a text dump file (one or several frames)."""
-    lines = Path(path).read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            n = int(lines[i + 3])
-            cols = lines[i + 8].split()[2:]
-            data = np.array([[float(w) for w in r.split()] for r in lines[i + 9:i + 9 + n]])
-            yield step, cols, data.reshape(n, len(cols))
-            i += 9 + n
-        else:
-            i += 1
+    """Frames (step, column names, data) of a text dump file: a compatibility name for
+    :func:`pfsph.io.read_frames`, which gives the frames as :class:`pfsph.io.Frame`."""
+    for fr in read_frames(path):
+        yield fr.timestep, fr.columns, fr.data
 
 
 def cube_errors_from_dumps(files: Iterable[str | Path], n: int, cfl: float = 0.3,
@@ -148,10 +135,11 @@ def cube_errors_from_dumps(files: Iterable[str | Path], n: int, cfl: float = 0.3
     _, dt = cube.step_size(n, cfl)
     out = []
     for f in files:
-        for step, cols, d in read_dump_frames(f):
+        for fr in read_frames(f):
+            step, d = fr.timestep, fr.data
             if step == 0:
                 continue
-            c = {name: k for k, name in enumerate(cols)}
+            c = {name: k for k, name in enumerate(fr.columns)}
             X = d[:, [c["X"], c["Y"], c["Z"]]]
             V = d[:, c["V"]]
             v = d[:, [c["vx"], c["vy"], c["vz"]]]
@@ -160,3 +148,22 @@ def cube_errors_from_dumps(files: Iterable[str | Path], n: int, cfl: float = 0.3
             ev, eP = cube.errors(X, V, v, P, t)
             out.append({"step": step, "phase": t / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
+
+
+# ------------------------------------------------------------------- example decks, test size
+
+#: the -var overrides that run every example deck (examples/<case>/in.<case>) at the reduced
+#: size of its smoke test (tests/cases/test_examples.py; benchmarks/bitwise.py fingerprints them)
+EXAMPLE_SIZES = {
+    "rod1d": {"N": 50, "periods": 1},
+    "cube_lowdisp": {"N": 5},
+    "bending": {"n": 5, "tend": 0.05},
+    "twisting": {"n": 5, "tend": 0.02},
+    "punch": {"ny": 5, "tend": 1e-4},
+    "tensile_cube": {"n": 5, "tend": 1e-3},
+    "spinning_cube": {"n": 5, "tend": 0.02},
+}
+
+#: the classical baseline the examples are compared with: displacement formulation, velocity
+#: Verlet, no dissipation
+BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}

@@ -19,13 +19,16 @@ import argparse
 import os
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Iterator, List, NamedTuple, Optional, Sequence, Union
+from typing import Union
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-__all__ = ["Frame", "read_frames", "convert", "frame_to_mesh", "write_pvd", "main"]
+from .io import Frame, read_frames  # re-exported: pfsph.vtk.Frame / read_frames are pfsph.io's
+
+__all__ = ["Frame", "read_frames", "convert", "frame_to_mesh", "write_pvd", "read_pvd", "main"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -38,40 +41,6 @@ VECTORS = (
 
 #: position columns, in order of preference
 POSITIONS = (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"), ("xsu", "ysu", "zsu"))
-
-
-class Frame(NamedTuple):
-    timestep: int
-    box: np.ndarray          # (3, 2) lo/hi (for a triclinic box: the bounding box)
-    columns: List[str]
-    data: np.ndarray         # (natoms, ncolumns) float64, in file order
-
-
-def read_frames(path: PathLike) -> Iterator[Frame]:
-    """The frames of a LAMMPS text dump (``dump custom`` / ``dump atom`` / ``write_dump``)."""
-    with open(path) as f:
-        lines = iter(f)
-        for line in lines:
-            if not line.startswith("ITEM: TIMESTEP"):
-                continue
-            step = int(next(lines).split()[0])
-            item = next(lines)
-            if item.startswith("ITEM: TIME"):      # 'dump_modify time yes' adds a TIME item
-                next(lines)
-                item = next(lines)
-            if not item.startswith("ITEM: NUMBER OF ATOMS"):
-                raise ValueError(f"{path}: unexpected line {item.strip()!r}")
-            natoms = int(next(lines).split()[0])
-            next(lines)                              # ITEM: BOX BOUNDS ...
-            box = np.array([[float(t) for t in next(lines).split()[:2]] for _ in range(3)])
-            header = next(lines)
-            if not header.startswith("ITEM: ATOMS"):
-                raise ValueError(f"{path}: unexpected line {header.strip()!r}")
-            columns = header.split()[2:]
-            text = "".join(next(lines) for _ in range(natoms))
-            data = np.array(text.split(), dtype=np.float64).reshape(natoms, len(columns)) \
-                if natoms else np.zeros((0, len(columns)))
-            yield Frame(step, box, columns, data)
 
 
 def _field_name(col: str) -> str:
@@ -128,9 +97,18 @@ def write_pvd(path: PathLike, entries: Sequence[tuple]) -> Path:
     return path
 
 
-def convert(files: Union[PathLike, Sequence[PathLike]], outdir: Optional[PathLike] = None,
-            name: Optional[str] = None, dt: Optional[float] = None,
-            binary: bool = True) -> List[Path]:
+def read_pvd(path: PathLike) -> list[tuple]:
+    """The (time, file) entries of a ParaView collection, in file order (files as written,
+    relative to the .pvd's folder)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
+
+
+def convert(files: PathLike | Sequence[PathLike], outdir: PathLike | None = None,
+            name: str | None = None, dt: float | None = None,
+            binary: bool = True) -> list[Path]:
     """Convert dump files to ``<outdir>/<name>_NNNN.vtu`` (frames sorted by timestep, duplicates
     of a timestep kept once) and ``<outdir>/<name>.pvd``.  ``outdir`` defaults to the folder of
     the first file, ``name`` to its file name with dots replaced by ``_``.  ``dt`` scales the
@@ -154,7 +132,7 @@ def convert(files: Union[PathLike, Sequence[PathLike]], outdir: Optional[PathLik
     if not frames:
         raise ValueError(f"convert: no frames in {', '.join(map(str, files))}")
     width = max(4, len(str(len(frames) - 1)))
-    written: List[Path] = []
+    written: list[Path] = []
     entries = []
     for k, step in enumerate(sorted(frames)):
         _, fr = frames[step]
@@ -166,7 +144,7 @@ def convert(files: Union[PathLike, Sequence[PathLike]], outdir: Optional[PathLik
     return written
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pfsph.vtk", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("files", nargs="+", help="LAMMPS dump custom text files")
