@@ -17,9 +17,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import re
-import subprocess
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
@@ -27,20 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-EXAMPLES = ROOT / "examples"
+from pfsph.benchlib import Bench
+from pfsph.cases import BASELINE  # the reduced sizes of the example tests
+from pfsph.cases import EXAMPLE_SIZES as SMALL
+from pfsph.io import loops, read_dump
+from pfsph.run import MPI_ENV, run
 
-# the reduced sizes of the example tests (tests: the example decks' smoke runs)
-SMALL = {
-    "rod1d": {"N": 50, "periods": 1},
-    "cube_lowdisp": {"N": 5},
-    "bending": {"n": 5, "tend": 0.05},
-    "twisting": {"n": 5, "tend": 0.02},
-    "punch": {"ny": 5, "tend": 1e-4},
-    "tensile_cube": {"n": 5, "tend": 1e-3},
-    "spinning_cube": {"n": 5, "tend": 0.02},
-}
-BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+EXAMPLES = Bench.of(__file__).examples
 # 200 steps of the 3969-particle column: dt = 0.3 * 1.3 * 0.125 / c_p = 2.0136e-4 s
 BENDING200 = {"n": 9, "tend": 0.0402, "tdump": 1.0}
 
@@ -54,8 +44,8 @@ write_dump      all custom final.dump id x y z vx vy vz c_bitref[1] c_bitref[2] 
                 modify sort id format float %.17g
 """
 
-CONFIGS = {"np1": (1, []), "np2": (2, []), "omp2": (1, ["-sf", "omp", "-pk", "omp", "2"])}
-ENV = {"MPIR_CVAR_CH4_PROGRESS_THROTTLE": "1", "MPIR_CVAR_CH4_PROGRESS_THROTTLE_NO_PROGRESS_COUNT": "16"}
+# (ranks, OpenMP threads of pair_style pfsph/omp; 0 = pair_style pfsph)
+CONFIGS = {"np1": (1, 0), "np2": (2, 0), "omp2": (1, 2)}
 
 
 def runs() -> list[tuple[str, str, dict]]:
@@ -69,11 +59,9 @@ def runs() -> list[tuple[str, str, dict]]:
 
 
 def read_final(path: Path) -> dict:
-    lines = path.read_text().splitlines()
-    n = int(lines[3])
-    cols = lines[8].split()[2:]
-    data = np.array([[float(w) for w in r.split()] for r in lines[9:9 + n]], dtype=np.float64)
-    c = {name: k for k, name in enumerate(cols)}
+    fr = read_dump(path)[0]
+    n, data = fr.natoms, fr.data
+    c = {name: k for k, name in enumerate(fr.columns)}
     X = data[:, [c["c_bitref[1]"], c["c_bitref[2]"], c["c_bitref[3]"]]]
     order = np.lexsort((X[:, 2], X[:, 1], X[:, 0]))
     pick = lambda names: np.ascontiguousarray(data[order][:, [c[k] for k in names]])  # noqa: E731
@@ -82,29 +70,24 @@ def read_final(path: Path) -> dict:
     return {k: hashlib.sha256(a.tobytes()).hexdigest()[:16] for k, a in arrays.items()} | {"natoms": n}
 
 
-def one(venv: Path, case: str, method: str, vars_: dict, config: str) -> dict:
-    ranks, extra = CONFIGS[config]
+def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> dict:
+    ranks, threads = CONFIGS[config]
     deck_case = "bending" if case == "bending200" else case
     with tempfile.TemporaryDirectory(prefix="pfsph_bitwise_") as wd:
         wd = Path(wd)
-        (wd / "in.wrap").write_text(WRAPPER.format(deck=EXAMPLES / deck_case / f"in.{deck_case}"))
-        cmd = ([str(venv / "bin" / "mpirun"), "-np", str(ranks)] if ranks > 1 else []) + \
-            [str(venv / "bin" / "lmp"), "-in", "in.wrap", "-log", "log.lammps", "-screen", "none", "-nocite", *extra]
-        for k, v in vars_.items():
-            cmd += ["-var", k, str(v)]
-        env = dict(os.environ, **ENV, OMP_NUM_THREADS="2" if config == "omp2" else "1")
-        rc = subprocess.run(cmd, cwd=wd, env=env, timeout=900, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.STDOUT).returncode
+        deck = WRAPPER.format(deck=EXAMPLES / deck_case / f"in.{deck_case}")
+        rc = run(deck, np=ranks, vars=vars_, cwd=wd, venv=venv, env=MPI_ENV, omp_threads=threads, timeout=900,
+                 log="log.lammps", screen="none", deck_name="in.wrap").returncode
         log = (wd / "log.lammps").read_text(errors="replace") if (wd / "log.lammps").exists() else ""
         if rc != 0 or not (wd / "final.dump").exists():
             return {"error": f"rc {rc}: " + "\n".join(ln for ln in log.splitlines() if "ERROR" in ln)[-500:]}
-        steps = [int(s) for s in re.findall(r"Loop time of \S+ on \d+ procs for (\d+) steps", log)]
-        return read_final(wd / "final.dump") | {"steps": max(steps)}
+        return read_final(wd / "final.dump") | {"steps": max(lp.steps for lp in loops(log))}
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--venv", type=Path, default=ROOT / ".venv", help="virtual environment with lmp and mpirun")
+    ap.add_argument("--venv", type=Path, default=None,
+                    help="virtual environment with lmp and mpirun (default: the running python's)")
     ap.add_argument("--out", type=Path, help="JSON file for the hashes")
     ap.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"), help="compare two hash files")
     ap.add_argument("-j", type=int, default=2, help="runs at a time")
@@ -120,7 +103,7 @@ def main() -> int:
         return 1 if bad else 0
     jobs = [(c, m, v, cfg) for c, m, v in runs() for cfg in CONFIGS]
     with ThreadPoolExecutor(a.j) as ex:
-        res = list(ex.map(lambda j: one(a.venv.resolve(), *j), jobs))
+        res = list(ex.map(lambda j: one(a.venv.resolve() if a.venv else None, *j), jobs))
     out = {f"{c}/{m}/{cfg}": r for (c, m, _, cfg), r in zip(jobs, res)}
     errors = {k: r for k, r in out.items() if "error" in r}
     text = json.dumps(out, indent=1, sort_keys=True)

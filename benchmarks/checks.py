@@ -14,10 +14,12 @@ import statistics
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import DECKS, EXAMPLES, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+from pfsph.benchlib import Bench, us_per_particle_step, write_json
+from pfsph.cases import cube_errors_from_dumps
 
-from pfsph.cases import cube_errors_from_dumps  # noqa: E402
+B = Bench.of(__file__)
+DECKS, RESULTS, WORK = B.decks, B.results, B.work
+run_lmp = B.run_lmp
 
 
 def main(argv=None) -> int:
@@ -27,9 +29,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args(argv)
     from tqdm import tqdm
-    mach = machine()
-    mach["pinned_plugin"] = pin_plugin(a.plugin)
-    ex = Path(a.tree) / "examples" if a.tree else EXAMPLES
+    mach = B.machine()
+    mach["pinned_plugin"] = B.pin_plugin(a.plugin)
+    ex = Path(a.tree) / "examples" if a.tree else B.examples
     out: dict = {"machine": mach}
 
     def cost(rec):

@@ -15,12 +15,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from pfsph.benchlib import Bench
+from pfsph.io import read_dump
+from pfsph.run import lmp_path
+from pfsph.run import run as run_lmp
 
 DECK = """
 units si
@@ -55,7 +59,7 @@ def load(files: list[Path]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """step -> (reference positions, pressure), ID-sorted"""
     out = {}
     for fn in files:
-        d = np.loadtxt(fn, skiprows=9)
+        d = read_dump(fn)[0].data
         out[int(fn.name.split(".")[1])] = (d[:, 2:5], d[:, 1])
     return out
 
@@ -84,7 +88,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--tend", type=float, default=2e-3)
     ap.add_argument("--n", type=int, default=11)
-    ap.add_argument("--lmp", default=str(Path(sys.executable).parent / "lmp"))
+    ap.add_argument("--lmp", default=str(lmp_path()))
     args = ap.parse_args()
     result = {}
     nref = 3 * args.n - 2
@@ -92,11 +96,9 @@ def main() -> int:
         def run(name: str, n: int, mirror: str, extra: int, every: int) -> dict:
             prefix = os.path.join(tmp, name)
             deck = DECK.format(n=n, extra=extra, mirror=mirror, every=every, dump=prefix, tend=args.tend)
-            (Path(tmp) / f"in.{name}").write_text(deck)
-            out = subprocess.run([args.lmp, "-in", f"in.{name}", "-log", "none"], cwd=tmp,
-                                 capture_output=True, text=True)
-            if out.returncode != 0:
-                raise RuntimeError(f"{name} failed:\n{out.stdout[-2000:]}")
+            rc, out = run_lmp(deck, cwd=tmp, lmp=args.lmp, nocite=False, deck_name=f"in.{name}")
+            if rc != 0:
+                raise RuntimeError(f"{name} failed:\n{out[-2000:]}")
             return load(sorted(Path(tmp).glob(f"{name}.*.dump")))
         dt = 0.3 * 1.3 / (args.n - 1) / 2009.6
         dtref = 0.3 * 1.3 / (nref - 1) / 2009.6
@@ -107,7 +109,7 @@ def main() -> int:
             result[name] = r.tolist()
             print(f"{name:7s} pressure error by row 0..4: " + " ".join(f"{v:.4f}" for v in r[:5]) +
                   f"   rows 5..{args.n - 1} mean {np.mean(r[5:]):.4f}", flush=True)
-    out = Path(__file__).parent / "results" / "clamp_study.json"
+    out = Bench.of(__file__).results / "clamp_study.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"tend": args.tend, "n": args.n, "rows": result}, indent=1))
     return 0

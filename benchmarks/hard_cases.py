@@ -14,12 +14,14 @@ import json
 import re
 import subprocess
 import sys
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-LMP = Path(sys.executable).parent / "lmp"
-BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+from pfsph.benchlib import Bench
+from pfsph.cases import BASELINE
+from pfsph.io import error_lines, loops
+from pfsph.run import run as run_lmp
+
+B = Bench.of(__file__)
+ROOT = B.root
 
 # (case, label, -var overrides)
 RUNS = [
@@ -42,22 +44,17 @@ def run(case: str, label: str, vars: dict, quick: bool) -> dict:
     v = dict(vars)
     if quick:
         v.update(QUICK.get(case, {}))
-    cmd = [str(LMP), "-in", str(ROOT / "examples" / case / f"in.{case}"), "-log", "log.lammps", "-nocite"]
-    for k, val in v.items():
-        cmd += ["-var", k, str(val)]
-    t0 = time.time()
-    p = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
-    rec = {"case": case, "label": label, "vars": v, "command": " ".join(cmd[1:]), "wall_s": time.time() - t0,
+    p = run_lmp(B.examples / case / f"in.{case}", vars=v, cwd=work, log="log.lammps")
+    rec = {"case": case, "label": label, "vars": v, "command": " ".join(p.cmd[1:]), "wall_s": p.wall,
            "returncode": p.returncode}
-    m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", p.stdout)
+    m = loops(p.output)
     if m:
-        lt, nprocs, steps, atoms = m[-1]
-        rec.update(loop_time=float(lt), steps=int(steps), particles=int(atoms),
-                   us_per_particle_step=1e6 * float(lt) / max(1, int(steps) * int(atoms)))
-    errs = [ln for ln in p.stdout.splitlines() if ln.startswith("ERROR")]
+        lt, steps, atoms = m[-1].time, m[-1].steps, m[-1].atoms
+        rec.update(loop_time=lt, steps=steps, particles=atoms, us_per_particle_step=1e6 * lt / max(1, steps * atoms))
+    errs = error_lines(p.output)
     if errs:
         rec["error"] = errs[0]
-    a = subprocess.run([sys.executable, str(ROOT / "examples" / case / "analyse.py")], cwd=work,
+    a = subprocess.run([sys.executable, str(B.examples / case / "analyse.py")], cwd=work,
                        capture_output=True, text=True)
     rec["analysis"] = a.stdout.strip().splitlines()
     return rec

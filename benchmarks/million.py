@@ -15,17 +15,17 @@ from __future__ import annotations
 import argparse
 import shutil
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import DECKS, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+from pfsph.benchlib import Bench, us_per_particle_step, write_json
+
+B = Bench.of(__file__)
 
 MB = 1024.0 * 1024.0
 
 
 def run(n: int, steps: int, tag: str) -> dict:
-    wd = WORK / f"million_{n}_{tag}"
-    rec = run_lmp(DECKS / "million.in", {"n": n, "nsteps": steps}, wd, timeout=3600)
+    wd = B.work / f"million_{n}_{tag}"
+    rec = B.run_lmp(B.decks / "million.in", {"n": n, "nsteps": steps}, wd, timeout=3600)
     rec["n"] = n
     rec["us_per_particle_step"] = us_per_particle_step(rec)
     if rec.get("memory_mb") and rec.get("atoms"):
@@ -46,8 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--small-steps", type=int, default=300)
     ap.add_argument("--plugin")
     a = ap.parse_args(argv)
-    mach = machine()
-    mach["pinned_plugin"] = pin_plugin(a.plugin)
+    mach = B.machine()
+    mach["pinned_plugin"] = B.pin_plugin(a.plugin)
     s1 = run(a.small, a.small_steps, "before")
     big = run(a.n, a.steps, "big")
     s2 = run(a.small, a.small_steps, "after")
@@ -70,10 +70,10 @@ def main(argv=None) -> int:
         "runs": [s1, big, s2],
         "command": ".venv/bin/python benchmarks/million.py " + " ".join(argv or sys.argv[1:]),
     }
-    write_json(RESULTS / "million.json", out)
-    log = WORK / f"million_{a.n}_big" / "log.lammps"
+    write_json(B.results / "million.json", out)
+    log = B.work / f"million_{a.n}_big" / "log.lammps"
     if log.exists():
-        shutil.copy(log, RESULTS / "million.log")
+        shutil.copy(log, B.results / "million.log")
     print(f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
           f"{gib:.2f} GiB per rank; {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}")
     return 0

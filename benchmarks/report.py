@@ -7,10 +7,11 @@ from __future__ import annotations
 import json
 import math
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import BENCH, RESULTS  # noqa: E402
+from pfsph.benchlib import Bench
+
+B = Bench.of(__file__)
+BENCH, RESULTS = B.bench, B.results
 
 METHODS = ("pF-JST", "disp", "machdyn")
 

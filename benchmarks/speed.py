@@ -20,41 +20,25 @@ from __future__ import annotations
 
 import argparse
 import csv
-import re
 import statistics
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import DECKS, RESULTS, WORK, machine, pin_plugin, run_lmp, us_per_particle_step, write_json  # noqa: E402
+from pfsph.benchlib import Bench, us_per_particle_step, write_json
+from pfsph.io import last_thermo
 
-DECK = {"pF-JST": DECKS / "bending_pfsph.in", "machdyn": DECKS / "bending_machdyn.in"}
+B = Bench.of(__file__)
+RESULTS = B.results
+DECK = {"pF-JST": B.decks / "bending_pfsph.in", "machdyn": B.decks / "bending_machdyn.in"}
 PARTICLES = {9: 3969, 17: 28033}
 MB = 1024.0 * 1024.0
-
-
-def last_thermo(log: Path) -> dict:
-    """The last thermo row before 'Loop time', as {column: value}."""
-    lines = log.read_text(errors="replace").splitlines()
-    hdr, row = None, None
-    for i, ln in enumerate(lines):
-        if ln.strip().startswith("Step "):
-            hdr = ln.split()
-            j = i + 1
-            while j < len(lines) and re.match(r"^\s*\d", lines[j]):
-                row = lines[j].split()
-                j += 1
-    if not hdr or not row or len(row) != len(hdr):
-        return {}
-    return {h: float(v) for h, v in zip(hdr, row)}
 
 
 def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None,
         threads: int = 0) -> dict:
     var = {"n": n, "nsteps": steps}
     var.update(extra or {})
-    wd = WORK / f"speed_{method}_{n}_{nprocs}x{max(threads, 1)}_{tag}"
-    rec = run_lmp(DECK[method], var, wd, nprocs=nprocs, threads=threads)
+    wd = B.work / f"speed_{method}_{n}_{nprocs}x{max(threads, 1)}_{tag}"
+    rec = B.run_lmp(DECK[method], var, wd, nprocs=nprocs, threads=threads)
     rec.update(method=method, n=n, ranks=nprocs, tag=tag, us_per_particle_step=us_per_particle_step(rec))
     if rec.get("loop_cpu") and rec.get("steps"):
         # the loop's CPU seconds per rank: what the cost would be with the cores to itself
@@ -77,8 +61,8 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     from tqdm import tqdm
 
-    mach = machine()
-    mach["pinned_plugin"] = pin_plugin(a.plugin)
+    mach = B.machine()
+    mach["pinned_plugin"] = B.pin_plugin(a.plugin)
     steps = {9: a.steps9, 17: a.steps17}
     plan = [("main", m, n, r, rep) for rep in range(a.repeats) for n in (9, 17) for r in (1, 2)
             for m in ("pF-JST", "machdyn")]
@@ -105,7 +89,7 @@ def main(argv=None) -> int:
             rec = one(m, n, r, 200, "ranks")
         rec["kind"] = kind
         runs.append(rec)
-    mach["installed_plugin_md5_at_end"] = machine()["plugin_md5"]
+    mach["installed_plugin_md5_at_end"] = B.machine()["plugin_md5"]
 
     # ---- summary
     table = []

@@ -31,16 +31,16 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import (DECKS, EXAMPLES, RESULTS, WORK, finite, machine, parse_log, pin_plugin,  # noqa: E402
-                    run_lmp, us_per_particle_step, write_json)
+from pfsph.benchlib import Bench, finite, us_per_particle_step, write_json
+from pfsph.cases import LowDispersionCube, Rod, cube_errors_from_dumps, rod_errors
+from pfsph.io import parse_log, read_frames, read_history
 
-from pfsph.cases import (LowDispersionCube, Rod, cube_errors_from_dumps, read_dump_frames,  # noqa: E402
-                         read_history, rod_errors)
-
+B = Bench.of(__file__)
+DECKS, RESULTS, WORK = B.decks, B.results, B.work
+run_lmp = B.run_lmp
 METHODS = ("pF-JST", "disp", "machdyn")
-ROD_DECK = EXAMPLES / "rod1d" / "in.rod1d"
-CUBE_DECK = EXAMPLES / "cube_lowdisp" / "in.cube_lowdisp"
+ROD_DECK = B.examples / "rod1d" / "in.rod1d"
+CUBE_DECK = B.examples / "cube_lowdisp" / "in.cube_lowdisp"
 DISP_VARS = {"formulation": "disp", "scheme": "verlet", "kappa4": "0"}
 COLORS = {"pF-JST": "tab:blue", "disp": "tab:orange", "machdyn": "tab:green"}
 
@@ -110,10 +110,11 @@ def machdyn_cube_errors(files, n: int, cube=LowDispersionCube(), dtc: float = 0.
     out = []
     comps = [(0, 0, "Sxx"), (1, 1, "Syy"), (2, 2, "Szz"), (0, 1, "Sxy"), (0, 2, "Sxz"), (1, 2, "Syz")]
     for f in files:
-        for step, cols, d in read_dump_frames(f):
+        for fr in read_frames(f):
+            step, d = fr.timestep, fr.data
             if step == 0:
                 continue
-            c = {name: k for k, name in enumerate(cols)}
+            c = {name: k for k, name in enumerate(fr.columns)}
             X = d[:, [c["X"], c["Y"], c["Z"]]]
             m = (X >= -1e-9 * dx).all(axis=1)
             X, dm = X[m], d[m]
@@ -342,8 +343,8 @@ def main(argv=None) -> int:
                     r["us_per_particle_step"] = us_per_particle_step(r)
                     results[c][m].append(r)
     else:
-        mach = machine()
-        mach["pinned_plugin"] = pin_plugin(a.plugin)
+        mach = B.machine()
+        mach["pinned_plugin"] = B.pin_plugin(a.plugin)
         set_examples(a.tree)
         mach["example_decks"] = {"rod1d": str(ROD_DECK), "cube": str(CUBE_DECK)}
         defaults = integrator_defaults()
@@ -369,7 +370,7 @@ def main(argv=None) -> int:
                                     + (" ERROR" if "error" in rec else ""))
                 bar.update()
             bar.close()
-        mach["installed_plugin_md5_at_end"] = machine()["plugin_md5"]
+        mach["installed_plugin_md5_at_end"] = B.machine()["plugin_md5"]
     for case in a.cases:
         recs = {m: sorted(v, key=lambda r: r["n"]) for m, v in results[case].items() if v}
         ev = evaluate(case, recs)
@@ -381,7 +382,7 @@ def main(argv=None) -> int:
         with open(RESULTS / f"sweep_{case}.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=CSV_FIELDS[case], extrasaction="ignore")
             w.writeheader()
-            for m, rs in recs.items():
+            for rs in recs.values():
                 for r in rs:
                     w.writerow({k: (r.get(k) if not isinstance(r.get(k), float) else f"{r[k]:.6g}")
                                 for k in CSV_FIELDS[case]})

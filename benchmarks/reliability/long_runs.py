@@ -24,19 +24,17 @@ import json
 import math
 import os
 import platform
-import re
-import subprocess
 import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-EXAMPLES = ROOT / "examples"
-RESULTS = ROOT / "benchmarks" / "results"
-WORK = ROOT / "benchmarks" / "work" / "long_runs"
-BIN = ROOT / ".venv" / "bin"
-ENV = dict(os.environ, MPIR_CVAR_CH4_PROGRESS_THROTTLE="1",
-           MPIR_CVAR_CH4_PROGRESS_THROTTLE_NO_PROGRESS_COUNT="16", OMP_NUM_THREADS="1")
+from pfsph.benchlib import Bench
+from pfsph.io import error_lines, loops, read_history
+from pfsph.run import MPI_ENV, run
+
+B = Bench.of(__file__)
+EXAMPLES = B.examples
+RESULTS = B.bench / "results"
+WORK = B.bench / "work" / "long_runs"
 
 # material constants of the decks (for the time step, to turn a step count into an end time)
 CASES = {
@@ -57,13 +55,8 @@ def dt_of(case, n, cfl, hratio=1.3):
 
 
 def read_hist(path, cols):
-    rows = []
-    for ln in Path(path).read_text().splitlines():
-        if ln.startswith("#") or not ln.strip():
-            continue
-        w = ln.split()
-        rows.append([float(x) for x in w[1:]])       # drop the TimeStep column
-    return {name: [r[k] for r in rows] for k, name in enumerate(cols)}, len(rows)
+    h = read_history(path)[:, 1:]                   # drop the TimeStep column
+    return {name: h[:, k].tolist() for k, name in enumerate(cols)}, len(h)
 
 
 def run_case(case, steps, n, cfl, np_, timeout, energy_tol):
@@ -75,21 +68,12 @@ def run_case(case, steps, n, cfl, np_, timeout, energy_tol):
     wd.mkdir(parents=True, exist_ok=True)
     v = {"n": n, "tend": repr(tend), "cfl": cfl, "nhist": nhist, "nthermo": 20,
          "tdump": repr(tend * 2), "dumpfile": "dump.long"}
-    cmd = ([str(BIN / "mpirun"), "-np", str(np_)] if np_ > 1 else []) + [
-        str(BIN / "lmp"), "-in", str(EXAMPLES / case / f"in.{case}"), "-log", "log.lammps", "-nocite"]
-    for k, val in v.items():
-        cmd += ["-var", k, str(val)]
-    t0 = time.time()
-    try:
-        proc = subprocess.run(cmd, cwd=wd, env=ENV, capture_output=True, text=True, timeout=timeout)
-        rc, out, timed_out = proc.returncode, proc.stdout + proc.stderr, False
-    except subprocess.TimeoutExpired as e:
-        rc, out, timed_out = None, (e.stdout or b"").decode(errors="replace") if isinstance(e.stdout, bytes) else (e.stdout or ""), True
-    wall = time.time() - t0
-    errors = [ln for ln in out.splitlines() if ln.startswith("ERROR")]
+    p = run(EXAMPLES / case / f"in.{case}", np=np_, vars=v, cwd=wd, env=MPI_ENV, timeout=timeout, log="log.lammps")
+    rc, out, timed_out, wall, cmd = p.returncode, p.output, p.timed_out, p.wall, p.cmd
+    errors = error_lines(out)
     warnings = sorted({ln for ln in out.splitlines() if ln.startswith("WARNING")})
-    m = re.findall(r"Loop time of (\S+) on \d+ procs for (\d+) steps with (\d+) atoms", out)
-    loop_time, done_steps, natoms = (float(m[-1][0]), int(m[-1][1]), int(m[-1][2])) if m else (None, None, None)
+    m = loops(out)
+    loop_time, done_steps, natoms = (m[-1].time, m[-1].steps, m[-1].atoms) if m else (None, None, None)
 
     res = dict(case=case, requested_steps=steps, steps=done_steps, natoms=natoms, n=n, cfl=cfl, np=np_,
                dt=dt, t_end=tend, history_interval=nhist, returncode=rc, timed_out=timed_out,
