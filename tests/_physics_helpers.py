@@ -1,6 +1,8 @@
-"""Small helpers shared by the physics tests (test_kernel_material, test_identities,
-test_conservation): building small pfsph bodies in an in-process LAMMPS and reading the
-per-particle state back as numpy arrays.
+"""Small helpers shared by the physics tests (core/test_kernel_material, core/test_exact_sum,
+styles/test_identities, styles/test_conservation): building small pfsph bodies in an in-process
+LAMMPS and reading the per-particle state back as numpy arrays; ctypes access to the LAMMPS-free
+core library; an independent dense NumPy reference of the operators.  The lammps module is
+imported only by the helpers that build a LAMMPS instance, so that the core tests need no LAMMPS.
 
 Every body is a lattice block with spacing ``DX`` and reference volume V = DX^d (mass = rho0 V):
   dim 3   ``dimension 3``, boundary s s s, an n^3 block
@@ -14,8 +16,6 @@ import ctypes
 import numpy as np
 
 import pfsph  # noqa: F401  (preloads libmpi before the lammps module is imported)
-from lammps import (LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR,
-                    lammps)
 
 DX = 0.1
 RHO = 1000.0
@@ -37,6 +37,8 @@ def cp_of(E=E_MOD, nu=NU, rho=RHO):
 
 
 def new_lmp():
+    from lammps import lammps
+
     return lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
 
 
@@ -127,6 +129,8 @@ def atom_view(lmp, name):
 
 def F_view(lmp):
     """numpy view (writable) of the deformation gradient, row-major 9 columns."""
+    from lammps import LMP_STYLE_ATOM, LMP_TYPE_ARRAY
+
     return lmp.numpy.extract_fix("PFSPH_STATE", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)[: nlocal(lmp)]
 
 
@@ -136,11 +140,15 @@ def order_by_tag(lmp):
 
 
 def global_vector(lmp, cid, size):
+    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+
     ptr = lmp.extract_compute(cid, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)
     return np.array([ptr[i] for i in range(size)])
 
 
 def peratom(lmp, cid):
+    from lammps import LMP_STYLE_ATOM, LMP_TYPE_ARRAY
+
     return np.array(lmp.numpy.extract_compute(cid, LMP_STYLE_ATOM, LMP_TYPE_ARRAY)[: nlocal(lmp)])
 
 

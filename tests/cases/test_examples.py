@@ -4,24 +4,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from conftest import error_lines, read_thermo, run_lmp
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-SMALL = {
-    "rod1d": {"N": 50, "periods": 1},
-    "cube_lowdisp": {"N": 5},
-    "bending": {"n": 5, "tend": 0.05},
-    "twisting": {"n": 5, "tend": 0.02},
-    "punch": {"ny": 5, "tend": 1e-4},
-    "tensile_cube": {"n": 5, "tend": 1e-3},
-    "spinning_cube": {"n": 5, "tend": 0.02},
-}
-BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+from conftest import EXAMPLES, run_lmp
+from pfsph.cases import BASELINE
+from pfsph.cases import EXAMPLE_SIZES as SMALL
+from pfsph.io import error_lines, read_thermo
 
 
 @pytest.mark.parametrize("method", ["pF-JST", "disp"])

@@ -10,10 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_lmp
+from conftest import EXAMPLES, run_lmp
 from pfsph.cases import Rod, cube_errors_from_dumps, read_history, rod_errors
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def run_rod(tmp_path: Path, **vars) -> dict:
@@ -65,8 +63,9 @@ def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -
     return [e for e in errs if abs(e["phase"] - 0.25) > 0.01]
 
 
-@pytest.mark.parametrize("formulation,scheme,kappa4,sizes", [("pF", "rk2", "default", (17, 33)),
-                                                                ("disp", "verlet", 0, (9, 17))])
+@pytest.mark.parametrize("formulation,scheme,kappa4,sizes",
+                         [pytest.param("pF", "rk2", "default", (17, 33), marks=pytest.mark.slow),
+                          ("disp", "verlet", 0, (9, 17))])
 def test_cube_lowdisp_second_order(tmp_path, formulation, scheme, kappa4, sizes):
     """Mirror-ghost symmetry and skew-symmetry planes: velocity and stress converge at second
     order at T/8 and 3T/8 for both formulations (formulation.md §C4, §C5).  pF-JST with its

@@ -110,7 +110,7 @@ def test_kernel_radial_derivatives_match_finite_differences(dim):
         r = q * h
         w, dw_r, lap = kernel_eval(dim, h, r)
 
-        def diffs(d):
+        def diffs(d, r=r, w=w):
             wp, wm = kernel_eval(dim, h, r + d)[0], kernel_eval(dim, h, r - d)[0]
             return (wp - wm) / (2 * d), (wp - 2 * w + wm) / d ** 2
 
@@ -127,6 +127,7 @@ def test_kernel_radial_derivatives_match_finite_differences(dim):
 
 def test_kernel_rejects_bad_arguments():
     import ctypes
+
     from _physics_helpers import core
     out = (ctypes.c_double * 3)()
     assert core().pfsph_kernel_eval(4, 1.0, 0.5, out) != 0

@@ -14,7 +14,8 @@ import re
 import numpy as np
 import pytest
 
-from conftest import DECKS, error_lines, read_dump, read_thermo, run_lmp, write_block_data
+from conftest import DECKS, run_lmp, write_block_data
+from pfsph.io import error_lines, read_dump, read_thermo
 
 DECK = DECKS / "foundation_migration.lmp"
 N = (8, 8, 8)            # 512 particles
@@ -102,6 +103,7 @@ def _config_id(cfg):
     return f"np{n}" + ("" if g is None else "-" + "x".join(map(str, g)))
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("np_,grid", CONFIGS, ids=[_config_id(c) for c in CONFIGS])
 def test_parallel_invariance(runs, np_, grid):
     """ID-ordered X0, V, partner count, bond hash, x, v, f and F bitwise equal to 1 rank."""

@@ -14,9 +14,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-
-from conftest import error_lines, read_dump, run_lmp
 from test_parallel_examples import EXAMPLES, SMALL
+
+from conftest import run_lmp
+from pfsph.io import error_lines, read_dump
 
 WRAPPER = """\
 include         {deck}
@@ -48,6 +49,8 @@ def results(tmp_path_factory):
         return {j: r for j, r in zip(jobs, ex.map(lambda j: run(*j), jobs))}
 
 
+@pytest.mark.mpi           # results: the 2-rank configurations too
+@pytest.mark.slow          # results: 35 runs, ~45 s
 @pytest.mark.parametrize("np_,nth", [c for c in CONFIGS if c[1]], ids=lambda c: str(c))
 @pytest.mark.parametrize("case", sorted(SMALL))
 def test_threads_bitwise(results, case, np_, nth):

@@ -14,14 +14,12 @@ from __future__ import annotations
 
 import re
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import error_lines, read_dump, run_lmp
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+from conftest import EXAMPLES, run_lmp
+from pfsph.io import error_lines, read_dump
 
 # a few hundred particles at most, tens of steps
 SMALL = {
@@ -45,6 +43,9 @@ run             0 post no
 write_dump      all custom final.dump id x y z vx vy vz c_wrapref[1] c_wrapref[2] c_wrapref[3] &
                 modify sort id format float %.17g
 """
+
+# every test here runs on several ranks; the results fixture (~45 s) and the bending run (~17 s)
+pytestmark = [pytest.mark.mpi, pytest.mark.slow]
 
 TOL = 1e-10
 BITWISE = {}
@@ -76,10 +77,10 @@ def results(tmp_path_factory):
     # the default-grid runs first (the other grid depends on the default 2-rank grid)
     jobs = [(c, n, "* * *") for c in SMALL for n in (1, 2, 3, 4)]
     with ThreadPoolExecutor(2) as ex:
-        for (c, n, g), r in zip(jobs, ex.map(lambda j: run(*j), jobs)):
+        for (c, n, _g), r in zip(jobs, ex.map(lambda j: run(*j), jobs)):
             out[(c, n, None)] = r
         jobs2 = [(c, 2, _other_grid(c, out[(c, 2, None)][0])) for c in SMALL]
-        for (c, n, g), r in zip(jobs2, ex.map(lambda j: run(*j), jobs2)):
+        for (c, n, _g), r in zip(jobs2, ex.map(lambda j: run(*j), jobs2)):
             out[(c, n, "other")] = r
     return out
 
@@ -129,3 +130,26 @@ def test_parallel_summary(results):
             b = (bool(np.array_equal(xN, x1)), d, gN)
         lines.append(f"{case:14s} np{np_} grid {'x'.join(map(str, gN)):6s} bitwise={b[0]!s:5s} rel={b[1]:.3g}")
     print("\n" + "\n".join(lines))
+
+
+def test_bending_same_on_1_2_4_ranks(tmp_path):
+    """examples/bending/in.bending for 200 steps (reduced section) on 1, 2 and 4 ranks: the same
+    positions to <= 1e-10 relative (the code is owner-computes with order-independent global
+    sums, so they are expected to be bitwise equal)."""
+    deck = EXAMPLES / "bending" / "in.bending"
+    final = {}
+    for np_ in (1, 2, 4):
+        d = tmp_path / f"np{np_}"
+        d.mkdir()
+        extra = d / "in.wrap"
+        extra.write_text(f"include {deck}\nwrite_dump all custom final.dump id x y z vx vy vz "
+                         "modify sort id format float %.17g\n")
+        rc, out = run_lmp(extra, np=np_, vars={"n": 5, "tend": 200 * 0.000402, "dumpfile": "none.dump"},
+                          cwd=d, timeout=300)
+        assert rc == 0, out[-3000:]
+        fr = read_dump(d / "final.dump")[-1].sorted()
+        final[np_] = fr.data
+    ref = final[1]
+    for np_ in (2, 4):
+        err = np.abs(final[np_] - ref).max() / np.abs(ref).max()
+        assert err <= 1e-10, (np_, err)

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import DECKS, error_lines, read_dump, read_thermo, run_lmp, write_block_data
+from conftest import DECKS, run_lmp, write_block_data
+from pfsph.io import error_lines, read_dump, read_thermo
 
 DECK = DECKS / "foundation_restart.lmp"
 N = (10, 4, 4)          # 160 particles, a column along x
@@ -98,7 +99,7 @@ def test_uninterrupted_run_is_sane(restart_case):
     assert not np.allclose(fr.cols("f_PFSPH_STATE["), np.eye(3).ravel(), atol=1e-3)
 
 
-@pytest.mark.parametrize("np_write,np_read", [(1, 1), (2, 1), (2, 3), (1, 2)],
+@pytest.mark.parametrize("np_write,np_read", [(1, 1), *(pytest.param(*c, marks=pytest.mark.mpi) for c in ((2, 1), (2, 3), (1, 2)))],
                          ids=["1to1", "2to1", "2to3", "1to2"])
 def test_restart_bitwise(restart_case, np_write, np_read):
     full = restart_case("full", 1)
@@ -118,7 +119,7 @@ def test_restart_time_dependent_bc(restart_case):
     extra = {"amp": 0.5}
     full = restart_case("full", 1, **extra)
     second = _continue(restart_case, 1, 1, **extra)
-    diffs = _compare(second["final"], full["final"], exact=False, rtol=1e-12)
+    _compare(second["final"], full["final"], exact=False, rtol=1e-12)
     # the amplitude reached the particles: the tip velocity follows the variable
     tf = read_thermo(full["out"])[-1]
     t_end = tf["Time"][-1]

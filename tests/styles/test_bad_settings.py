@@ -11,7 +11,8 @@ import re
 
 import pytest
 
-from conftest import error_lines, read_thermo, run_lmp
+from conftest import run_lmp
+from pfsph.io import error_lines, read_thermo
 
 BASE = """\
 units           si
@@ -303,6 +304,7 @@ def bad_runs(tmp_path_factory):
         return dict(ex.map(one, CASES))
 
 
+@pytest.mark.slow          # bad_runs: all the cases, ~30 s
 @pytest.mark.parametrize("case,patterns", [(c[0], c[2]) for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_setting_out_of_process(bad_runs, case, patterns):
     rc, out = bad_runs[case]
@@ -316,6 +318,7 @@ def test_catalogue_size():
     assert len(ids) >= 40, len(ids)
 
 
+@pytest.mark.mpi
 def test_bad_setting_on_two_ranks(tmp_path):
     """An error raised during init on every rank ends an MPI job cleanly (no hang)."""
     deck = edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.5")

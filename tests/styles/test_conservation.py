@@ -11,11 +11,10 @@
 """
 import numpy as np
 import pytest
+
+from _physics_helpers import DX, LINEAR, NEOHOOKEAN, F_view, atom_view, global_vector, make_block, order_by_tag
+
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
-
-from _physics_helpers import (DX, LINEAR, NEOHOOKEAN, atom_view, F_view, global_vector,
-                              make_block, order_by_tag)
-
 
 # (model dimension, particles per edge): a 6^3 block, a 10^2 plane-strain block, a 20-particle rod
 BODIES = [(3, 6), (2, 10), (1, 20)]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
 N = 8

@@ -38,14 +38,14 @@ import itertools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, FrozenSet, List, Optional, Set, Tuple
 
 import pytest
 
 import pfsph  # noqa: F401  (preloads the mpich wheel's libmpi before lammps is imported)
+
 from lammps import lammps
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 SRC = ROOT / "src"
 POTENTIALS = ROOT / "potentials"
@@ -80,25 +80,25 @@ DX = 0.1            # the lattice spacing of BASE3D (reference volume 1 / 1000 =
 
 @dataclass
 class Row:
-    keywords: List[str]
-    values: Set[str]
-    default: Optional[str]
+    keywords: list[str]
+    values: set[str]
+    default: str | None
 
 
 @dataclass
 class Table:
     name: str
     page: str
-    rows: List[Row] = field(default_factory=list)
+    rows: list[Row] = field(default_factory=list)
 
     @property
-    def keywords(self) -> Set[str]:
+    def keywords(self) -> set[str]:
         return {k for r in self.rows for k in r.keywords}
 
-    def values(self, keyword: str) -> Set[str]:
+    def values(self, keyword: str) -> set[str]:
         return {v for r in self.rows if keyword in r.keywords for v in r.values}
 
-    def default(self, keyword: str) -> Optional[str]:
+    def default(self, keyword: str) -> str | None:
         for r in self.rows:
             if keyword in r.keywords:
                 return r.default
@@ -109,16 +109,16 @@ MARKER = re.compile(r"^<!--\s*keywords:\s*(.+?)\s*-->\s*$")
 TICKS = re.compile(r"`([^`]+)`")
 
 
-def _cells(line: str) -> List[str]:
+def _cells(line: str) -> list[str]:
     line = line.strip().replace("\\|", "\x00")
     assert line.startswith("|") and line.endswith("|"), line
     return [c.replace("\x00", "|").strip() for c in line[1:-1].split("|")]
 
 
-def parse_tables(page: str) -> Dict[str, Table]:
+def parse_tables(page: str) -> dict[str, Table]:
     """All marked keyword tables of a docs page, by marker name."""
     lines = (DOCS / page).read_text().splitlines()
-    tables: Dict[str, Table] = {}
+    tables: dict[str, Table] = {}
     for i, line in enumerate(lines):
         m = MARKER.match(line)
         if not m:
@@ -149,7 +149,7 @@ def parse_tables(page: str) -> Dict[str, Table]:
     return tables
 
 
-def examples(page: str) -> List[str]:
+def examples(page: str) -> list[str]:
     """The command lines of the first code block of the page's Examples section."""
     text = (DOCS / page).read_text()
     m = re.search(r"^## Examples\s*$(.*?)^## ", text, re.M | re.S)
@@ -195,7 +195,7 @@ def _mask_comments(code: str) -> str:
     return "".join(out)
 
 
-def _block(code: str, start: int) -> Tuple[int, int]:
+def _block(code: str, start: int) -> tuple[int, int]:
     """Span of the brace block that opens at the first '{' at or after start (literals skipped)."""
     i, n, depth, open_at = start, len(code), 0, -1
     while i < n:
@@ -227,7 +227,7 @@ CMP = re.compile(r'((?:[A-Za-z_]\w*)(?:\s*(?:\.|->)\s*\w+|\s*\[[^\]]*\])*)\s*(?:
 STRCMP = re.compile(r'\bstrn?cmp\(\s*([^,()]+?)\s*,\s*"((?:[^"\\]|\\.)*)"')
 
 
-def comparisons(body: str) -> List[Tuple[int, str, str]]:
+def comparisons(body: str) -> list[tuple[int, str, str]]:
     """(position, left expression without spaces, literal) of every comparison with a string literal."""
     found = [(m.start(), re.sub(r"\s+", "", m.group(1)), m.group(2)) for m in CMP.finditer(body)]
     found += [(m.start(), re.sub(r"\s+", "", m.group(1)), m.group(2)) for m in STRCMP.finditer(body)]
@@ -236,16 +236,16 @@ def comparisons(body: str) -> List[Tuple[int, str, str]]:
 
 @dataclass
 class CodeKeywords:
-    keywords: Set[str]
-    values: Dict[str, Set[str]]
+    keywords: set[str]
+    values: dict[str, set[str]]
 
 
-def classify(body: str, key: FrozenSet[str], val: FrozenSet[str], ignore: FrozenSet[str],
+def classify(body: str, key: frozenset[str], val: frozenset[str], ignore: frozenset[str],
              where: str) -> CodeKeywords:
     """Keywords are the literals compared with a key expression; a value literal belongs to the
     keyword compared last before it."""
-    kws: Set[str] = set()
-    vals: Dict[str, Set[str]] = {}
+    kws: set[str] = set()
+    vals: dict[str, set[str]] = {}
     current = None
     for _, expr, lit in comparisons(body):
         if expr in key:
@@ -267,11 +267,11 @@ class Spec:
     page: str
     src: str = ""
     signature: str = ""
-    key: FrozenSet[str] = frozenset()
-    val: FrozenSet[str] = frozenset()
-    ignore: FrozenSet[str] = frozenset()
-    command: Optional[str] = None            # regex of the example lines of this style
-    generated: Optional[str] = None          # template of a command that tries a candidate keyword
+    key: frozenset[str] = frozenset()
+    val: frozenset[str] = frozenset()
+    ignore: frozenset[str] = frozenset()
+    command: str | None = None            # regex of the example lines of this style
+    generated: str | None = None          # template of a command that tries a candidate keyword
     reject: bool = True
 
 
@@ -321,15 +321,15 @@ SINGLE_LINE_PRELUDE = {"pfsph_set.md": "run 0 post no\n"}
 RUN_AFTER_EXAMPLES = {p for p in PAGE_BASE if p != "pair_pfsph.md"}
 
 
-def pair_coeff_code() -> Tuple[CodeKeywords, Set[str]]:
+def pair_coeff_code() -> tuple[CodeKeywords, set[str]]:
     """(keywords of the pair_coeff line, keys of a material file) from PairPfsph::coeff."""
     body = function_body(SRC / "pair_pfsph.cpp", r"\bPairPfsph::coeff\s*\(")
     m = re.search(r"while\s*\(\s*std::getline\s*\(", body)
     assert m, "PairPfsph::coeff: the material-file loop moved: update the test"
     a, b = _block(body, m.end())
-    inline: Set[str] = set()
-    filekeys: Set[str] = set()
-    params: Set[str] = set()
+    inline: set[str] = set()
+    filekeys: set[str] = set()
+    params: set[str] = set()
     for pos, expr, lit in comparisons(body):
         if expr == "kv.first":
             params.add(lit)
@@ -342,7 +342,7 @@ def pair_coeff_code() -> Tuple[CodeKeywords, Set[str]]:
     return CodeKeywords(inline | params, {}), filekeys | params
 
 
-def material_models() -> Set[str]:
+def material_models() -> set[str]:
     body = function_body(SRC / "material.h", r"\bMaterial\s*\(\s*const\s+std::string\s*&\s*model\b")
     return {lit for _, expr, lit in comparisons(body) if expr == "model"}
 
@@ -373,11 +373,11 @@ def generator_alphabet(spec: Spec) -> str:
 class Lmp:
     """An in-process LAMMPS instance whose errors come back as strings."""
 
-    def __init__(self, cwd: Path, log: Optional[Path] = None):
+    def __init__(self, cwd: Path, log: Path | None = None):
         self.cwd = cwd
         self.lmp = lammps(cmdargs=["-log", str(log) if log else "none", "-screen", "none", "-nocite"])
 
-    def run(self, text: str) -> Optional[str]:
+    def run(self, text: str) -> str | None:
         try:
             self.lmp.commands_string(text)
         except Exception as e:        # LAMMPS errors: "ERROR: ..."
@@ -394,7 +394,7 @@ def in_tmp(tmp_path, monkeypatch):
     return tmp_path
 
 
-def run_deck(cwd: Path, text: str, log: Optional[Path] = None) -> Optional[str]:
+def run_deck(cwd: Path, text: str, log: Path | None = None) -> str | None:
     inst = Lmp(cwd, log)
     try:
         return inst.run(text)

@@ -14,9 +14,10 @@ from __future__ import annotations
 import re
 
 import pytest
-
-from conftest import error_lines, read_thermo, run_lmp
 from test_bad_settings import BASE
+
+from conftest import run_lmp
+from pfsph.io import error_lines, read_thermo
 
 J_ERROR = re.compile(r"pair pfsph: particle (\d+) has J = det F = (\S+) at step (\d+) \(time (\S+)\); "
                      r"(\d+) particle\(s\) are inverted or non-finite")
@@ -67,7 +68,7 @@ def test_j_negative_rk2_without_dissipation(tmp_path):
     assert 5 < step < 3000
 
 
-@pytest.mark.parametrize("np_", [1, 2])
+@pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
 def test_timestep_above_limit_warns_then_fails(tmp_path, np_):
     """`timestep 0.01` is 4.7 times the stability limit: a WARNING that names the limit (0.6 for
     rk2) and the largest stable step, then the J error, on 1 and 2 ranks alike."""
@@ -120,6 +121,7 @@ run             200
 """
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("np_", [2, 3])
 def test_partner_missing_on_several_ranks(tmp_path, np_):
     """A block pulled apart at 2 x 200 m/s with the smallest ghost cutoff (`stretch 1`) on 2 or 3
@@ -142,6 +144,7 @@ def test_partner_missing_on_several_ranks(tmp_path, np_):
     assert not th or th[-1]["Step"].size == 0 or th[-1]["Step"][-1] <= step
 
 
+@pytest.mark.mpi
 def test_partner_missing_is_cured_by_stretch(tmp_path):
     """The advice of the message works: the same pull for a few steps with `stretch 3` on 2 ranks
     has all partners (the run then stops with the J error of the violent pull, or ends)."""
@@ -157,7 +160,7 @@ ISOLATED = BASE.replace("boundary        s s s", "boundary        f f f").replac
     "create_atoms    1 single 0.2 0.2 2.5 units box\ncreate_atoms    1 single 0.2 0.2 2.0 units box")
 
 
-@pytest.mark.parametrize("np_", [1, 2])
+@pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
 def test_singular_correction_names_the_particles(tmp_path, np_):
     """Two particles far from the block (no partner inside 2h): the run stops at the bond build with
     the singular-matrix ERROR listing exactly their IDs (81 and 82), on 1 and 2 ranks."""

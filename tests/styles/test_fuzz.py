@@ -16,19 +16,17 @@ count) cleanly; a mutation that creates a huge number of particles is counted as
 from __future__ import annotations
 
 import json
-import os
 import random
 import re
-import signal
-import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
-from conftest import LMP, LMP_ARGS, MPI_ENV, error_lines, read_thermo
+from conftest import EXAMPLES
+from pfsph.io import error_lines, read_thermo
+from pfsph.run import run
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SEED = 20240611
 NCASES = 60
 TIMEOUT = 20.0
@@ -118,22 +116,8 @@ WRAPPER = "timer timeout {t}\ninclude in.mutated\n"
 def _run(wd: Path, case: str, deck: str):
     wd.mkdir(parents=True, exist_ok=True)
     (wd / "in.mutated").write_text(deck)
-    (wd / "in.wrapper").write_text(WRAPPER.format(t=int(TIMEOUT * 0.6)))
-    cmd = [str(LMP), "-in", "in.wrapper", *LMP_ARGS]
-    for k, v in SMALL[case].items():
-        cmd += ["-var", k, str(v)]
-    env = dict(os.environ)
-    for k, v in MPI_ENV.items():
-        env.setdefault(k, v)
-    proc = subprocess.Popen(cmd, cwd=wd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL, text=True, env=env, start_new_session=True)
-    try:
-        out, _ = proc.communicate(timeout=TIMEOUT)
-        return proc.returncode, out, False
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        out, _ = proc.communicate()
-        return None, out, True
+    res = run(WRAPPER.format(t=int(TIMEOUT * 0.6)), vars=SMALL[case], cwd=wd, timeout=TIMEOUT, deck_name="in.wrapper")
+    return res.returncode, res.output, res.timed_out
 
 
 def classify(rc, out, timed_out):
@@ -198,6 +182,7 @@ def test_mutations_are_deterministic():
     assert len({c[2] for c in a}) == 4          # every kind of mutation occurs
 
 
+@pytest.mark.slow          # fuzz_results: 60 runs, ~20 s
 def test_fuzz_outcomes(fuzz_results):
     bad = [r for r in fuzz_results if r["verdict"] == "FAIL"]
     assert not bad, "\n\n".join(f"case {r['n']} ({r['case']}, {r['mutation']}): {r['reason']}\n{r['tail']}" for r in bad)

@@ -16,9 +16,24 @@ checked on small free lattice blocks inside an in-process LAMMPS.
 import numpy as np
 import pytest
 
-from _physics_helpers import (DX, E_MOD, LINEAR, NEOHOOKEAN, RHO, atom_view, cp_of, dims_block,
-                              F_view, make_block, peratom, ref_flux_force, ref_jst_force,
-                              ref_neohookean_pk1, ref_operators, rotation)
+from _physics_helpers import (
+    DX,
+    E_MOD,
+    LINEAR,
+    NEOHOOKEAN,
+    RHO,
+    F_view,
+    atom_view,
+    cp_of,
+    dims_block,
+    make_block,
+    peratom,
+    ref_flux_force,
+    ref_jst_force,
+    ref_neohookean_pk1,
+    ref_operators,
+    rotation,
+)
 
 # (model dimension, box dimension for the 1D line, particles per edge)
 CASES = {

@@ -3,15 +3,13 @@ affine motion; the angular-momentum projection holds the angular momentum; the b
 gives the same trajectory on 1, 2 and 4 ranks."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+
+from conftest import EXAMPLES, run_lmp
+
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
-from conftest import read_dump, run_lmp
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 N = 7
 DX = 0.1
 
@@ -132,7 +130,6 @@ def test_projection_holds_angular_momentum(lmp, proj, bound):
     angular momentum to round-off; without it JST and the evolved F change it visibly."""
     n, X = block(lmp, f"angmom {proj}")
     c = X.mean(0)
-    rng = np.random.default_rng(3)
     v = np.cross([0.0, 0.0, 20.0], X - c) + 0.5 * np.sin(np.pi * (X - X.min(0)) / (N * DX))
     lmp.numpy.extract_atom("v")[:n] = v
     lmp.command("run 0 post no")
@@ -144,29 +141,6 @@ def test_projection_holds_angular_momentum(lmp, proj, bound):
         assert drift < bound, drift
     else:
         assert drift > 1e-8, drift
-
-
-def test_bending_same_on_1_2_4_ranks(tmp_path):
-    """examples/bending/in.bending for 200 steps (reduced section) on 1, 2 and 4 ranks: the same
-    positions to <= 1e-10 relative (the code is owner-computes with order-independent global
-    sums, so they are expected to be bitwise equal)."""
-    deck = EXAMPLES / "bending" / "in.bending"
-    final = {}
-    for np_ in (1, 2, 4):
-        d = tmp_path / f"np{np_}"
-        d.mkdir()
-        extra = d / "in.wrap"
-        extra.write_text(f"include {deck}\nwrite_dump all custom final.dump id x y z vx vy vz "
-                         "modify sort id format float %.17g\n")
-        rc, out = run_lmp(extra, np=np_, vars={"n": 5, "tend": 200 * 0.000402, "dumpfile": "none.dump"},
-                          cwd=d, timeout=300)
-        assert rc == 0, out[-3000:]
-        fr = read_dump(d / "final.dump")[-1].sorted()
-        final[np_] = fr.data
-    ref = final[1]
-    for np_ in (2, 4):
-        err = np.abs(final[np_] - ref).max() / np.abs(ref).max()
-        assert err <= 1e-10, (np_, err)
 
 
 @pytest.mark.parametrize("hratio,kappa4,warned,lowered", [(1.2, "0.125", True, False), (1.3, "default", False, False),

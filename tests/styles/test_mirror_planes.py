@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from lammps import LMP_STYLE_ATOM, LMP_TYPE_ARRAY
 
 N = 11

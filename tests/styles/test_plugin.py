@@ -9,7 +9,8 @@ import re
 import pytest
 
 import pfsph
-from conftest import DECKS, error_lines, read_thermo, run_lmp
+from conftest import DECKS, run_lmp
+from pfsph.io import error_lines, read_thermo
 
 DECK = DECKS / "foundation_plugin.lmp"
 NSTEPS = 10
@@ -60,6 +61,7 @@ def test_entry_lmp(tmp_path):
     _check_deck_output(out)
 
 
+@pytest.mark.mpi
 def test_entry_mpirun_np2(tmp_path):
     rc, out = run_lmp(DECK, np=2, cwd=tmp_path, timeout=60)
     assert rc == 0, out[-3000:]
