@@ -12,6 +12,7 @@ build (each installed in its own virtual environment) and compare:
 Rows are matched by reference position (create_atoms numbers atoms by owning rank, so IDs differ
 between decompositions); each hash is the SHA-256 of the float64 bytes of the array in that order.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -65,8 +66,11 @@ def read_final(path: Path) -> dict:
     X = data[:, [c["c_bitref[1]"], c["c_bitref[2]"], c["c_bitref[3]"]]]
     order = np.lexsort((X[:, 2], X[:, 1], X[:, 0]))
     pick = lambda names: np.ascontiguousarray(data[order][:, [c[k] for k in names]])  # noqa: E731
-    arrays = {"x": pick(["x", "y", "z"]), "v": pick(["vx", "vy", "vz"]),
-              "F": pick([f"f_PFSPH_STATE[{k}]" for k in range(1, 10)])}
+    arrays = {
+        "x": pick(["x", "y", "z"]),
+        "v": pick(["vx", "vy", "vz"]),
+        "F": pick([f"f_PFSPH_STATE[{k}]" for k in range(1, 10)]),
+    }
     return {k: hashlib.sha256(a.tobytes()).hexdigest()[:16] for k, a in arrays.items()} | {"natoms": n}
 
 
@@ -76,8 +80,19 @@ def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> 
     with tempfile.TemporaryDirectory(prefix="pfsph_bitwise_") as wd:
         wd = Path(wd)
         deck = WRAPPER.format(deck=EXAMPLES / deck_case / f"in.{deck_case}")
-        rc = run(deck, np=ranks, vars=vars_, cwd=wd, venv=venv, env=MPI_ENV, omp_threads=threads, timeout=900,
-                 log="log.lammps", screen="none", deck_name="in.wrap").returncode
+        rc = run(
+            deck,
+            np=ranks,
+            vars=vars_,
+            cwd=wd,
+            venv=venv,
+            env=MPI_ENV,
+            omp_threads=threads,
+            timeout=900,
+            log="log.lammps",
+            screen="none",
+            deck_name="in.wrap",
+        ).returncode
         log = (wd / "log.lammps").read_text(errors="replace") if (wd / "log.lammps").exists() else ""
         if rc != 0 or not (wd / "final.dump").exists():
             return {"error": f"rc {rc}: " + "\n".join(ln for ln in log.splitlines() if "ERROR" in ln)[-500:]}
@@ -86,8 +101,12 @@ def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--venv", type=Path, default=None,
-                    help="virtual environment with lmp and mpirun (default: the running python's)")
+    ap.add_argument(
+        "--venv",
+        type=Path,
+        default=None,
+        help="virtual environment with lmp and mpirun (default: the running python's)",
+    )
     ap.add_argument("--out", type=Path, help="JSON file for the hashes")
     ap.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"), help="compare two hash files")
     ap.add_argument("-j", type=int, default=2, help="runs at a time")
@@ -99,7 +118,10 @@ def main() -> int:
         for k in sorted(old):
             mark = "same" if old[k] == new.get(k) else "DIFFERENT"
             print(f"{k:36s} {mark:9s} x {old[k].get('x', '-')} v {old[k].get('v', '-')} F {old[k].get('F', '-')}")
-        print(f"{len(old) - len(bad)} of {len(old)} runs bitwise identical" + (f"; only in NEW: {missing}" if missing else ""))
+        print(
+            f"{len(old) - len(bad)} of {len(old)} runs bitwise identical"
+            + (f"; only in NEW: {missing}" if missing else "")
+        )
         return 1 if bad else 0
     jobs = [(c, m, v, cfg) for c, m, v in runs() for cfg in CONFIGS]
     with ThreadPoolExecutor(a.j) as ex:

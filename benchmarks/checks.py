@@ -6,6 +6,7 @@ what the D2 does to the 2-rank speed-up (the load imbalance it causes: LAMMPS's 
 
 One run at a time.  Writes benchmarks/results/checks.json.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,26 +30,39 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args(argv)
     from tqdm import tqdm
+
     mach = B.machine()
     mach["pinned_plugin"] = B.pin_plugin(a.plugin)
     ex = Path(a.tree) / "examples" if a.tree else B.examples
     out: dict = {"machine": mach}
 
     def cost(rec):
-        return {"loop_time": rec.get("loop_time"), "cpu_use": rec.get("cpu_use"), "steps": rec.get("steps"),
-                "us_per_particle_step": us_per_particle_step(rec), "pfsph": rec.get("pfsph"),
-                "error": rec.get("error"), "command": rec.get("command")}
+        return {
+            "loop_time": rec.get("loop_time"),
+            "cpu_use": rec.get("cpu_use"),
+            "steps": rec.get("steps"),
+            "us_per_particle_step": us_per_particle_step(rec),
+            "pfsph": rec.get("pfsph"),
+            "error": rec.get("error"),
+            "command": rec.get("command"),
+        }
 
     plan = [("k2cost", k2, rep) for rep in range(a.repeats) for k2 in ("default", "0")]
     plan += [("k2cube", (n, k2), 0) for n in (9, 17) for k2 in ("default", "0.5", "0")]
     plan += [("h12", v, 0) for v in ({}, {"kappa2": 0}, {"kappa2": 0, "kappa4": 0.25}, {"kappa2": 0, "kappa4": 0.0625})]
     plan += [("scale", (m, n), 0) for n in (9, 13, 17) for m in ("pF-JST", "machdyn")]
-    plan += [("imbalance", (np_, k2), rep) for rep in range(a.repeats) for k2 in ("default", "0", "0 angmom no")
-             for np_ in (1, 2)]
+    plan += [
+        ("imbalance", (np_, k2), rep)
+        for rep in range(a.repeats)
+        for k2 in ("default", "0", "0 angmom no")
+        for np_ in (1, 2)
+    ]
     res: dict = {"k2cost": [], "k2cube": [], "h12": [], "scale": [], "imbalance": []}
     for kind, x, rep in tqdm(plan, desc="checks", unit="run"):
         if kind == "k2cost":
-            r = run_lmp(DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": x}, WORK / f"chk_k2cost_{x}_{rep}")
+            r = run_lmp(
+                DECKS / "bending_pfsph.in", {"n": 9, "nsteps": 300, "kappa2": x}, WORK / f"chk_k2cost_{x}_{rep}"
+            )
             res[kind].append(dict(cost(r), kappa2=x, rep=rep))
         elif kind == "k2cube":
             n, k2 = x
@@ -56,7 +70,7 @@ def main(argv=None) -> int:
             r = run_lmp(ex / "cube_lowdisp" / "in.cube_lowdisp", {"N": n, "kappa2": k2, "out": "c"}, wd)
             files = sorted(glob.glob(str(wd / "c.*.dump")))
             errs = {}
-            for e in (cube_errors_from_dumps(files, n) if files else []):
+            for e in cube_errors_from_dumps(files, n) if files else []:
                 for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
                     if abs(e["phase"] - ph) < 1e-6:
                         errs[f"e_v_{tag}"], errs[f"e_P_{tag}"] = float(e["e_v"]), float(e["e_P"])
@@ -67,7 +81,7 @@ def main(argv=None) -> int:
             np_, k2 = x
             var = {"n": 9, "nsteps": 300, "kappa2": k2.split()[0]}
             if "angmom" in k2:
-                var["extra"] = "angmom no"      # the projection off: its reductions' share
+                var["extra"] = "angmom no"  # the projection off: its reductions' share
             wd = WORK / f"chk_imbalance_{np_}_{k2.replace(' ', '_')}_{rep}"
             r = run_lmp(DECKS / "bending_pfsph.in", var, wd, nprocs=np_)
             pair = None
@@ -75,7 +89,7 @@ def main(argv=None) -> int:
             if log.exists():
                 for ln in log.read_text(errors="replace").splitlines():
                     if ln.startswith("Pair "):
-                        pair = [float(v) for v in ln.split("|")[1:4]]    # min, avg, max seconds
+                        pair = [float(v) for v in ln.split("|")[1:4]]  # min, avg, max seconds
             res[kind].append(dict(cost(r), ranks=np_, kappa2=k2, rep=rep, pair_min_avg_max=pair))
         elif kind == "h12":
             var = {"n": 9, "nsteps": 200, "hratio": 1.2}
@@ -90,16 +104,22 @@ def main(argv=None) -> int:
     out.update(res)
     d = [r["us_per_particle_step"] for r in res["k2cost"] if r["kappa2"] == "default"]
     z = [r["us_per_particle_step"] for r in res["k2cost"] if r["kappa2"] == "0"]
-    out["k2cost_summary"] = {"default_median_us": statistics.median(d), "kappa2_0_median_us": statistics.median(z),
-                             "ratio": statistics.median(d) / statistics.median(z)}
+    out["k2cost_summary"] = {
+        "default_median_us": statistics.median(d),
+        "kappa2_0_median_us": statistics.median(z),
+        "ratio": statistics.median(d) / statistics.median(z),
+    }
     imb = {}
     for k2 in ("default", "0", "0 angmom no"):
         t1 = [r["loop_time"] for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 1 and r["loop_time"]]
         t2 = [r for r in res["imbalance"] if r["kappa2"] == k2 and r["ranks"] == 2 and r["loop_time"]]
         if t1 and t2:
-            imb[k2] = {"speedup_median": statistics.median(t1) / statistics.median([r["loop_time"] for r in t2]),
-                       "pair_max_over_avg_median": statistics.median(
-                           [r["pair_min_avg_max"][2] / r["pair_min_avg_max"][1] for r in t2 if r["pair_min_avg_max"]])}
+            imb[k2] = {
+                "speedup_median": statistics.median(t1) / statistics.median([r["loop_time"] for r in t2]),
+                "pair_max_over_avg_median": statistics.median(
+                    [r["pair_min_avg_max"][2] / r["pair_min_avg_max"][1] for r in t2 if r["pair_min_avg_max"]]
+                ),
+            }
     out["imbalance_summary"] = imb
     write_json(RESULTS / "checks.json", out)
     print("D2 cost:", out["k2cost_summary"])

@@ -10,6 +10,7 @@ neighbours inside the body), RMS over the row, divided by the RMS of p - mean(p)
 then averaged over the dumps after 0.5 ms.  Usage:
     python benchmarks/clamp_study.py [--tend 2e-3] [--n 11]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -93,6 +94,7 @@ def main() -> int:
     result = {}
     nref = 3 * args.n - 2
     with tempfile.TemporaryDirectory() as tmp:
+
         def run(name: str, n: int, mirror: str, extra: int, every: int) -> dict:
             prefix = os.path.join(tmp, name)
             deck = DECK.format(n=n, extra=extra, mirror=mirror, every=every, dump=prefix, tend=args.tend)
@@ -100,15 +102,23 @@ def main() -> int:
             if rc != 0:
                 raise RuntimeError(f"{name} failed:\n{out[-2000:]}")
             return load(sorted(Path(tmp).glob(f"{name}.*.dump")))
+
         dt = 0.3 * 1.3 / (args.n - 1) / 2009.6
         dtref = 0.3 * 1.3 / (nref - 1) / 2009.6
         ref = run("reference", nref, "", 0, 3)
-        for name, mirror, extra in [("plain", "", 0), ("mirror", "fix m all pfsph/symmetry z 0.0 type antisymmetric", 0),
-                                    ("layers", "", 3)]:
+        for name, mirror, extra in [
+            ("plain", "", 0),
+            ("mirror", "fix m all pfsph/symmetry z 0.0 type antisymmetric", 0),
+            ("layers", "", 3),
+        ]:
             r = row_errors(run(name, args.n, mirror, extra, 1), ref, args.n, nref, dt, dtref)
             result[name] = r.tolist()
-            print(f"{name:7s} pressure error by row 0..4: " + " ".join(f"{v:.4f}" for v in r[:5]) +
-                  f"   rows 5..{args.n - 1} mean {np.mean(r[5:]):.4f}", flush=True)
+            print(
+                f"{name:7s} pressure error by row 0..4: "
+                + " ".join(f"{v:.4f}" for v in r[:5])
+                + f"   rows 5..{args.n - 1} mean {np.mean(r[5:]):.4f}",
+                flush=True,
+            )
     out = Bench.of(__file__).results / "clamp_study.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"tend": args.tend, "n": args.n, "rows": result}, indent=1))

@@ -10,6 +10,7 @@ block, then the big one, then the small one again (the cost of the small case is
 the two, which brackets any drift of the machine's load).  Writes results/million.json and
 copies the big run's log to results/million.log.  About 5 minutes on this machine.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,17 +56,31 @@ def main(argv=None) -> int:
     ratio = big["us_per_particle_step"] / small_cost
     gib = (big.get("memory_mb") or [0, 0, 0])[1] / 1024.0
     out = {
-        "case": "million", "machine": mach, "particles": big.get("atoms"), "steps": big.get("steps"),
-        "loop_time_s": big.get("loop_time"), "us_per_particle_step": big["us_per_particle_step"],
+        "case": "million",
+        "machine": mach,
+        "particles": big.get("atoms"),
+        "steps": big.get("steps"),
+        "loop_time_s": big.get("loop_time"),
+        "us_per_particle_step": big["us_per_particle_step"],
         "memory_mb_per_rank": (big.get("memory_mb") or [None, None])[1],
-        "bytes_per_particle": big.get("bytes_per_particle"), "bonds_line": big.get("bonds_line"),
-        "small": {"particles": s1.get("atoms"), "us_per_particle_step": [s1["us_per_particle_step"],
-                                                                         s2["us_per_particle_step"]]},
+        "bytes_per_particle": big.get("bytes_per_particle"),
+        "bonds_line": big.get("bonds_line"),
+        "small": {
+            "particles": s1.get("atoms"),
+            "us_per_particle_step": [s1["us_per_particle_step"], s2["us_per_particle_step"]],
+        },
         "cost_ratio_to_small": ratio,
         "targets": {
-            "fits_24GiB": {"value": gib, "met": 0 < gib < 24.0, "target": "10^6 particles fit in 24 GiB (GiB per rank)"},
-            "cost_within_1.5x": {"value": ratio, "met": ratio <= 1.5,
-                                 "target": "cost per particle-step within 1.5x of the small case"},
+            "fits_24GiB": {
+                "value": gib,
+                "met": 0 < gib < 24.0,
+                "target": "10^6 particles fit in 24 GiB (GiB per rank)",
+            },
+            "cost_within_1.5x": {
+                "value": ratio,
+                "met": ratio <= 1.5,
+                "target": "cost per particle-step within 1.5x of the small case",
+            },
         },
         "runs": [s1, big, s2],
         "command": ".venv/bin/python benchmarks/million.py " + " ".join(argv or sys.argv[1:]),
@@ -74,8 +89,10 @@ def main(argv=None) -> int:
     log = B.work / f"million_{a.n}_big" / "log.lammps"
     if log.exists():
         shutil.copy(log, B.results / "million.log")
-    print(f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
-          f"{gib:.2f} GiB per rank; {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}")
+    print(
+        f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
+        f"{gib:.2f} GiB per rank; {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}"
+    )
     return 0
 
 

@@ -16,6 +16,7 @@ Also: pair_style pfsph/omp on 1 rank x 2 threads (-sf omp -pk omp 2); pF-JST mem
 on 1-4 ranks (trajectories identical to round-off across rank counts).
 Writes benchmarks/results/bending_speed.json, speed_bending.csv, speed_bending.png.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,7 @@ PARTICLES = {9: 3969, 17: 28033}
 MB = 1024.0 * 1024.0
 
 
-def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None,
-        threads: int = 0) -> dict:
+def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None, threads: int = 0) -> dict:
     var = {"n": n, "nsteps": steps}
     var.update(extra or {})
     wd = B.work / f"speed_{method}_{n}_{nprocs}x{max(threads, 1)}_{tag}"
@@ -64,8 +64,13 @@ def main(argv=None) -> int:
     mach = B.machine()
     mach["pinned_plugin"] = B.pin_plugin(a.plugin)
     steps = {9: a.steps9, 17: a.steps17}
-    plan = [("main", m, n, r, rep) for rep in range(a.repeats) for n in (9, 17) for r in (1, 2)
-            for m in ("pF-JST", "machdyn")]
+    plan = [
+        ("main", m, n, r, rep)
+        for rep in range(a.repeats)
+        for n in (9, 17)
+        for r in (1, 2)
+        for m in ("pF-JST", "machdyn")
+    ]
     # pair_style pfsph/omp, 1 rank x 2 threads, inside the same repeats (after the 1-rank runs)
     plan_omp = [("omp", "pF-JST", n, 1, rep) for rep in range(a.repeats) for n in (9, 17)]
     merged = []
@@ -98,27 +103,39 @@ def main(argv=None) -> int:
             row = {"particles": PARTICLES[n], "ranks": r}
             per = {}
             for m in ("pF-JST", "machdyn"):
-                rs = [x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == n and x["ranks"] == r
-                      and x.get("loop_time")]
+                rs = [
+                    x
+                    for x in runs
+                    if x["kind"] == "main"
+                    and x["method"] == m
+                    and x["n"] == n
+                    and x["ranks"] == r
+                    and x.get("loop_time")
+                ]
                 c = [x["us_per_particle_step"] for x in rs]
                 cc = [x["us_cpu_per_particle_step"] for x in rs if x.get("us_cpu_per_particle_step")]
                 per[m] = rs
                 row[f"{m}_us_min"] = min(c) if c else None
                 row[f"{m}_us_median"] = statistics.median(c) if c else None
                 row[f"{m}_us_cpu_median"] = statistics.median(cc) if cc else None
-                row[f"{m}_cpu_use_median"] = statistics.median([x["cpu_use"] for x in rs if x.get("cpu_use")]) \
-                    if rs else None
+                row[f"{m}_cpu_use_median"] = (
+                    statistics.median([x["cpu_use"] for x in rs if x.get("cpu_use")]) if rs else None
+                )
                 row[f"{m}_steps"] = rs[0]["steps"] if rs else None
                 row[f"{m}_bytes_per_particle"] = rs[0].get("bytes_per_particle") if rs else None
-            pairs = [p["us_per_particle_step"] / q["us_per_particle_step"]
-                     for p, q in zip(per["pF-JST"], per["machdyn"])]
+            pairs = [
+                p["us_per_particle_step"] / q["us_per_particle_step"] for p, q in zip(per["pF-JST"], per["machdyn"])
+            ]
             row["ratio_median"] = statistics.median(pairs) if pairs else None
-            pc = [p["us_cpu_per_particle_step"] / q["us_cpu_per_particle_step"]
-                  for p, q in zip(per["pF-JST"], per["machdyn"])
-                  if p.get("us_cpu_per_particle_step") and q.get("us_cpu_per_particle_step")]
+            pc = [
+                p["us_cpu_per_particle_step"] / q["us_cpu_per_particle_step"]
+                for p, q in zip(per["pF-JST"], per["machdyn"])
+                if p.get("us_cpu_per_particle_step") and q.get("us_cpu_per_particle_step")
+            ]
             row["ratio_cpu_median"] = statistics.median(pc) if pc else None
-            row["ratio_of_min"] = (row["pF-JST_us_min"] / row["machdyn_us_min"]
-                                   if row["pF-JST_us_min"] and row["machdyn_us_min"] else None)
+            row["ratio_of_min"] = (
+                row["pF-JST_us_min"] / row["machdyn_us_min"] if row["pF-JST_us_min"] and row["machdyn_us_min"] else None
+            )
             table.append(row)
     speedup = {}
     for m in ("pF-JST", "machdyn"):
@@ -126,101 +143,210 @@ def main(argv=None) -> int:
             t1 = next((t for t in table if t["particles"] == PARTICLES[n] and t["ranks"] == 1), {})
             t2 = next((t for t in table if t["particles"] == PARTICLES[n] and t["ranks"] == 2), {})
             if t1.get(f"{m}_us_min") and t2.get(f"{m}_us_min"):
-                speedup[f"{m}_{PARTICLES[n]}"] = {"from_min": t1[f"{m}_us_min"] / t2[f"{m}_us_min"],
-                                                  "from_median": t1[f"{m}_us_median"] / t2[f"{m}_us_median"],
-                                                  "from_cpu_median": t1[f"{m}_us_cpu_median"] /
-                                                  t2[f"{m}_us_cpu_median"] if t2.get(f"{m}_us_cpu_median") else None}
+                speedup[f"{m}_{PARTICLES[n]}"] = {
+                    "from_min": t1[f"{m}_us_min"] / t2[f"{m}_us_min"],
+                    "from_median": t1[f"{m}_us_median"] / t2[f"{m}_us_median"],
+                    "from_cpu_median": t1[f"{m}_us_cpu_median"] / t2[f"{m}_us_cpu_median"]
+                    if t2.get(f"{m}_us_cpu_median")
+                    else None,
+                }
     # pair_style pfsph/omp, 1 rank x 2 threads, against pfsph on 1 rank (same repeats)
     omp = {}
     for n in (9, 17):
-        t1 = [x for x in runs if x["kind"] == "main" and x["method"] == "pF-JST" and x["n"] == n
-              and x["ranks"] == 1 and x.get("loop_time")]
+        t1 = [
+            x
+            for x in runs
+            if x["kind"] == "main"
+            and x["method"] == "pF-JST"
+            and x["n"] == n
+            and x["ranks"] == 1
+            and x.get("loop_time")
+        ]
         t2 = [x for x in runs if x["kind"] == "omp" and x["n"] == n and x.get("loop_time")]
-        md = [x for x in runs if x["kind"] == "main" and x["method"] == "machdyn" and x["n"] == n
-              and x["ranks"] == 1 and x.get("loop_time")]
+        md = [
+            x
+            for x in runs
+            if x["kind"] == "main"
+            and x["method"] == "machdyn"
+            and x["n"] == n
+            and x["ranks"] == 1
+            and x.get("loop_time")
+        ]
         if t1 and t2:
             c2 = [x["us_per_particle_step"] for x in t2]
             omp[PARTICLES[n]] = {
-                "us_min": min(c2), "us_median": statistics.median(c2),
-                "speedup_median": statistics.median([p["us_per_particle_step"] / q["us_per_particle_step"]
-                                                     for p, q in zip(t1, t2)]),
+                "us_min": min(c2),
+                "us_median": statistics.median(c2),
+                "speedup_median": statistics.median(
+                    [p["us_per_particle_step"] / q["us_per_particle_step"] for p, q in zip(t1, t2)]
+                ),
                 "ratio_to_machdyn_1rank_median": statistics.median(
-                    [q["us_per_particle_step"] / r["us_per_particle_step"] for q, r in zip(t2, md)]) if md else None}
+                    [q["us_per_particle_step"] / r["us_per_particle_step"] for q, r in zip(t2, md)]
+                )
+                if md
+                else None,
+            }
     marginal = {}
     for m in ("pF-JST", "machdyn"):
-        a9 = next((x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == 9 and x["ranks"] == 1
-                   and x.get("memory_mb")), None)
-        a17 = next((x for x in runs if x["kind"] == "main" and x["method"] == m and x["n"] == 17 and x["ranks"] == 1
-                    and x.get("memory_mb")), None)
+        a9 = next(
+            (
+                x
+                for x in runs
+                if x["kind"] == "main" and x["method"] == m and x["n"] == 9 and x["ranks"] == 1 and x.get("memory_mb")
+            ),
+            None,
+        )
+        a17 = next(
+            (
+                x
+                for x in runs
+                if x["kind"] == "main" and x["method"] == m and x["n"] == 17 and x["ranks"] == 1 and x.get("memory_mb")
+            ),
+            None,
+        )
         if a9 and a17:
             marginal[m] = (a17["memory_mb"][1] - a9["memory_mb"][1]) * MB / (PARTICLES[17] - PARTICLES[9])
     hr = []
     for h in (1.2, 1.3, 1.5):
         rs = {x["n"]: x for x in runs if x["kind"] == "hratio" and x.get("hratio") == h}
         if 9 in rs and 17 in rs and rs[9].get("memory_mb") and rs[17].get("memory_mb"):
-            hr.append({"hratio": h, "bytes_per_particle_3969": rs[9]["bytes_per_particle"],
-                       "bytes_per_particle_28033": rs[17]["bytes_per_particle"],
-                       "marginal_bytes_per_particle": (rs[17]["memory_mb"][1] - rs[9]["memory_mb"][1]) * MB
-                       / (PARTICLES[17] - PARTICLES[9]),
-                       "us_per_particle_step_3969": rs[9]["us_per_particle_step"],
-                       "us_per_particle_step_28033": rs[17]["us_per_particle_step"],
-                       "dt_cp_dx": rs[9].get("pfsph", {}).get("dt_cp_dx")})
-    ranks = [{"ranks": x["ranks"], "loop_time": x.get("loop_time"), "final": x.get("final")}
-             for x in runs if x["kind"] == "ranks"]
+            hr.append(
+                {
+                    "hratio": h,
+                    "bytes_per_particle_3969": rs[9]["bytes_per_particle"],
+                    "bytes_per_particle_28033": rs[17]["bytes_per_particle"],
+                    "marginal_bytes_per_particle": (rs[17]["memory_mb"][1] - rs[9]["memory_mb"][1])
+                    * MB
+                    / (PARTICLES[17] - PARTICLES[9]),
+                    "us_per_particle_step_3969": rs[9]["us_per_particle_step"],
+                    "us_per_particle_step_28033": rs[17]["us_per_particle_step"],
+                    "dt_cp_dx": rs[9].get("pfsph", {}).get("dt_cp_dx"),
+                }
+            )
+    ranks = [
+        {"ranks": x["ranks"], "loop_time": x.get("loop_time"), "final": x.get("final")}
+        for x in runs
+        if x["kind"] == "ranks"
+    ]
     ident = None
     if ranks and all(x["final"] for x in ranks):
         ref = ranks[0]["final"]
-        ident = {k: max(abs(x["final"][k] - ref[k]) / max(abs(ref[k]), 1e-300) for x in ranks) for k in ref
-                 if k not in ("Step", "Time")}
+        ident = {
+            k: max(abs(x["final"][k] - ref[k]) / max(abs(ref[k]), 1e-300) for x in ranks)
+            for k in ref
+            if k not in ("Step", "Time")
+        }
     r3969 = next((t for t in table if t["particles"] == 3969 and t["ranks"] == 1), {})
     r28033 = next((t for t in table if t["particles"] == 28033 and t["ranks"] == 1), {})
     targets = {
-        "cost_ratio_le_1": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 1.0,
-                            "target": "pF-JST full RK2 step no slower than machdyn's step (ratio <= 1.0), 3969, 1 rank"},
-        "cost_ratio_le_1_28033": {"value": r28033.get("ratio_median"),
-                                  "met": (r28033.get("ratio_median") or 9) <= 1.0,
-                                  "target": "the same at 28033 particles, 1 rank"},
-        "cost_ratio_le_0.5": {"value": r3969.get("ratio_median"), "met": (r3969.get("ratio_median") or 9) <= 0.5,
-                              "target": "ambition ratio <= 0.5"},
-        "speedup_2rank_ge_1.8": {"value": speedup.get("pF-JST_3969", {}).get("from_median"),
-                                 "met": (speedup.get("pF-JST_3969", {}).get("from_median") or 0) >= 1.8,
-                                 "target": "2-rank speed-up >= 1.8 on the bending column (3969)"},
-        "ranks_identical": {"value": ident, "met": None if ident is None else max(ident.values()) < 1e-10,
-                            "target": "trajectories identical to round-off across 1-4 ranks (relative difference "
-                                      "of the final tip displacement and energies < 1e-10)"},
+        "cost_ratio_le_1": {
+            "value": r3969.get("ratio_median"),
+            "met": (r3969.get("ratio_median") or 9) <= 1.0,
+            "target": "pF-JST full RK2 step no slower than machdyn's step (ratio <= 1.0), 3969, 1 rank",
+        },
+        "cost_ratio_le_1_28033": {
+            "value": r28033.get("ratio_median"),
+            "met": (r28033.get("ratio_median") or 9) <= 1.0,
+            "target": "the same at 28033 particles, 1 rank",
+        },
+        "cost_ratio_le_0.5": {
+            "value": r3969.get("ratio_median"),
+            "met": (r3969.get("ratio_median") or 9) <= 0.5,
+            "target": "ambition ratio <= 0.5",
+        },
+        "speedup_2rank_ge_1.8": {
+            "value": speedup.get("pF-JST_3969", {}).get("from_median"),
+            "met": (speedup.get("pF-JST_3969", {}).get("from_median") or 0) >= 1.8,
+            "target": "2-rank speed-up >= 1.8 on the bending column (3969)",
+        },
+        "ranks_identical": {
+            "value": ident,
+            "met": None if ident is None else max(ident.values()) < 1e-10,
+            "target": "trajectories identical to round-off across 1-4 ranks (relative difference "
+            "of the final tip displacement and energies < 1e-10)",
+        },
     }
-    out = {"case": "bending", "machine": mach, "lammps_version": mach.get("lammps_version"), "table": table,
-           "speedup_2rank": speedup, "omp_2threads": omp, "marginal_bytes_per_particle": marginal, "hratio": hr, "ranks": ranks,
-           "ranks_max_relative_difference": ident, "targets": targets, "runs": runs,
-           "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:])}
+    out = {
+        "case": "bending",
+        "machine": mach,
+        "lammps_version": mach.get("lammps_version"),
+        "table": table,
+        "speedup_2rank": speedup,
+        "omp_2threads": omp,
+        "marginal_bytes_per_particle": marginal,
+        "hratio": hr,
+        "ranks": ranks,
+        "ranks_max_relative_difference": ident,
+        "targets": targets,
+        "runs": runs,
+        "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:]),
+    }
     write_json(RESULTS / "bending_speed.json", out)
     for m in ("pF-JST", "machdyn"):
-        write_json(RESULTS / f"bending_{m}.json", {
-            "case": "bending", "method": m, "machine": mach, "lammps_version": mach.get("lammps_version"),
-            "table": [{k: v for k, v in t.items() if k.startswith(m) or k in ("particles", "ranks")} for t in table],
-            "speedup_2rank": {k: v for k, v in speedup.items() if k.startswith(m)},
-            "marginal_bytes_per_particle": marginal.get(m),
-            "runs": [x for x in runs if x["method"] == m],
-            "targets": targets if m == "pF-JST" else {}})
+        write_json(
+            RESULTS / f"bending_{m}.json",
+            {
+                "case": "bending",
+                "method": m,
+                "machine": mach,
+                "lammps_version": mach.get("lammps_version"),
+                "table": [
+                    {k: v for k, v in t.items() if k.startswith(m) or k in ("particles", "ranks")} for t in table
+                ],
+                "speedup_2rank": {k: v for k, v in speedup.items() if k.startswith(m)},
+                "marginal_bytes_per_particle": marginal.get(m),
+                "runs": [x for x in runs if x["method"] == m],
+                "targets": targets if m == "pF-JST" else {},
+            },
+        )
     with open(RESULTS / "speed_bending.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["method", "particles", "ranks", "tag", "steps", "loop_time", "us_per_particle_step",
-                    "memory_mb_avg", "bytes_per_particle", "hratio"])
+        w.writerow(
+            [
+                "method",
+                "particles",
+                "ranks",
+                "tag",
+                "steps",
+                "loop_time",
+                "us_per_particle_step",
+                "memory_mb_avg",
+                "bytes_per_particle",
+                "hratio",
+            ]
+        )
         for x in runs:
-            w.writerow([x["method"], PARTICLES[x["n"]], x["ranks"], x["tag"], x.get("steps"), x.get("loop_time"),
-                        f"{x['us_per_particle_step']:.4g}", (x.get("memory_mb") or [None, None])[1],
-                        f"{x.get('bytes_per_particle', float('nan')):.0f}", x.get("hratio", 1.3)])
+            w.writerow(
+                [
+                    x["method"],
+                    PARTICLES[x["n"]],
+                    x["ranks"],
+                    x["tag"],
+                    x.get("steps"),
+                    x.get("loop_time"),
+                    f"{x['us_per_particle_step']:.4g}",
+                    (x.get("memory_mb") or [None, None])[1],
+                    f"{x.get('bytes_per_particle', float('nan')):.0f}",
+                    x.get("hratio", 1.3),
+                ]
+            )
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(figsize=(7, 4.2))
         labels = [f"{t['particles']}\n{t['ranks']} rank{'s' if t['ranks'] > 1 else ''}" for t in table]
         xs = range(len(table))
         ax.bar([i - 0.27 for i in xs], [t["pF-JST_us_min"] or 0 for t in table], 0.27, label="pF-JST (RK2 step)")
         ax.bar([i for i in xs], [t["machdyn_us_min"] or 0 for t in table], 0.27, label="machdyn (VV step)")
-        ax.bar([i + 0.27 for i in xs], [omp.get(t["particles"], {}).get("us_min", 0) if t["ranks"] == 1 else 0
-                                        for t in table], 0.27, label="pF-JST, pfsph/omp 2 threads")
+        ax.bar(
+            [i + 0.27 for i in xs],
+            [omp.get(t["particles"], {}).get("us_min", 0) if t["ranks"] == 1 else 0 for t in table],
+            0.27,
+            label="pF-JST, pfsph/omp 2 threads",
+        )
         ax.set_xticks(list(xs), labels)
         ax.set_ylabel("µs per particle-step (min over repeats)")
         ax.set_title("bending column: cost per particle-step")

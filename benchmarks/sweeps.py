@@ -18,6 +18,7 @@ Wall time = LAMMPS Loop time.  At most --jobs single-rank runs at once (default 
 Writes benchmarks/results/{rod1d,cube}_<method>.json, sweep_{rod1d,cube}.csv,
 workprecision_{rod1d,cube}.png, convergence_cube.png.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -83,7 +84,7 @@ def rod_task(method: str, n: int, defaults: dict) -> dict:
         if method == "disp":
             var.update(DISP_VARS)
         elif deck_default(deck, "sensor") not in (None, "default") and "sensor" in defaults:
-            var["sensor"] = defaults["sensor"]      # the integrator's default, not the deck's
+            var["sensor"] = defaults["sensor"]  # the integrator's default, not the deck's
     rec = run_lmp(deck, var, wd)
     rec.update(case="rod1d", method=method, n=n)
     hist = wd / "tip.dat"
@@ -95,8 +96,11 @@ def rod_task(method: str, n: int, defaults: dict) -> dict:
             m = t <= per * T * (1 + 1e-9)
             if t[-1] >= per * T * (1 - 1e-6):
                 r = rod_errors(t[m], u[m], v[m])
-                rec[f"rms_{per}T"], rec[f"overshoot_{per}T"], rec[f"period_error_{per}T"] = \
-                    r["rms"], r["overshoot"], r["period_error"]
+                rec[f"rms_{per}T"], rec[f"overshoot_{per}T"], rec[f"period_error_{per}T"] = (
+                    r["rms"],
+                    r["overshoot"],
+                    r["period_error"],
+                )
         rec["t_end"] = float(t[-1])
     return rec
 
@@ -122,7 +126,7 @@ def machdyn_cube_errors(files, n: int, cube=LowDispersionCube(), dtc: float = 0.
             S = np.zeros((len(X), 3, 3))
             for a, b, k in comps:
                 S[:, a, b] = S[:, b, a] = dm[:, c[k]]
-            ev, eP = cube.errors(X, np.full(len(X), dx ** 3), v, S, cube.period / 4 + step * dt)
+            ev, eP = cube.errors(X, np.full(len(X), dx**3), v, S, cube.period / 4 + step * dt)
             out.append({"step": step, "phase": step * dt / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
 
@@ -148,7 +152,7 @@ def cube_task(method: str, n: int, defaults: dict) -> dict:
         if all(k in rec for k in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")):
             rec["e_v"] = 0.5 * (rec["e_v_T8"] + rec["e_v_3T8"])
             rec["e_P"] = 0.5 * (rec["e_P_T8"] + rec["e_P_3T8"])
-        for f in files:                                # the dumps are large; the errors are kept
+        for f in files:  # the dumps are large; the errors are kept
             Path(f).unlink()
     return rec
 
@@ -159,8 +163,11 @@ def cube_task(method: str, n: int, defaults: dict) -> dict:
 def orders(recs: list[dict], key: str) -> list[dict]:
     """Observed orders between consecutive resolutions, dx = 1/(n-1)."""
     pts = sorted((r["n"], r[key]) for r in recs if r.get(key) is not None and finite(r.get(key)))
-    return [{"from": a, "to": b, "order": math.log(ea / eb) / math.log((b - 1) / (a - 1))}
-            for (a, ea), (b, eb) in zip(pts, pts[1:]) if ea > 0 and eb > 0]
+    return [
+        {"from": a, "to": b, "order": math.log(ea / eb) / math.log((b - 1) / (a - 1))}
+        for (a, ea), (b, eb) in zip(pts, pts[1:])
+        if ea > 0 and eb > 0
+    ]
 
 
 def wall_at_error(recs: list[dict], key: str, e: float, tkey: str = "loop_time") -> float | None:
@@ -193,8 +200,11 @@ def time_ratio(pf: list[dict], other: list[dict], key: str, tkey: str = "loop_ti
         if pe and oe and max(e for _, e in pe) < min(e for _, e in oe):
             # every pF-JST run is more accurate than the other's finest: bound by the coarsest run
             tb = min(pe)[0] / max(oe)[0]
-            out.update(note="no overlap: pF-JST's coarsest run is more accurate than the other's finest",
-                       bound=tb, met=tb <= 0.5)
+            out.update(
+                note="no overlap: pF-JST's coarsest run is more accurate than the other's finest",
+                bound=tb,
+                met=tb <= 0.5,
+            )
         else:
             out.update(note="no overlap of the error ranges", met=None)
     return out
@@ -208,10 +218,14 @@ def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
         r200 = next((r for r in pf if r["n"] == 200), None)
         if r200 and finite(r200.get("rms_4T")) is not None:
             ev["pF-JST"]["rod_accuracy_200"] = {
-                "rms_4T": r200["rms_4T"], "overshoot": r200["overshoot_4T"], "period_error": r200["period_error_4T"],
+                "rms_4T": r200["rms_4T"],
+                "overshoot": r200["overshoot_4T"],
+                "period_error": r200["period_error_4T"],
                 "target": "tip-u RMS <= 1.1 % and overshoot <= 15 % (same run), period within 0.5 %",
-                "met": bool(r200["rms_4T"] <= 0.011 and r200["overshoot_4T"] <= 0.15
-                            and abs(r200["period_error_4T"]) <= 0.005)}
+                "met": bool(
+                    r200["rms_4T"] <= 0.011 and r200["overshoot_4T"] <= 0.15 and abs(r200["period_error_4T"]) <= 0.005
+                ),
+            }
         for m in recs:
             ev[m]["order_rms_4T"] = orders(recs[m], "rms_4T")
         for other in ("machdyn", "disp"):
@@ -223,27 +237,35 @@ def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
             for key in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8", "e_v", "e_P"):
                 ev[m][f"order_{key}"] = orders(recs[m], key)
         if pf:
-            o = {k: next((x["order"] for x in orders(pf, k) if x["from"] == 17 and x["to"] == 33), None)
-                 for k in ("e_v", "e_P", "e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")}
+            o = {
+                k: next((x["order"] for x in orders(pf, k) if x["from"] == 17 and x["to"] == 33), None)
+                for k in ("e_v", "e_P", "e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")
+            }
             d33 = next((r for r in recs.get("disp", []) if r["n"] == 33), None)
             p33 = next((r for r in pf if r["n"] == 33), None)
             below = None
             if d33 and p33 and finite(p33.get("e_v")) and finite(d33.get("e_v")):
                 below = bool(p33["e_v"] < d33["e_v"] and p33["e_P"] < d33["e_P"])
-            per_phase = {k: bool(p33[k] < d33[k]) for k in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")
-                         if p33 and d33 and finite(p33.get(k)) and finite(d33.get(k))}
+            per_phase = {
+                k: bool(p33[k] < d33[k])
+                for k in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")
+                if p33 and d33 and finite(p33.get(k)) and finite(d33.get(k))
+            }
             ok = None if o["e_v"] is None or o["e_P"] is None else bool(min(o["e_v"], o["e_P"]) >= 1.8)
             ev["pF-JST"]["cube_order_17_33"] = {
-                "orders": o, "error_constant_below_disp_at_33": below,
+                "orders": o,
+                "error_constant_below_disp_at_33": below,
                 "below_disp_at_33_per_phase": per_phase,
                 "error_ratio_pF_over_disp_at_33": {k: p33[k] / d33[k] for k in per_phase},
                 "target": "order >= 1.8 for velocity and stress between 17^3 and 33^3, error constant below disp's",
-                "met": (ok and below) if ok is not None and below is not None else None}
+                "met": (ok and below) if ok is not None and below is not None else None,
+            }
             for other in ("machdyn", "disp"):
                 if other in recs:
                     ev["pF-JST"][f"time_ratio_vs_{other}"] = {k: time_ratio(pf, recs[other], k) for k in ("e_v", "e_P")}
-                    ev["pF-JST"][f"cpu_ratio_vs_{other}"] = {k: time_ratio(pf, recs[other], k, "loop_cpu")
-                                                             for k in ("e_v", "e_P")}
+                    ev["pF-JST"][f"cpu_ratio_vs_{other}"] = {
+                        k: time_ratio(pf, recs[other], k, "loop_cpu") for k in ("e_v", "e_P")
+                    }
     return ev
 
 
@@ -252,11 +274,16 @@ def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
 
 def plot(case: str, recs: dict[str, list[dict]], tkey: str = "loop_time") -> list[Path]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     out = []
-    keys = [("rms_4T", "tip-u RMS error over 4 periods (fraction of 1 mm)")] if case == "rod1d" else \
-        [("e_v", "velocity error e_v (mean of T/8, 3T/8)"), ("e_P", "stress error e_P (mean of T/8, 3T/8)")]
+    keys = (
+        [("rms_4T", "tip-u RMS error over 4 periods (fraction of 1 mm)")]
+        if case == "rod1d"
+        else [("e_v", "velocity error e_v (mean of T/8, 3T/8)"), ("e_P", "stress error e_P (mean of T/8, 3T/8)")]
+    )
     fig, axes = plt.subplots(1, len(keys), figsize=(6.0 * len(keys), 4.6), squeeze=False)
     for ax, (key, label) in zip(axes[0], keys):
         for m, rs in recs.items():
@@ -266,13 +293,18 @@ def plot(case: str, recs: dict[str, list[dict]], tkey: str = "loop_time") -> lis
             ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", color=COLORS.get(m), label=m)
             for t, e, n in pts:
                 ax.annotate(str(n), (t, e), textcoords="offset points", xytext=(4, 4), fontsize=7)
-        ax.set_xlabel("wall time, LAMMPS Loop time (s)" if tkey == "loop_time" else
-                      "Loop time x CPU use (s): the loop's CPU seconds")
+        ax.set_xlabel(
+            "wall time, LAMMPS Loop time (s)"
+            if tkey == "loop_time"
+            else "Loop time x CPU use (s): the loop's CPU seconds"
+        )
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
-    fig.suptitle(f"{case}: work-precision (labels: " + ("particles along the rod N)" if case == "rod1d" else
-                 "particles per edge of the octant N)"))
+    fig.suptitle(
+        f"{case}: work-precision (labels: "
+        + ("particles along the rod N)" if case == "rod1d" else "particles per edge of the octant N)")
+    )
     fig.tight_layout()
     p = RESULTS / (f"workprecision_{case}.png" if tkey == "loop_time" else f"workprecision_{case}_cpu.png")
     fig.savefig(p, dpi=120)
@@ -302,10 +334,37 @@ def plot(case: str, recs: dict[str, list[dict]], tkey: str = "loop_time") -> lis
 
 
 CSV_FIELDS = {
-    "rod1d": ["method", "n", "atoms", "steps", "loop_time", "us_per_particle_step", "cpu_use", "rms_4T", "overshoot_4T",
-              "period_error_4T", "rms_2T", "overshoot_2T", "error"],
-    "cube": ["method", "n", "atoms", "steps", "loop_time", "us_per_particle_step", "cpu_use", "e_v_T8", "e_v_3T8", "e_P_T8",
-             "e_P_3T8", "e_v", "e_P", "error"],
+    "rod1d": [
+        "method",
+        "n",
+        "atoms",
+        "steps",
+        "loop_time",
+        "us_per_particle_step",
+        "cpu_use",
+        "rms_4T",
+        "overshoot_4T",
+        "period_error_4T",
+        "rms_2T",
+        "overshoot_2T",
+        "error",
+    ],
+    "cube": [
+        "method",
+        "n",
+        "atoms",
+        "steps",
+        "loop_time",
+        "us_per_particle_step",
+        "cpu_use",
+        "e_v_T8",
+        "e_v_3T8",
+        "e_P_T8",
+        "e_P_3T8",
+        "e_v",
+        "e_P",
+        "error",
+    ],
 }
 
 
@@ -314,21 +373,30 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="+", default=["rod1d", "cube"], choices=["rod1d", "cube"])
     ap.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
     ap.add_argument("--rod-n", nargs="+", type=int, default=[50, 100, 200, 400, 800])
-    ap.add_argument("--rod-n-machdyn", nargs="+", type=int, default=[25, 50, 100, 200, 400],
-                    help="machdyn carries 4 particles per rod section and costs ~20x per particle-step: "
-                         "its N = 800 run takes ~10 min on the shared machine")
+    ap.add_argument(
+        "--rod-n-machdyn",
+        nargs="+",
+        type=int,
+        default=[25, 50, 100, 200, 400],
+        help="machdyn carries 4 particles per rod section and costs ~20x per particle-step: "
+        "its N = 800 run takes ~10 min on the shared machine",
+    )
     ap.add_argument("--cube-n", nargs="+", type=int, default=[5, 9, 17, 33])
     ap.add_argument("--jobs", type=int, default=2, help="single-rank runs at once (at most the 2 cores)")
     ap.add_argument("--plugin", help="pfsphplugin.so to use (default: a copy of the installed one)")
     ap.add_argument("--tree", help="source tree whose examples/ decks to run (default: this repository)")
-    ap.add_argument("--reparse", action="store_true",
-                    help="do not run: re-read the logs of the runs recorded in results/ and redo the evaluation")
+    ap.add_argument(
+        "--reparse",
+        action="store_true",
+        help="do not run: re-read the logs of the runs recorded in results/ and redo the evaluation",
+    )
     a = ap.parse_args(argv)
     from tqdm import tqdm
 
     results: dict[str, dict[str, list[dict]]] = {c: {m: [] for m in a.methods} for c in a.cases}
     if a.reparse:
         import json
+
         mach, defaults = None, {}
         for c in a.cases:
             for m in a.methods:
@@ -351,23 +419,28 @@ def main(argv=None) -> int:
         tasks = []
         for case in a.cases:
             for m in a.methods:
-                for n in ((a.rod_n_machdyn if m == "machdyn" else a.rod_n) if case == "rod1d" else a.cube_n):
+                for n in (a.rod_n_machdyn if m == "machdyn" else a.rod_n) if case == "rod1d" else a.cube_n:
                     # rough cost (particle-steps) so the longest runs start first
-                    cost = (n * (4 if m == "machdyn" else 1)) * n if case == "rod1d" else \
-                        ((2 * n - 1) ** 3 if m == "machdyn" else n ** 3) * n
+                    cost = (
+                        (n * (4 if m == "machdyn" else 1)) * n
+                        if case == "rod1d"
+                        else ((2 * n - 1) ** 3 if m == "machdyn" else n**3) * n
+                    )
                     tasks.append((cost, case, m, n))
         tasks.sort(reverse=True)
         with ThreadPoolExecutor(max_workers=max(1, min(a.jobs, 2))) as ex:
-            futs = {ex.submit(rod_task if c == "rod1d" else cube_task, m, n, defaults): (c, m, n)
-                    for _, c, m, n in tasks}
+            futs = {
+                ex.submit(rod_task if c == "rod1d" else cube_task, m, n, defaults): (c, m, n) for _, c, m, n in tasks
+            }
             bar = tqdm(total=len(futs), desc="sweeps", unit="run")
             for f in as_completed(futs):
                 c, m, n = futs[f]
                 rec = f.result()
                 rec["us_per_particle_step"] = us_per_particle_step(rec)
                 results[c][m].append(rec)
-                bar.set_postfix_str(f"{c} {m} {n}: {rec.get('loop_time', float('nan')):.1f} s"
-                                    + (" ERROR" if "error" in rec else ""))
+                bar.set_postfix_str(
+                    f"{c} {m} {n}: {rec.get('loop_time', float('nan')):.1f} s" + (" ERROR" if "error" in rec else "")
+                )
                 bar.update()
             bar.close()
         mach["installed_plugin_md5_at_end"] = B.machine()["plugin_md5"]
@@ -375,17 +448,27 @@ def main(argv=None) -> int:
         recs = {m: sorted(v, key=lambda r: r["n"]) for m, v in results[case].items() if v}
         ev = evaluate(case, recs)
         for m, rs in recs.items():
-            write_json(RESULTS / f"{case}_{m}.json", {
-                "case": case, "method": m, "machine": mach, "integrator_defaults_pF": defaults,
-                "lammps_version": (mach or {}).get("lammps_version"), "runs": rs, "evaluation": ev.get(m, {}),
-                "reproduce": "  ".join(sorted({r["command"] for r in rs}))})
+            write_json(
+                RESULTS / f"{case}_{m}.json",
+                {
+                    "case": case,
+                    "method": m,
+                    "machine": mach,
+                    "integrator_defaults_pF": defaults,
+                    "lammps_version": (mach or {}).get("lammps_version"),
+                    "runs": rs,
+                    "evaluation": ev.get(m, {}),
+                    "reproduce": "  ".join(sorted({r["command"] for r in rs})),
+                },
+            )
         with open(RESULTS / f"sweep_{case}.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=CSV_FIELDS[case], extrasaction="ignore")
             w.writeheader()
             for rs in recs.values():
                 for r in rs:
-                    w.writerow({k: (r.get(k) if not isinstance(r.get(k), float) else f"{r[k]:.6g}")
-                                for k in CSV_FIELDS[case]})
+                    w.writerow(
+                        {k: (r.get(k) if not isinstance(r.get(k), float) else f"{r[k]:.6g}") for k in CSV_FIELDS[case]}
+                    )
         for tk in ("loop_time", "loop_cpu"):
             for p in plot(case, recs, tk):
                 print("wrote", p)

@@ -9,6 +9,7 @@ Every body is a lattice block with spacing ``DX`` and reference volume V = DX^d 
   dim 2   ``dimension 2``, boundary s s p, an n^2 block (plane strain)
   dim 1   ``pair_style pfsph dim 1``: a line of n particles along x inside a 2D (or 3D) box
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -47,7 +48,7 @@ def block_commands(dim, n, material=NEOHOOKEAN, pair_opts="", box1d_dim=2, dx=DX
     With vol2, about half of the particles (random) get type 2 with reference volume vol2 dx^d
     (same material): non-uniform volumes, so that dx = max V^(1/d) and hmin = min V^(1/d) differ."""
     m = n - 1
-    vol = dx ** dim
+    vol = dx**dim
     if dim == 3:
         head = f"""
 dimension 3
@@ -108,13 +109,12 @@ neighbor {0.5 * dx} bin
 """
 
 
-def make_block(dim, n, material=NEOHOOKEAN, pair_opts="", extra="", box1d_dim=2, dx=DX,
-               vol2=None):
+def make_block(dim, n, material=NEOHOOKEAN, pair_opts="", extra="", box1d_dim=2, dx=DX, vol2=None):
     """A LAMMPS instance holding the block; ``extra`` is appended before anything runs."""
     lmp = new_lmp()
     lmp.commands_string(block_commands(dim, n, material, pair_opts, box1d_dim, dx, vol2) + extra)
     nat = lmp.get_natoms()
-    assert nat == n ** dim, f"expected {n ** dim} particles, got {nat}"
+    assert nat == n**dim, f"expected {n**dim} particles, got {nat}"
     return lmp
 
 
@@ -206,8 +206,7 @@ def material_eval(model, dim, F, rho=RHO, E=E_MOD, nu=NU):
     P = (ctypes.c_double * 9)()
     psi = ctypes.c_double()
     cp = ctypes.c_double()
-    rc = core().pfsph_material_eval(0 if model == "linear" else 1, dim, par, Fc, P,
-                                    ctypes.byref(psi), ctypes.byref(cp))
+    rc = core().pfsph_material_eval(0 if model == "linear" else 1, dim, par, Fc, P, ctypes.byref(psi), ctypes.byref(cp))
     if rc != 0:
         raise ValueError("pfsph_material_eval failed")
     return np.array(P[:]).reshape(3, 3)[:dim, :dim].copy(), psi.value, cp.value
@@ -215,28 +214,28 @@ def material_eval(model, dim, F, rho=RHO, E=E_MOD, nu=NU):
 
 # --- an independent dense NumPy reference of the operators (formulation.md §2.1, §3, §4.3, §C2)
 
+
 def ref_kernel(dim, h, r):
     """(W, (1/r) dW/dr, lap W) of the Wendland C2 kernel, formulation.md §2.1, vectorised"""
-    alpha = {1: 3.0 / (4.0 * h), 2: 7.0 / (4.0 * np.pi * h ** 2),
-             3: 21.0 / (16.0 * np.pi * h ** 3)}[dim]
+    alpha = {1: 3.0 / (4.0 * h), 2: 7.0 / (4.0 * np.pi * h**2), 3: 21.0 / (16.0 * np.pi * h**3)}[dim]
     q = r / h
     s = np.where(q < 2.0, 1.0 - 0.5 * q, 0.0)
-    W = alpha * s ** 4 * (2.0 * q + 1.0)
-    dw_r = -5.0 * alpha / h ** 2 * s ** 3
-    lap = -5.0 * alpha / h ** 2 * s ** 2 * ((1.0 - 2.0 * q) + (dim - 1) * (1.0 - 0.5 * q))
+    W = alpha * s**4 * (2.0 * q + 1.0)
+    dw_r = -5.0 * alpha / h**2 * s**3
+    lap = -5.0 * alpha / h**2 * s**2 * ((1.0 - 2.0 * q) + (dim - 1) * (1.0 - 0.5 * q))
     return W, dw_r, lap
 
 
 def ref_operators(X, V, h, mixed=True):
     """dense G[a, b] = corrected grad of b's kernel at a (§3.1/§3.2) and Lam[a, b] (§4.3)"""
     N, dim = X.shape
-    R = X[None, :, :] - X[:, None, :]            # R[a, b] = X_b - X_a
+    R = X[None, :, :] - X[:, None, :]  # R[a, b] = X_b - X_a
     r = np.linalg.norm(R, axis=2)
     W, dw_r, lap = ref_kernel(dim, h, r)
-    gradW = dw_r[:, :, None] * (-R)              # grad_X W_b at X_a, (X_a - X_b) dW/dr / r
+    gradW = dw_r[:, :, None] * (-R)  # grad_X W_b at X_a, (X_a - X_b) dW/dr / r
     VW = V[None, :] * W
     if mixed:
-        S = VW.sum(axis=1)                       # includes the self term V_a W(0)
+        S = VW.sum(axis=1)  # includes the self term V_a W(0)
         gam = (V[None, :, None] * gradW).sum(axis=1) / S[:, None]
         gbar = (gradW - W[:, :, None] * gam[:, None, :]) / S[:, None, None]
     else:
@@ -245,10 +244,10 @@ def ref_operators(X, V, h, mixed=True):
     Linv = np.linalg.inv(M)
     G = np.einsum("aij,abj->abi", Linv, gbar)
     beta = np.einsum("b,ab,abi->ai", V, lap, R)
-    qv = np.einsum("b,ab,abi->ai", V, 0.5 * r ** 2, G)
-    gL = np.einsum("b,ab->a", V, lap * (0.5 * r ** 2 - np.einsum("ai,abi->ab", qv, R))) / dim
+    qv = np.einsum("b,ab,abi->ai", V, 0.5 * r**2, G)
+    gL = np.einsum("b,ab->a", V, lap * (0.5 * r**2 - np.einsum("ai,abi->ab", qv, R))) / dim
     Lam = (lap - np.einsum("ai,abi->ab", beta, G)) / gL[:, None]
-    np.fill_diagonal(Lam, 0.0)                   # the self term cancels in every use
+    np.fill_diagonal(Lam, 0.0)  # the self term cancels in every use
     return G, Lam
 
 
@@ -262,7 +261,7 @@ def ref_jst_force(X, V, h, v, rho0, cp, kappa4, mixed=True):
     # (L* w)_a = sum_b V_b Lam_ba w_b - w_a s_a
     Lstar = (Lam.T * V[None, :]) @ w - VL.sum(axis=1)[:, None] * w
     hmin = V.min() ** (1.0 / dim)
-    return V[:, None] * (-kappa4 * cp * hmin ** 3 * Lstar)
+    return V[:, None] * (-kappa4 * cp * hmin**3 * Lstar)
 
 
 def ref_neohookean_pk1(F, dim, E=E_MOD, nu=NU):
@@ -273,8 +272,10 @@ def ref_neohookean_pk1(F, dim, E=E_MOD, nu=NU):
     FinvT = np.transpose(np.linalg.inv(F), (0, 2, 1))
     FF = np.einsum("aij,aij->a", F, F) + (3 - dim)
     Jm23 = J ** (-2.0 / 3.0)
-    return (mu * Jm23[:, None, None] * (F - (FF / 3.0)[:, None, None] * FinvT)
-            + (kappa * (J - 1.0) * J)[:, None, None] * FinvT)
+    return (
+        mu * Jm23[:, None, None] * (F - (FF / 3.0)[:, None, None] * FinvT)
+        + (kappa * (J - 1.0) * J)[:, None, None] * FinvT
+    )
 
 
 def ref_flux_force(X, V, h, P, mixed=True):
@@ -282,7 +283,7 @@ def ref_flux_force(X, V, h, P, mixed=True):
     G, _ = ref_operators(X, V, h, mixed)
     G = G.copy()
     idx = np.arange(len(X))
-    G[idx, idx, :] = 0.0                         # the self bond cancels between the two terms
-    t1 = np.einsum("aij,b,abj->ai", P, V, G)     # P_a sum_b V_b G_ab
-    t2 = np.einsum("b,bij,baj->ai", V, P, G)     # sum_b V_b P_b G_ba
+    G[idx, idx, :] = 0.0  # the self bond cancels between the two terms
+    t1 = np.einsum("aij,b,abj->ai", P, V, G)  # P_a sum_b V_b G_ab
+    t2 = np.einsum("b,bij,baj->ai", V, P, G)  # sum_b V_b P_b G_ba
     return V[:, None] * (t1 - t2)

@@ -104,8 +104,7 @@ def write_block_data(
     rank, so its IDs change with the processor grid).  Returns the number of atoms."""
     nx, ny, nz = (int(k) for k in n)
     natoms = nx * ny * nz
-    out = ["pfsph test block (tests/conftest.py write_block_data)", "",
-           f"{natoms} atoms", "1 atom types", ""]
+    out = ["pfsph test block (tests/conftest.py write_block_data)", "", f"{natoms} atoms", "1 atom types", ""]
     for (lo, hi), ax in zip(box, "xyz"):
         out.append(f"{lo!r} {hi!r} {ax}lo {ax}hi")
     out += ["", "Masses", "", f"1 {mass!r}", "", "Atoms # atomic", ""]

@@ -17,6 +17,7 @@ benchmarks/work/long_runs/.
     .venv/bin/python benchmarks/reliability/long_runs.py --steps 2000    # quick check
     .venv/bin/python benchmarks/reliability/long_runs.py --case spinning_cube --n 9 --np 2 --cfl 0.1
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,12 +39,38 @@ WORK = B.bench / "work" / "long_runs"
 
 # material constants of the decks (for the time step, to turn a step count into an end time)
 CASES = {
-    "tensile_cube": dict(E=21e9, nu=0.3, rho=7000.0, hist="tensile.dat",
-                         cols=["t", "ke", "se", "etot", "minJ", "uz", "pmax", "pmin", "cN",
-                               "eta_p", "c_N", "hourglass", "eta_p_fixed"]),
-    "spinning_cube": dict(E=17e6, nu=0.45, rho=1100.0, hist="spin.dat",
-                          cols=["t", "ke", "se", "etot", "minJ", "px", "py", "pz", "Lx", "Ly", "Lz",
-                                "pmax", "pmin", "eta_p", "c_N", "hourglass", "eta_p_fixed"]),
+    "tensile_cube": dict(
+        E=21e9,
+        nu=0.3,
+        rho=7000.0,
+        hist="tensile.dat",
+        cols=["t", "ke", "se", "etot", "minJ", "uz", "pmax", "pmin", "cN", "eta_p", "c_N", "hourglass", "eta_p_fixed"],
+    ),
+    "spinning_cube": dict(
+        E=17e6,
+        nu=0.45,
+        rho=1100.0,
+        hist="spin.dat",
+        cols=[
+            "t",
+            "ke",
+            "se",
+            "etot",
+            "minJ",
+            "px",
+            "py",
+            "pz",
+            "Lx",
+            "Ly",
+            "Lz",
+            "pmax",
+            "pmin",
+            "eta_p",
+            "c_N",
+            "hourglass",
+            "eta_p_fixed",
+        ],
+    ),
 }
 
 
@@ -55,7 +82,7 @@ def dt_of(case, n, cfl, hratio=1.3):
 
 
 def read_hist(path, cols):
-    h = read_history(path)[:, 1:]                   # drop the TimeStep column
+    h = read_history(path)[:, 1:]  # drop the TimeStep column
     return {name: h[:, k].tolist() for k, name in enumerate(cols)}, len(h)
 
 
@@ -66,8 +93,15 @@ def run_case(case, steps, n, cfl, np_, timeout, energy_tol):
     nhist = max(1, steps // 2000)
     wd = WORK / f"{case}_{steps}"
     wd.mkdir(parents=True, exist_ok=True)
-    v = {"n": n, "tend": repr(tend), "cfl": cfl, "nhist": nhist, "nthermo": 20,
-         "tdump": repr(tend * 2), "dumpfile": "dump.long"}
+    v = {
+        "n": n,
+        "tend": repr(tend),
+        "cfl": cfl,
+        "nhist": nhist,
+        "nthermo": 20,
+        "tdump": repr(tend * 2),
+        "dumpfile": "dump.long",
+    }
     p = run(EXAMPLES / case / f"in.{case}", np=np_, vars=v, cwd=wd, env=MPI_ENV, timeout=timeout, log="log.lammps")
     rc, out, timed_out, wall, cmd = p.returncode, p.output, p.timed_out, p.wall, p.cmd
     errors = error_lines(out)
@@ -75,10 +109,27 @@ def run_case(case, steps, n, cfl, np_, timeout, energy_tol):
     m = loops(out)
     loop_time, done_steps, natoms = (m[-1].time, m[-1].steps, m[-1].atoms) if m else (None, None, None)
 
-    res = dict(case=case, requested_steps=steps, steps=done_steps, natoms=natoms, n=n, cfl=cfl, np=np_,
-               dt=dt, t_end=tend, history_interval=nhist, returncode=rc, timed_out=timed_out,
-               errors=errors, warnings=warnings, wall_time_s=wall, loop_time_s=loop_time,
-               steps_per_s=(done_steps / loop_time if loop_time else None), command=" ".join(cmd), workdir=str(wd))
+    res = dict(
+        case=case,
+        requested_steps=steps,
+        steps=done_steps,
+        natoms=natoms,
+        n=n,
+        cfl=cfl,
+        np=np_,
+        dt=dt,
+        t_end=tend,
+        history_interval=nhist,
+        returncode=rc,
+        timed_out=timed_out,
+        errors=errors,
+        warnings=warnings,
+        wall_time_s=wall,
+        loop_time_s=loop_time,
+        steps_per_s=(done_steps / loop_time if loop_time else None),
+        command=" ".join(cmd),
+        workdir=str(wd),
+    )
     hist_path = wd / CASES[case]["hist"]
     if hist_path.is_file():
         h, nrows = read_hist(hist_path, CASES[case]["cols"])
@@ -90,27 +141,37 @@ def run_case(case, steps, n, cfl, np_, timeout, energy_tol):
         res["history_rows"] = nrows
         res["finite"] = finite
         res["min_J"] = min(h["minJ"])
-        res["energy"] = dict(initial=E0, final=E[-1], relative_change=(E[-1] - E0) / abs(E0),
-                             max_step_increase_relative=max_inc / abs(E0), tolerance=energy_tol,
-                             non_increasing=max_inc <= energy_tol * abs(E0),
-                             n_increases_above_tol=sum(1 for d in incs if d > energy_tol * abs(E0)))
+        res["energy"] = dict(
+            initial=E0,
+            final=E[-1],
+            relative_change=(E[-1] - E0) / abs(E0),
+            max_step_increase_relative=max_inc / abs(E0),
+            tolerance=energy_tol,
+            non_increasing=max_inc <= energy_tol * abs(E0),
+            n_increases_above_tol=sum(1 for d in incs if d > energy_tol * abs(E0)),
+        )
         if case == "spinning_cube":
             L0 = h["Lz"][0]
-            p_scale = abs(L0) / 0.5                        # |p| scale: L / (half the cube's size)
+            p_scale = abs(L0) / 0.5  # |p| scale: L / (half the cube's size)
             res["momentum"] = dict(
                 conserved_expected=True,
                 max_abs_linear=max(max(abs(x) for x in h[c]) for c in ("px", "py", "pz")),
                 max_abs_linear_relative=max(max(abs(x) for x in h[c]) for c in ("px", "py", "pz")) / p_scale,
-                Lz_initial=L0, Lz_final=h["Lz"][-1],
+                Lz_initial=L0,
+                Lz_final=h["Lz"][-1],
                 Lz_max_relative_drift=max(abs(x - L0) for x in h["Lz"]) / abs(L0),
-                Lxy_max_relative=max(max(abs(x) for x in h[c]) for c in ("Lx", "Ly")) / abs(L0))
-            res["momentum"]["conserved"] = (res["momentum"]["Lz_max_relative_drift"] < 1e-10
-                                            and res["momentum"]["max_abs_linear_relative"] < 1e-10)
+                Lxy_max_relative=max(max(abs(x) for x in h[c]) for c in ("Lx", "Ly")) / abs(L0),
+            )
+            res["momentum"]["conserved"] = (
+                res["momentum"]["Lz_max_relative_drift"] < 1e-10 and res["momentum"]["max_abs_linear_relative"] < 1e-10
+            )
         else:
-            res["momentum"] = dict(conserved_expected=False,
-                                   note="clamped base: the clamp's reaction changes the momentum")
-    res["stable"] = bool(rc == 0 and not errors and done_steps == steps and res.get("finite", False)
-                         and res.get("min_J", 0) > 0)
+            res["momentum"] = dict(
+                conserved_expected=False, note="clamped base: the clamp's reaction changes the momentum"
+            )
+    res["stable"] = bool(
+        rc == 0 and not errors and done_steps == steps and res.get("finite", False) and res.get("min_J", 0) > 0
+    )
     return res
 
 
@@ -122,8 +183,12 @@ def main(argv=None):
     ap.add_argument("--cfl", type=float, default=0.3)
     ap.add_argument("--np", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=None, help="seconds per run (default: 0.05 s per step + 60)")
-    ap.add_argument("--energy-tol", type=float, default=1e-12,
-                    help="allowed step-to-step rise of the total energy, relative to the initial energy")
+    ap.add_argument(
+        "--energy-tol",
+        type=float,
+        default=1e-12,
+        help="allowed step-to-step rise of the total energy, relative to the initial energy",
+    )
     a = ap.parse_args(argv)
     timeout = a.timeout or 60 + 0.05 * a.steps
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -138,10 +203,12 @@ def main(argv=None):
         summary.append((case, out, res))
         e = res.get("energy", {})
         mom = res.get("momentum", {})
-        print(f"{case}: stable={res['stable']} steps={res['steps']}/{a.steps} natoms={res['natoms']} "
-              f"wall={res['wall_time_s']:.1f}s minJ={res.get('min_J')} "
-              f"dE/E0={e.get('relative_change')} max rise={e.get('max_step_increase_relative')} "
-              f"non_increasing={e.get('non_increasing')} momentum_conserved={mom.get('conserved', 'n/a')} -> {out}")
+        print(
+            f"{case}: stable={res['stable']} steps={res['steps']}/{a.steps} natoms={res['natoms']} "
+            f"wall={res['wall_time_s']:.1f}s minJ={res.get('min_J')} "
+            f"dE/E0={e.get('relative_change')} max rise={e.get('max_step_increase_relative')} "
+            f"non_increasing={e.get('non_increasing')} momentum_conserved={mom.get('conserved', 'n/a')} -> {out}"
+        )
         for ln in res["errors"][:3]:
             print("   ", ln)
     return 0 if all(r["stable"] for _, _, r in summary) else 1

@@ -6,11 +6,12 @@ if present, the dump for the pressure-smoothness indicator eta_p (formulation.md
 History columns: step t KE SE TE minJ tip_ux tip_uz pmax pmin,
 then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 """
+
 import argparse
 
 import numpy as np
 
-from pfsph.analysis import read_history, print_eta, print_detectors, print_energy, plot_histories
+from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, read_history
 
 
 def main():

@@ -4,8 +4,8 @@ histories come from analyse.py --plot.
 
     python plot.py [dump.bending] [--frames 6] [--out bending_pressure.png]
 """
+
 import argparse
-import os
 
 import numpy as np
 
@@ -21,21 +21,20 @@ def main():
     a = ap.parse_args()
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     frames = read_dump(a.dump)
     time_of = steptime(a.hist)
-    X = np.column_stack([frames[0][1][c] for c in "xyz"])        # step 0: the reference lattice
+    X = np.column_stack([frames[0][1][c] for c in "xyz"])  # step 0: the reference lattice
     y0 = X[np.argmin(np.abs(X[:, 1])), 1]
     mid = np.abs(X[:, 1] - y0) < 1e-9
     sel = pick(frames, a.frames)
     vmax = max(max(np.max(np.abs(f["pressure"][mid])) for _, f in sel), 1.0)
-    fig, axs = plt.subplots(1, len(sel), figsize=(2.2 * len(sel) + 1.5, 4.8), sharey=True,
-                            constrained_layout=True)
+    fig, axs = plt.subplots(1, len(sel), figsize=(2.2 * len(sel) + 1.5, 4.8), sharey=True, constrained_layout=True)
     for ax, (step, f) in zip(np.atleast_1d(axs), sel):
-        sc = ax.scatter(f["x"][mid], f["z"][mid], c=f["pressure"][mid], cmap="coolwarm",
-                        vmin=-vmax, vmax=vmax, s=12)
+        sc = ax.scatter(f["x"][mid], f["z"][mid], c=f["pressure"][mid], cmap="coolwarm", vmin=-vmax, vmax=vmax, s=12)
         ax.set_aspect("equal")
         ax.set_xlim(-4.5, 4.5)
         ax.set_ylim(-0.3, 6.4)

@@ -3,6 +3,7 @@
     python analyse.py PREFIX N [CFL]     # PREFIX.*.dump written by in.cube_lowdisp -var out PREFIX
 Prints the relative L2 errors of velocity and stress at every dumped phase (T/8, T/4, 3T/8).
 """
+
 import glob
 import sys
 

@@ -9,11 +9,12 @@ The punch does work, so the energy figure is the budget E(t) - E0 - W(t) (W = pu
 spurious energy creation shows as a positive residual.  Then (if present) the detectors of
 compute pfsph/global: eta_p c_N hg rough.
 """
+
 import argparse
 
 import numpy as np
 
-from pfsph.analysis import read_history, print_eta, print_detectors, plot_histories
+from pfsph.analysis import plot_histories, print_detectors, print_eta, read_history
 
 
 def main():
@@ -30,12 +31,18 @@ def main():
     resid = E - E[0] - W
     scale = E[0] + W[-1]
     print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s, punch travel {1e3 * travel[-1]:.4g} mm")
-    print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s, "
-          f"travel {1e3 * travel[np.argmin(minJ)]:.3g} mm)")
-    print(f"energy: E0 = {E[0]:.6g} J/m, E_end = {E[-1]:.6g} J/m, punch work W = {W[-1]:.6g} J/m, "
-          f"E_end/(E0 + W) = {E[-1] / scale:.6f}")
-    print(f"budget residual (E - E0 - W)/(E0 + W_end): max {resid.max() / scale:+.3e}, "
-          f"end {resid[-1] / scale:+.3e} ({'above' if resid.max() / scale > 0.005 else 'within'} +0.5 %)")
+    print(
+        f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s, "
+        f"travel {1e3 * travel[np.argmin(minJ)]:.3g} mm)"
+    )
+    print(
+        f"energy: E0 = {E[0]:.6g} J/m, E_end = {E[-1]:.6g} J/m, punch work W = {W[-1]:.6g} J/m, "
+        f"E_end/(E0 + W) = {E[-1] / scale:.6f}"
+    )
+    print(
+        f"budget residual (E - E0 - W)/(E0 + W_end): max {resid.max() / scale:+.3e}, "
+        f"end {resid[-1] / scale:+.3e} ({'above' if resid.max() / scale > 0.005 else 'within'} +0.5 %)"
+    )
     print(f"punch force -fy: end {-fy[-1]:.6g} N/m, largest magnitude {np.abs(fy).max():.6g} N/m")
     print(f"pressure range over the run [{h[:, 9].min():.4g}, {h[:, 8].max():.4g}] Pa")
     print_detectors(h, 10)

@@ -4,11 +4,10 @@ third); the force and min J histories come from analyse.py --plot.
 
     python plot.py [dump.punch] [--hist punch.dat] [--frames 4] [--out punch_pressure.png]
 """
+
 import argparse
-import os
 
 import numpy as np
-
 
 from pfsph.analysis import pick, read_dump, steptime
 
@@ -22,6 +21,7 @@ def main():
     a = ap.parse_args()
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -29,11 +29,9 @@ def main():
     time_of = steptime(a.hist, "t = {:.3g} ms", scale=1e3)
     sel = pick(frames, a.frames)
     vmax = max(max(np.max(np.abs(f["pressure"])) for _, f in sel), 1.0)
-    fig, axs = plt.subplots(len(sel), 1, figsize=(7, 1.9 * len(sel) + 0.8), sharex=True,
-                            constrained_layout=True)
+    fig, axs = plt.subplots(len(sel), 1, figsize=(7, 1.9 * len(sel) + 0.8), sharex=True, constrained_layout=True)
     for ax, (step, f) in zip(np.atleast_1d(axs), sel):
-        sc = ax.scatter(1e3 * f["x"], 1e3 * f["y"], c=f["pressure"], cmap="coolwarm",
-                        vmin=-vmax, vmax=vmax, s=22)
+        sc = ax.scatter(1e3 * f["x"], 1e3 * f["y"], c=f["pressure"], cmap="coolwarm", vmin=-vmax, vmax=vmax, s=22)
         ax.set_aspect("equal")
         ax.set_xlim(-0.5, 31)
         ax.set_ylim(-0.5, 11)

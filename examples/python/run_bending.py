@@ -9,6 +9,7 @@ gradient F of fix PFSPH_STATE) and writes a PNG: the tip-centre displacement his
 from F against compute pfsph/atom's J, and the pressure on the deformed mid-plane Y = 0 at
 three times.  Serial (one MPI rank): the arrays are the local ones.
 """
+
 import argparse
 import math
 import time
@@ -16,6 +17,7 @@ import time
 import numpy as np
 
 import pfsph  # noqa: F401  (first: preloads libmpi for the lammps module)
+
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR, lammps
 
 
@@ -29,14 +31,14 @@ def build(lmp, n, nu=0.45, v0=10.0, hratio=1.3, E=17e6, rho=1100.0, L=6.0):
         boundary        s s s
         atom_modify     map array
         lattice         sc {dx} origin {org} {org} 0
-        region          column block {-0.5-0.5*dx} {0.5+0.5*dx} {-0.5-0.5*dx} {0.5+0.5*dx} {-0.5*dx} {L+0.5*dx} units box
+        region          column block {-0.5 - 0.5 * dx} {0.5 + 0.5 * dx} {-0.5 - 0.5 * dx} {0.5 + 0.5 * dx} {-0.5 * dx} {L + 0.5 * dx} units box
         create_box      1 column
         create_atoms    1 region column
-        mass            1 {rho*dx**3}
+        mass            1 {rho * dx**3}
         pair_style      pfsph hratio {hratio}
         pair_coeff      * * neohookean rho {rho} E {E} nu {nu}
         neighbor        {dx} bin
-        region          base block INF INF INF INF INF {0.5*dx} units box
+        region          base block INF INF INF INF INF {0.5 * dx} units box
         group           base region base
         velocity        all set {v0} 0 0 units box
         fix             clamp base pfsph/velocity 0 0 0
@@ -47,7 +49,7 @@ def build(lmp, n, nu=0.45, v0=10.0, hratio=1.3, E=17e6, rho=1100.0, L=6.0):
         thermo          0
     """)
     cp = math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)) / rho)
-    return 0.3 * hratio * dx / cp          # the integrator's default cfl 0.3 step (estimate)
+    return 0.3 * hratio * dx / cp  # the integrator's default cfl 0.3 step (estimate)
 
 
 def state(lmp):
@@ -58,7 +60,7 @@ def state(lmp):
     x = np.array(lmp.numpy.extract_atom("x")[:nlocal])[order]
     s = np.array(lmp.numpy.extract_compute("s", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)[:nlocal])[order]
     F = np.array(lmp.numpy.extract_fix("PFSPH_STATE", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)[:nlocal])
-    F = F[order].reshape(-1, 3, 3)          # row-major: F[:, i, j] = F_ij
+    F = F[order].reshape(-1, 3, 3)  # row-major: F[:, i, j] = F_ij
     u = s[:, 3:6]
     return {"X": x - u, "x": x, "p": s[:, 0], "J": s[:, 1], "vm": s[:, 2], "u": u, "F": F}
 
@@ -82,8 +84,8 @@ def main():
 
     lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     dt_est = build(lmp, a.n, nu=a.nu)
-    lmp.command("run 0 post no")            # setup: neighbour lists, reference bonds, F = I
-    dt = lmp.extract_global("dt")           # the integrator's step (fix pfsph/integrate sets it)
+    lmp.command("run 0 post no")  # setup: neighbour lists, reference bonds, F = I
+    dt = lmp.extract_global("dt")  # the integrator's step (fix pfsph/integrate sets it)
     if not dt or dt <= 0 or dt > 1:
         dt = dt_est
     nsteps = max(a.chunks, math.ceil(a.tend / dt))
@@ -93,13 +95,13 @@ def main():
     s0 = state(lmp)
     X = s0["X"]
     tip = np.argmin(np.hypot(X[:, 0], X[:, 1]) + np.abs(X[:, 2] - X[:, 2].max()))
-    mid = np.abs(X[:, 1] - X[np.argmin(np.abs(X[:, 1])), 1]) < 1e-9   # the plane Y closest to 0
+    mid = np.abs(X[:, 1] - X[np.argmin(np.abs(X[:, 1])), 1]) < 1e-9  # the plane Y closest to 0
     t_hist, ux_hist, ke_hist, errJ = [0.0], [0.0], [energies(lmp)[0]], []
     snaps = [(0.0, s0)]
     want = [a.tend / 3, 2 * a.tend / 3, a.tend]
     t0 = time.time()
     with tqdm(total=nsteps, unit="step", disable=a.no_progress) as bar:
-        for k in range(0, nsteps, chunk):
+        for _k in range(0, nsteps, chunk):
             lmp.command(f"run {chunk} start 0 stop {nsteps} pre no post no")
             bar.update(chunk)
             t = lmp.get_thermo("time")
@@ -115,11 +117,14 @@ def main():
     wall = time.time() - t0
     minJ = energies(lmp)[9]
     lmp.close()
-    print(f"{len(X)} particles, {nsteps} steps in {wall:.1f} s; tip u_x at t = {t_hist[-1]:.3f} s: "
-          f"{ux_hist[-1]:.4f} m, peak {max(ux_hist):.4f} m; min J {minJ:.4f}; "
-          f"max |det F - J| {max(errJ):.2e}")
+    print(
+        f"{len(X)} particles, {nsteps} steps in {wall:.1f} s; tip u_x at t = {t_hist[-1]:.3f} s: "
+        f"{ux_hist[-1]:.4f} m, peak {max(ux_hist):.4f} m; min J {minJ:.4f}; "
+        f"max |det F - J| {max(errJ):.2e}"
+    )
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -140,8 +145,7 @@ def main():
     vmax = max(np.max(np.abs(pall)), 1.0)
     for j, (t, st) in enumerate(snaps[:4]):
         axs = fig.add_subplot(gs[1, j])
-        sc = axs.scatter(st["x"][mid, 0], st["x"][mid, 2], c=st["p"][mid], cmap="coolwarm",
-                         vmin=-vmax, vmax=vmax, s=18)
+        sc = axs.scatter(st["x"][mid, 0], st["x"][mid, 2], c=st["p"][mid], cmap="coolwarm", vmin=-vmax, vmax=vmax, s=18)
         axs.set_aspect("equal")
         axs.set_xlim(-1, 5)
         axs.set_ylim(-0.3, 6.5)

@@ -3,6 +3,7 @@ triangle / square waves of the clamped-free rod (peak u = v0 L / c, v = +-v0, pe
 
     python plot.py [tip.dat] [--L 1.0] [--v0 5.0] [--c 5000] [--out rod1d_tip.png]
 """
+
 import argparse
 
 import numpy as np
@@ -11,10 +12,10 @@ import numpy as np
 def exact(t, L, v0, c):
     """Tip u and v of the clamped-free rod with a uniform initial velocity v0."""
     T = 4 * L / c
-    s = np.mod(t, T) / T                          # phase in [0, 1)
+    s = np.mod(t, T) / T  # phase in [0, 1)
     v = np.where((s < 0.25) | (s >= 0.75), v0, -v0)
     tri = np.where(s < 0.5, np.minimum(s, 0.5 - s), -np.minimum(s - 0.5, 1.0 - s))
-    return 4 * tri * v0 * L / c, v                # peak v0 L / c at s = 1/4
+    return 4 * tri * v0 * L / c, v  # peak v0 L / c at s = 1/4
 
 
 def main():
@@ -27,6 +28,7 @@ def main():
     a = ap.parse_args()
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

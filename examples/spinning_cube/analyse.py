@@ -6,11 +6,12 @@ History columns: step t KE SE TE minJ Px Py Pz Lx Ly Lz pmax pmin (momenta about
 then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 Drifts are relative to |L(0)| (angular) and to the linear-momentum scale M omega a / 2 (rim speed).
 """
+
 import argparse
 
 import numpy as np
 
-from pfsph.analysis import read_history, print_detectors, print_energy
+from pfsph.analysis import print_detectors, print_energy, read_history
 
 
 def main():
@@ -31,14 +32,18 @@ def main():
     k = np.argmax(E > E[0] * 1.005)
     if E.max() > E[0] * 1.005:
         print(f"energy first exceeds 1.005 E0 at t = {t[k]:.4g} s")
-    print(f"angular momentum: |L0| = {L0:.10g}, relative drift max {dL.max():.3e}, end {dL[-1]:.3e} "
-          f"(Lz end/start = {L[-1, 2] / L[0, 2]:.10f})")
+    print(
+        f"angular momentum: |L0| = {L0:.10g}, relative drift max {dL.max():.3e}, end {dL[-1]:.3e} "
+        f"(Lz end/start = {L[-1, 2] / L[0, 2]:.10f})"
+    )
     print(f"linear momentum: relative drift max {dP.max():.3e} (|P| max {np.abs(P).max():.3e} kg m/s)")
     print_detectors(h, 14)
     if a.plot:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
         ax[0].plot(t, E / E[0])
         ax[0].set_ylabel("$E/E_0$")

@@ -7,12 +7,13 @@ The chequerboard figures c_N and eta_p are time means over the window [t0, t1] (
 History columns: step t KE SE TE minJ top_uz pmax pmin cN,
 then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 """
+
 import argparse
 import os
 
 import numpy as np
 
-from pfsph.analysis import read_history, eta_history, print_detectors, print_energy
+from pfsph.analysis import eta_history, print_detectors, print_energy, read_history
 
 
 def main():
@@ -28,8 +29,10 @@ def main():
     print(f"steps {int(step[-1])}, end time {t[-1]:.6g} s")
     print_energy(t, E, minJ)
     print(f"top-centre uz: max {uz.max():.6g} m at t = {t[np.argmax(uz)]:.4g} s")
-    print(f"pressure range over the run [{h[:, 8].min():.4g}, {h[:, 7].max():.4g}] Pa; "
-          f"in the window [{h[w, 8].min() if w.any() else np.nan:.4g}, {h[w, 7].max() if w.any() else np.nan:.4g}] Pa")
+    print(
+        f"pressure range over the run [{h[:, 8].min():.4g}, {h[:, 7].max():.4g}] Pa; "
+        f"in the window [{h[w, 8].min() if w.any() else np.nan:.4g}, {h[w, 7].max() if w.any() else np.nan:.4g}] Pa"
+    )
     if w.any():
         print(f"c_N: mean over [{a.window[0]:g}, {a.window[1]:g}] s = {cN[w].mean():.4g}, max {cN[w].max():.4g}")
     print_detectors(h, 10)
@@ -40,13 +43,17 @@ def main():
             dt = t[-1] / step[-1]
             te = eta[:, 0] * dt
             ww = (te >= a.window[0] - 0.5 * dt) & (te <= a.window[1] + 0.5 * dt)
-            print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}; in the window "
-                  f"({ww.sum()} frames): mean {np.nanmean(eta[ww, 1]) if ww.any() else np.nan:.4f}, "
-                  f"fixed-normaliser {eta[ww, 2].mean() / eta[ww, 3].mean() if ww.any() else np.nan:.4f}")
+            print(
+                f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}; in the window "
+                f"({ww.sum()} frames): mean {np.nanmean(eta[ww, 1]) if ww.any() else np.nan:.4f}, "
+                f"fixed-normaliser {eta[ww, 2].mean() / eta[ww, 3].mean() if ww.any() else np.nan:.4f}"
+            )
     if a.plot:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
         ax[0].plot(t, uz)
         ax[0].set_ylabel("top-centre $u_z$ (m)")

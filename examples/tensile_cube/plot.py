@@ -5,11 +5,10 @@ analyse.py --plot.
 
     python plot.py [dump.tensile_cube] [--hist tensile.dat] [--frames 6] [--out tensile_pressure.png]
 """
+
 import argparse
-import os
 
 import numpy as np
-
 
 from pfsph.analysis import pick, read_dump, steptime
 
@@ -23,18 +22,18 @@ def main():
     a = ap.parse_args()
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     frames = read_dump(a.dump)
     time_of = steptime(a.hist, "t = {:.3g} ms", scale=1e3)
-    X = np.column_stack([frames[0][1][c] for c in "xyz"])        # step 0: the reference lattice
+    X = np.column_stack([frames[0][1][c] for c in "xyz"])  # step 0: the reference lattice
     y0 = X[np.argmin(np.abs(X[:, 1] - 0.5)), 1]
     mid = np.abs(X[:, 1] - y0) < 1e-9
     sel = pick(frames, a.frames)
     # each panel on its own colour scale (the pressure changes sign and size through the run)
-    fig, axs = plt.subplots(1, len(sel), figsize=(2.6 * len(sel) + 0.5, 4.0), sharey=True,
-                            constrained_layout=True)
+    fig, axs = plt.subplots(1, len(sel), figsize=(2.6 * len(sel) + 0.5, 4.0), sharey=True, constrained_layout=True)
     for ax, (step, f) in zip(np.atleast_1d(axs), sel):
         p = f["pressure"][mid]
         v = max(np.max(np.abs(p)), 1.0)

@@ -7,11 +7,12 @@ History columns: step t KE SE TE minJ corner_x corner_y corner_z twist_wrapped p
 then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 The top-corner twist angle is unwrapped here from the corner's position about the Z axis.
 """
+
 import argparse
 
 import numpy as np
 
-from pfsph.analysis import read_history, print_eta, print_detectors, print_energy, plot_histories
+from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, read_history
 
 
 def main():

@@ -4,11 +4,10 @@ analyse.py --plot.
 
     python plot.py [dump.twisting] [--hist twist.dat] [--frames 4] [--out twisting_pressure.png]
 """
+
 import argparse
-import os
 
 import numpy as np
-
 
 from pfsph.analysis import pick, read_dump, steptime
 
@@ -22,18 +21,20 @@ def main():
     a = ap.parse_args()
 
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     frames = read_dump(a.dump)
     time_of = steptime(a.hist, "t = {:.3g} s")
     sel = pick(frames, a.frames)
-    vmax = max(max(np.percentile(np.abs(f["pressure"]), 99) for _, f in sel), 1.0)   # clip the base corners
+    vmax = max(max(np.percentile(np.abs(f["pressure"]), 99) for _, f in sel), 1.0)  # clip the base corners
     fig = plt.figure(figsize=(3.0 * len(sel) + 1.2, 6.0))
     for j, (step, f) in enumerate(sel):
         ax = fig.add_subplot(1, len(sel), j + 1, projection="3d")
-        sc = ax.scatter(f["x"], f["y"], f["z"], c=f["pressure"], cmap="coolwarm",
-                        vmin=-vmax, vmax=vmax, s=4, depthshade=False)
+        sc = ax.scatter(
+            f["x"], f["y"], f["z"], c=f["pressure"], cmap="coolwarm", vmin=-vmax, vmax=vmax, s=4, depthshade=False
+        )
         ax.set_xlim(-1, 1)
         ax.set_ylim(-1, 1)
         ax.set_zlim(0, 6.2)

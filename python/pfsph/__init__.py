@@ -5,6 +5,7 @@ it preloads the ``mpich`` wheel's ``libmpi.so.12`` (the ``lmp`` launcher sets
 ``LD_LIBRARY_PATH`` for that, an interpreter cannot).  The styles themselves are loaded by
 LAMMPS through the ``lammps.plugins`` entry point, which points at :func:`plugin_dir`.
 """
+
 from __future__ import annotations
 
 import ctypes

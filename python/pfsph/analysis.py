@@ -28,8 +28,9 @@ def shepard_eta(X, p, hratio=1.3):
     (support 2h, h = hratio dx) over the reference lattice X (uniform volumes); also returns the
     two norms so that a run can be averaged with a fixed normaliser."""
     d = X.shape[1]
-    dx = np.min([np.min(np.diff(np.unique(np.round(X[:, a], 9)))) for a in range(d)
-                 if len(np.unique(np.round(X[:, a], 9))) > 1])
+    dx = np.min(
+        [np.min(np.diff(np.unique(np.round(X[:, a], 9)))) for a in range(d) if len(np.unique(np.round(X[:, a], 9))) > 1]
+    )
     h = hratio * dx
     idx = np.rint((X - X.min(axis=0)) / dx).astype(int)
     shape = idx.max(axis=0) + 1
@@ -75,8 +76,10 @@ def print_eta(dumpfile, dims=3, last=False):
     eta = eta_history(dumpfile, dims)
     if len(eta):
         tail = f"last {eta[-1, 1]:.4f}, " if last else ""
-        print(f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, {tail}"
-              f"fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}")
+        print(
+            f"eta_p over {len(eta)} dump frames: mean {np.nanmean(eta[:, 1]):.4f}, {tail}"
+            f"fixed-normaliser mean {eta[:, 2].mean() / eta[:, 3].mean():.4f}"
+        )
     return eta
 
 
@@ -91,17 +94,24 @@ def plugin_detectors(h, first, t=None, window=None):
         rows = rows[(t[rows] >= window[0]) & (t[rows] <= window[1])]
     if len(rows) == 0:
         return None
-    d = h[rows, first:first + 4]
-    return {"eta_p": d[:, 0].mean(), "c_N": d[:, 1].mean(), "hg_mean": d[:, 2].mean(),
-            "hg_max": d[:, 2].max(), "rough_fixed": d[:, 3].mean()}
+    d = h[rows, first : first + 4]
+    return {
+        "eta_p": d[:, 0].mean(),
+        "c_N": d[:, 1].mean(),
+        "hg_mean": d[:, 2].mean(),
+        "hg_max": d[:, 2].max(),
+        "rough_fixed": d[:, 3].mean(),
+    }
 
 
 def print_detectors(h, first, t=None, window=None, label="over the run"):
     d = plugin_detectors(h, first, t, window)
     if d:
-        print(f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
-              f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
-              f"fixed-normaliser roughness {d['rough_fixed']:.4g}")
+        print(
+            f"compute pfsph/global detectors, time means {label}: eta_p {d['eta_p']:.4f}, "
+            f"c_N {d['c_N']:.4g}, hourglass error {d['hg_mean']:.4g} (max {d['hg_max']:.4g}), "
+            f"fixed-normaliser roughness {d['rough_fixed']:.4g}"
+        )
 
 
 def pick(frames, k):
@@ -122,16 +132,20 @@ def print_energy(t, E, minJ):
     """The min J and energy lines every example prints (E non-increasing within 0.5 % passes)."""
     rf, emax, rise = energy_figures(t, E)
     print(f"min J over the run {minJ.min():.6g} (at t = {t[np.argmin(minJ)]:.4g} s)")
-    print(f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
-          f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
-          f"({'above' if rise > 0.005 else 'within'} 0.5 %)")
+    print(
+        f"energy: E0 = {E[0]:.6g} J, E_end/E0 = {rf:.6f}, max E/E0 - 1 = {emax:.3e}, "
+        f"largest rise above the running minimum = {100 * rise:.3f} % of E0 "
+        f"({'above' if rise > 0.005 else 'within'} 0.5 %)"
+    )
 
 
 def plot_histories(x, panels, xlabel, out):
     """Stacked history panels [(y, ylabel), ...] against x, written to the PNG file out."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(len(panels), 1, figsize=(7, 3 * len(panels)), sharex=True)
     for axi, (y, label) in zip(ax, panels):
         axi.plot(x, y)

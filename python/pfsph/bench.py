@@ -15,6 +15,7 @@ The scripts are plain files of the source tree (``.venv/bin/python benchmarks/sp
 well); the code they share is the installed module :mod:`pfsph.benchlib`, so none of them edits
 ``sys.path``.
 """
+
 from __future__ import annotations
 
 import runpy
@@ -22,8 +23,13 @@ import sys
 
 from .benchlib import find_root
 
-SCRIPTS = {"sweeps": "sweeps.py", "speed": "speed.py", "million": "million.py", "checks": "checks.py",
-           "report": "report.py"}
+SCRIPTS = {
+    "sweeps": "sweeps.py",
+    "speed": "speed.py",
+    "million": "million.py",
+    "checks": "checks.py",
+    "report": "report.py",
+}
 
 
 def run(name: str, args: list[str]) -> int:

@@ -3,6 +3,7 @@
 Used by the example analysis scripts, the benchmarks and the tests, so that all of them measure
 the same thing.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,8 +52,11 @@ def rod_errors(t: np.ndarray, u: np.ndarray, v: np.ndarray, rod: Rod = Rod()) ->
     rms = float(np.sqrt(np.mean((u - ue) ** 2)) / amp)
     overshoot = float((np.max(np.abs(v)) - rod.v0) / rod.v0)
     T = rod.period
-    zc = [t[i] - u[i] * (t[i + 1] - t[i]) / (u[i + 1] - u[i])
-          for i in range(len(u) - 1) if u[i] < 0.0 <= u[i + 1] and t[i] > 0.5 * T]
+    zc = [
+        t[i] - u[i] * (t[i + 1] - t[i]) / (u[i + 1] - u[i])
+        for i in range(len(u) - 1)
+        if u[i] < 0.0 <= u[i + 1] and t[i] > 0.5 * T
+    ]
     period = float(np.mean(np.diff(zc))) if len(zc) > 1 else float("nan")
     return {"rms": rms, "overshoot": overshoot, "period_error": (period - T) / T}
 
@@ -94,8 +98,9 @@ class LowDispersionCube:
         a = math.pi / 2
         x, y, z = X.T
         s, c = np.sin, np.cos
-        shape = np.stack([s(a * x) * c(a * y) * c(a * z), c(a * x) * s(a * y) * c(a * z),
-                          c(a * x) * c(a * y) * s(a * z)], axis=1)
+        shape = np.stack(
+            [s(a * x) * c(a * y) * c(a * z), c(a * x) * s(a * y) * c(a * z), c(a * x) * c(a * y) * s(a * z)], axis=1
+        )
         v = -self.U0 * self.omega * math.sin(self.omega * t) * shape
         g = np.zeros((len(x), 3, 3))
         g[:, 0, 0] = g[:, 1, 1] = g[:, 2, 2] = a * c(a * x) * c(a * y) * c(a * z)
@@ -118,7 +123,8 @@ class LowDispersionCube:
         ve, Pe = self.exact(X, t)
         ev = math.sqrt(np.sum(V * np.sum((v - ve) ** 2, axis=1)) / V.sum()) / np.max(np.linalg.norm(ve, axis=1))
         eP = math.sqrt(np.sum(V * np.sum((P - Pe) ** 2, axis=(1, 2))) / V.sum()) / np.max(
-            np.linalg.norm(Pe, axis=(1, 2)))
+            np.linalg.norm(Pe, axis=(1, 2))
+        )
         return ev, eP
 
 
@@ -129,8 +135,9 @@ def read_dump_frames(path: str | Path) -> Iterable[tuple[int, list[str], np.ndar
         yield fr.timestep, fr.columns, fr.data
 
 
-def cube_errors_from_dumps(files: Iterable[str | Path], n: int, cfl: float = 0.3,
-                           cube: LowDispersionCube = LowDispersionCube()) -> list[dict]:
+def cube_errors_from_dumps(
+    files: Iterable[str | Path], n: int, cfl: float = 0.3, cube: LowDispersionCube = LowDispersionCube()
+) -> list[dict]:
     """Errors at every dumped time except t = 0, for dumps written by in.cube_lowdisp."""
     _, dt = cube.step_size(n, cfl)
     out = []

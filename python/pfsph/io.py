@@ -105,7 +105,9 @@ def read_frames(path: PathLike) -> Iterator[Frame]:
             columns = header.split()[2:]
             words = "".join(next(lines) for _ in range(natoms)).split()
             if len(words) != natoms * len(columns):
-                raise ValueError(f"{path}: step {step}: {len(words)} values for {natoms} atoms x {len(columns)} columns")
+                raise ValueError(
+                    f"{path}: step {step}: {len(words)} values for {natoms} atoms x {len(columns)} columns"
+                )
             data = _numbers(words, len(words)).reshape(natoms, len(columns))
             yield Frame(step, box, columns, data, time)
 

@@ -13,6 +13,7 @@ timestep (the ``timestep`` attribute is the step number, or step * dt with ``--d
 
 Needs ``meshio`` (the ``plot`` extra: ``pip install pfsph[plot]``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,8 +55,7 @@ def frame_to_mesh(frame: Frame):
 
     cols = frame.columns
     idx = {c: k for k, c in enumerate(cols)}
-    order = np.argsort(frame.data[:, idx["id"]], kind="stable") if "id" in idx \
-        else np.arange(len(frame.data))
+    order = np.argsort(frame.data[:, idx["id"]], kind="stable") if "id" in idx else np.arange(len(frame.data))
     data = frame.data[order]
     pos_cols = next((p for p in POSITIONS if all(c in idx for c in p)), None)
     n = len(data)
@@ -85,13 +85,14 @@ def write_pvd(path: PathLike, entries: Sequence[tuple]) -> Path:
     relative to the .pvd's folder."""
     path = Path(path)
     base = path.parent
-    out = ['<?xml version="1.0"?>',
-           '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
-           "  <Collection>"]
+    out = [
+        '<?xml version="1.0"?>',
+        '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+        "  <Collection>",
+    ]
     for t, f in entries:
         rel = os.path.relpath(Path(f), base)
-        out.append(f'    <DataSet timestep={quoteattr(repr(float(t)))} group="" part="0" '
-                   f'file={quoteattr(rel)}/>')
+        out.append(f'    <DataSet timestep={quoteattr(repr(float(t)))} group="" part="0" file={quoteattr(rel)}/>')
     out += ["  </Collection>", "</VTKFile>", ""]
     path.write_text("\n".join(out))
     return path
@@ -106,9 +107,13 @@ def read_pvd(path: PathLike) -> list[tuple]:
     return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
 
 
-def convert(files: PathLike | Sequence[PathLike], outdir: PathLike | None = None,
-            name: str | None = None, dt: float | None = None,
-            binary: bool = True) -> list[Path]:
+def convert(
+    files: PathLike | Sequence[PathLike],
+    outdir: PathLike | None = None,
+    name: str | None = None,
+    dt: float | None = None,
+    binary: bool = True,
+) -> list[Path]:
     """Convert dump files to ``<outdir>/<name>_NNNN.vtu`` (frames sorted by timestep, duplicates
     of a timestep kept once) and ``<outdir>/<name>.pvd``.  ``outdir`` defaults to the folder of
     the first file, ``name`` to its file name with dots replaced by ``_``.  ``dt`` scales the
@@ -123,8 +128,11 @@ def convert(files: PathLike | Sequence[PathLike], outdir: PathLike | None = None
     outdir = Path(outdir) if outdir is not None else files[0].resolve().parent
     outdir.mkdir(parents=True, exist_ok=True)
     if name is None:
-        name = files[0].name.replace(".", "_") if len(files) == 1 else \
-            re.sub(r"[._]*\d*$", "", files[0].name.split(".")[0]) or "dump"
+        name = (
+            files[0].name.replace(".", "_")
+            if len(files) == 1
+            else re.sub(r"[._]*\d*$", "", files[0].name.split(".")[0]) or "dump"
+        )
     frames = {}
     for f in files:
         for fr in read_frames(f):
@@ -145,8 +153,11 @@ def convert(files: PathLike | Sequence[PathLike], outdir: PathLike | None = None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m pfsph.vtk", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m pfsph.vtk",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("files", nargs="+", help="LAMMPS dump custom text files")
     ap.add_argument("-o", "--outdir", default=None, help="output folder (default: the dump's)")
     ap.add_argument("--name", default=None, help="base name of the .vtu/.pvd files")

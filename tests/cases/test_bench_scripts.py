@@ -2,6 +2,7 @@
 documented command): ``python -m pfsph.bench`` finds the scripts, and benchmarks/million.py runs
 end to end at a tiny size, writing its record (with the memory and cost targets evaluated from
 real runs) to a temporary folder instead of over benchmarks/results/."""
+
 from __future__ import annotations
 
 import json
@@ -14,8 +15,9 @@ from conftest import ROOT
 
 
 def test_bench_help_lists_the_scripts():
-    p = subprocess.run([sys.executable, "-m", "pfsph.bench", "--help"], capture_output=True, text=True,
-                       cwd=ROOT, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "pfsph.bench", "--help"], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
     assert p.returncode == 0, p.stderr
     for name in ("sweeps", "speed", "million", "checks", "report"):
         assert f"pfsph.bench {name}" in p.stdout
@@ -24,12 +26,31 @@ def test_bench_help_lists_the_scripts():
 
 def test_million_script_tiny(tmp_path):
     env = dict(os.environ, PFSPH_BENCH_RESULTS=str(tmp_path / "results"), PFSPH_BENCH_WORK=str(tmp_path / "work"))
-    p = subprocess.run([sys.executable, "-m", "pfsph.bench", "million", "--n", "8", "--steps", "3", "--small", "5",
-                        "--small-steps", "3"], capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pfsph.bench",
+            "million",
+            "--n",
+            "8",
+            "--steps",
+            "3",
+            "--small",
+            "5",
+            "--small-steps",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
     rec = json.loads((tmp_path / "results" / "million.json").read_text())
-    assert rec["particles"] == 8 ** 3 and rec["steps"] == 3
-    assert rec["small"]["particles"] == 5 ** 3
+    assert rec["particles"] == 8**3 and rec["steps"] == 3
+    assert rec["small"]["particles"] == 5**3
     for r in rec["runs"]:
         assert r["returncode"] == 0 and not r.get("error"), r
         assert math.isfinite(r["us_per_particle_step"]) and r["us_per_particle_step"] > 0
@@ -37,6 +58,6 @@ def test_million_script_tiny(tmp_path):
     t = rec["targets"]
     assert 0 < t["fits_24GiB"]["value"] < 24 and t["fits_24GiB"]["met"] is True
     assert math.isfinite(t["cost_within_1.5x"]["value"]) and t["cost_within_1.5x"]["value"] > 0
-    assert (ROOT / "benchmarks" / "results" / "million.json").exists()    # the committed record is untouched
+    assert (ROOT / "benchmarks" / "results" / "million.json").exists()  # the committed record is untouched
     committed = json.loads((ROOT / "benchmarks" / "results" / "million.json").read_text())
-    assert committed["particles"] == 10 ** 6
+    assert committed["particles"] == 10**6

@@ -1,5 +1,6 @@
 """Every example deck runs to completion at a reduced size (the -var overrides of its README),
 for both formulations, and its analysis script reads what the deck wrote."""
+
 from __future__ import annotations
 
 import subprocess
@@ -33,7 +34,8 @@ def test_example_runs(tmp_path, case, method):
 def test_example_analysis_reads_the_output(tmp_path, case):
     rc, out = run_lmp(EXAMPLES / case / f"in.{case}", vars=SMALL[case], cwd=tmp_path, timeout=300)
     assert rc == 0, out[-3000:]
-    res = subprocess.run([sys.executable, str(EXAMPLES / case / "analyse.py")], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, str(EXAMPLES / case / "analyse.py")], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     assert "min J" in res.stdout or "J" in res.stdout

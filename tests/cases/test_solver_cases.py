@@ -2,6 +2,7 @@
 
 Small, fast versions of the benchmark cases, run from the example decks with -var overrides.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,26 +47,34 @@ def test_rod1d_converges_first_order(tmp_path):
 def test_rod1d_rk2_without_dissipation_blows_up(tmp_path):
     """formulation.md §C1: TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable; the run stops with an error that
     names a particle and J, never a silent NaN."""
-    rc, log = run_lmp(EXAMPLES / "rod1d" / "in.rod1d", vars={"kappa4": 0, "kappa2": 0, "periods": 4, "out": "tip.dat"},
-                      cwd=tmp_path, timeout=300)
+    rc, log = run_lmp(
+        EXAMPLES / "rod1d" / "in.rod1d",
+        vars={"kappa4": 0, "kappa2": 0, "periods": 4, "out": "tip.dat"},
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert rc != 0
     assert any("has J = det F" in ln for ln in log.splitlines() if ln.startswith("ERROR")), log[-2000:]
 
 
 def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -> list[dict]:
     prefix = tmp_path / f"cube_{formulation}_{n}"
-    rc, log = run_lmp(EXAMPLES / "cube_lowdisp" / "in.cube_lowdisp",
-                      vars={"N": n, "formulation": formulation, "scheme": scheme, "kappa4": kappa4,
-                            "out": prefix}, cwd=tmp_path, timeout=300)
+    rc, log = run_lmp(
+        EXAMPLES / "cube_lowdisp" / "in.cube_lowdisp",
+        vars={"N": n, "formulation": formulation, "scheme": scheme, "kappa4": kappa4, "out": prefix},
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert rc == 0, log[-3000:]
     errs = cube_errors_from_dumps(sorted(tmp_path.glob(f"{prefix.name}.*.dump")), n)
     # the generic phases T/8 and 3T/8 (formulation.md §C5)
     return [e for e in errs if abs(e["phase"] - 0.25) > 0.01]
 
 
-@pytest.mark.parametrize("formulation,scheme,kappa4,sizes",
-                         [pytest.param("pF", "rk2", "default", (17, 33), marks=pytest.mark.slow),
-                          ("disp", "verlet", 0, (9, 17))])
+@pytest.mark.parametrize(
+    "formulation,scheme,kappa4,sizes",
+    [pytest.param("pF", "rk2", "default", (17, 33), marks=pytest.mark.slow), ("disp", "verlet", 0, (9, 17))],
+)
 def test_cube_lowdisp_second_order(tmp_path, formulation, scheme, kappa4, sizes):
     """Mirror-ghost symmetry and skew-symmetry planes: velocity and stress converge at second
     order at T/8 and 3T/8 for both formulations (formulation.md §C4, §C5).  pF-JST with its

@@ -27,7 +27,7 @@ def test_bending_dump_to_vtu(tmp_path):
     frames = read_dump(dump)
     assert len(frames) >= 3
     natoms = frames[0].natoms
-    assert natoms == 5 * 5 * 25              # dx = 0.25: 25 layers over 6 m
+    assert natoms == 5 * 5 * 25  # dx = 0.25: 25 layers over 6 m
 
     paths = vtk.convert([dump], tmp_path / "vtk")
     vtus, pvd = paths[:-1], paths[-1]
@@ -48,7 +48,7 @@ def test_bending_dump_to_vtu(tmp_path):
         np.testing.assert_allclose(m.points, np.column_stack([s.col(c) for c in "xyz"]))
         np.testing.assert_allclose(m.point_data["J"], s.col("J"))
     last = meshio.read(vtus[-1])
-    assert np.ptp(last.point_data["pressure"]) > 0          # a real, non-trivial field
+    assert np.ptp(last.point_data["pressure"]) > 0  # a real, non-trivial field
     assert np.all(last.point_data["J"] > 0)
 
 
@@ -57,9 +57,26 @@ def test_python_example_run_bending(tmp_path):
     script = EXAMPLES / "python" / "run_bending.py"
     png = tmp_path / "tiny.png"
     env = dict(os.environ, MPLBACKEND="Agg")
-    r = subprocess.run([sys.executable, str(script), "--n", "5", "--tend", "0.02", "--chunks",
-                        "4", "--out", str(png), "--no-progress"], cwd=tmp_path, env=env,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(script),
+            "--n",
+            "5",
+            "--tend",
+            "0.02",
+            "--chunks",
+            "4",
+            "--out",
+            str(png),
+            "--no-progress",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert png.is_file() and png.stat().st_size > 10_000
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

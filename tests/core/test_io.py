@@ -121,8 +121,16 @@ def test_thermo_and_log(tmp_path):
     assert (rec["loop_time"], rec["nprocs"], rec["steps"], rec["atoms"]) == (0.25, 2, 5, 125)
     assert rec["cpu_use"] == 0.995 and rec["loop_cpu"] == 0.25 * 0.995
     assert rec["memory_mb"] == [4.5, 4.75, 5.0]
-    assert rec["pfsph"] == {"scheme": "rk2", "dt": 1e-4, "dt_cp_h": 0.3, "dt_cp_dx": 0.39, "kappa4": 0.0625,
-                            "kappa2": 0.5, "sensor": 0.01, "angmom": "yes"}
+    assert rec["pfsph"] == {
+        "scheme": "rk2",
+        "dt": 1e-4,
+        "dt_cp_h": 0.3,
+        "dt_cp_dx": 0.39,
+        "kappa4": 0.0625,
+        "kappa2": 0.5,
+        "sensor": 0.01,
+        "angmom": "yes",
+    }
     assert rec["error"].startswith("ERROR: something")
 
 
@@ -130,11 +138,35 @@ def test_command_line(tmp_path):
     venv = tmp_path / "venv"
     assert prun.bin_dir() == prun.lmp_path().parent == Path(sys.executable).parent
     assert prun.lmp_path(venv) == venv / "bin" / "lmp"
-    cmd = prun.command("in.x", np=2, vars={"n": 5, "tend": 0.1}, args=["-sf", "opt"], screen="none",
-                       omp_threads=2, venv=venv)
-    assert cmd == [str(venv / "bin" / "mpirun"), "-np", "2", str(venv / "bin" / "lmp"), "-in", "in.x",
-                   "-log", "none", "-screen", "none", "-nocite", "-var", "n", "5", "-var", "tend", "0.1",
-                   "-sf", "omp", "-pk", "omp", "2", "-sf", "opt"]
+    cmd = prun.command(
+        "in.x", np=2, vars={"n": 5, "tend": 0.1}, args=["-sf", "opt"], screen="none", omp_threads=2, venv=venv
+    )
+    assert cmd == [
+        str(venv / "bin" / "mpirun"),
+        "-np",
+        "2",
+        str(venv / "bin" / "lmp"),
+        "-in",
+        "in.x",
+        "-log",
+        "none",
+        "-screen",
+        "none",
+        "-nocite",
+        "-var",
+        "n",
+        "5",
+        "-var",
+        "tend",
+        "0.1",
+        "-sf",
+        "omp",
+        "-pk",
+        "omp",
+        "2",
+        "-sf",
+        "opt",
+    ]
     assert prun.command(None, log=None, nocite=False, lmp="/x/lmp") == ["/x/lmp"]
 
 
@@ -149,7 +181,7 @@ def test_environment(tmp_path, monkeypatch):
     monkeypatch.delenv("MPIR_CVAR_CH4_PROGRESS_THROTTLE", raising=False)
     env = _env_of(cwd=tmp_path)
     assert env["MPIR_CVAR_CH4_PROGRESS_THROTTLE"] == "1"
-    assert env["OMP_NUM_THREADS"] == "7"                    # the environment's own setting wins
+    assert env["OMP_NUM_THREADS"] == "7"  # the environment's own setting wins
     assert _env_of(cwd=tmp_path, env=prun.MPI_ENV)["OMP_NUM_THREADS"] == "1"
     pinned = prun.Pinned("md5", "src", "copy", "/usr/bin/env", {"LAMMPS_PLUGIN_PATH": "/pinned"})
     res = prun.run(None, pinned=pinned, log=None, nocite=False, cwd=tmp_path, env={"OMP_NUM_THREADS": "3"}, timeout=30)
@@ -161,13 +193,20 @@ def test_environment(tmp_path, monkeypatch):
 def test_deck_text_and_timeout(tmp_path):
     res = prun.run("print hello\n", lmp="/bin/cat", log=None, nocite=False, cwd=tmp_path, deck_name="in.t")
     assert (tmp_path / "in.t").read_text() == "print hello\n"
-    assert res.cmd == ["/bin/cat", "-in", str(tmp_path / "in.t")] and res.returncode != 0   # cat: no '-in'
+    assert res.cmd == ["/bin/cat", "-in", str(tmp_path / "in.t")] and res.returncode != 0  # cat: no '-in'
     with pytest.raises(FileNotFoundError):
         prun.run(tmp_path / "no_such_deck", lmp="/bin/true")
     # the whole process group goes: a shell and its child sleep
-    res = prun.run(None, lmp="/bin/sh", log=None, nocite=False, args=["-c", "sleep 30 & sleep 30; echo never"],
-                   cwd=tmp_path, timeout=0.5)
+    res = prun.run(
+        None,
+        lmp="/bin/sh",
+        log=None,
+        nocite=False,
+        args=["-c", "sleep 30 & sleep 30; echo never"],
+        cwd=tmp_path,
+        timeout=0.5,
+    )
     assert res.timed_out and res.returncode is None and "never" not in res.output and res.wall < 10
     rc, out = res
     assert rc is None and out == res.output
-    assert os.path.isdir(prun.run(None, lmp="/bin/true", log=None, nocite=False).cwd)   # a fresh folder
+    assert os.path.isdir(prun.run(None, lmp="/bin/true", log=None, nocite=False).cwd)  # a fresh folder

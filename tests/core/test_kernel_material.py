@@ -8,6 +8,7 @@ Materials (§7): P = dpsi/dF by finite differences for the linear and the neo-Ho
 tangent of neo-Hookean equals linear elasticity, and c_p = sqrt((lambda + 2 mu)/rho)
 (1D linear rod: sqrt(E/rho)), including the numbers of the table in §7.4.
 """
+
 import numpy as np
 import pytest
 
@@ -19,13 +20,14 @@ HS = [0.013, 0.7, 2.5]
 
 # ---------------------------------------------------------------- kernel
 
+
 def _radial_integral(dim, h, npts=40):
     """int W dV over the support, Gauss-Legendre on [0, 2h] (W is a polynomial in r)"""
     t, w = np.polynomial.legendre.leggauss(npts)
-    r = h * (t + 1.0)            # [0, 2h]
+    r = h * (t + 1.0)  # [0, 2h]
     wr = h * w
     W = np.array([kernel_eval(dim, h, ri)[0] for ri in r])
-    shell = {1: 2.0 * np.ones_like(r), 2: 2.0 * np.pi * r, 3: 4.0 * np.pi * r ** 2}[dim]
+    shell = {1: 2.0 * np.ones_like(r), 2: 2.0 * np.pi * r, 3: 4.0 * np.pi * r**2}[dim]
     return float(np.sum(wr * shell * W))
 
 
@@ -44,10 +46,10 @@ def test_kernel_normalised_cartesian_quadrature(dim):
     c = 0.5 * (s[1:] + s[:-1])
     d = s[1] - s[0]
     grids = np.meshgrid(*([c] * dim), indexing="ij")
-    r = np.sqrt(sum(g ** 2 for g in grids)).ravel()
+    r = np.sqrt(sum(g**2 for g in grids)).ravel()
     W = np.array([kernel_eval(dim, h, ri)[0] for ri in r])
-    total = W.sum() * d ** dim
-    tol = {1: 1e-12, 2: 1e-9, 3: 2e-8}[dim]     # midpoint-rule error (measured 3e-14, 1.3e-10, 3.9e-9)
+    total = W.sum() * d**dim
+    tol = {1: 1e-12, 2: 1e-9, 3: 2e-8}[dim]  # midpoint-rule error (measured 3e-14, 1.3e-10, 3.9e-9)
     assert abs(total - 1.0) <= tol
 
 
@@ -61,14 +63,14 @@ def test_kernel_support_and_smoothness(dim):
     w0 = kernel_eval(dim, h, 0.0)[0]
     assert 0.0 < w <= 1e-12 * w0
     assert abs(dw_r * 2 * h) <= 1e-6 * w0 / h
-    assert abs(lap) <= 1e-6 * w0 / h ** 2
+    assert abs(lap) <= 1e-6 * w0 / h**2
     # monotone decreasing, positive, finite (1/r) dW/dr at r = 0
     rs = np.linspace(0, 2 * h, 200, endpoint=False)
     W = np.array([kernel_eval(dim, h, r)[0] for r in rs])
     assert np.all(W > 0) and np.all(np.diff(W) < 0)
-    alpha = {1: 3 / (4 * h), 2: 7 / (4 * np.pi * h ** 2), 3: 21 / (16 * np.pi * h ** 3)}[dim]
+    alpha = {1: 3 / (4 * h), 2: 7 / (4 * np.pi * h**2), 3: 21 / (16 * np.pi * h**3)}[dim]
     assert w0 == pytest.approx(alpha, rel=1e-14)
-    assert kernel_eval(dim, h, 0.0)[1] == pytest.approx(-5 * alpha / h ** 2, rel=1e-14)
+    assert kernel_eval(dim, h, 0.0)[1] == pytest.approx(-5 * alpha / h**2, rel=1e-14)
 
 
 def _W_at(dim, h, X):
@@ -93,11 +95,11 @@ def test_kernel_gradient_and_laplacian_match_finite_differences(dim):
             e = np.zeros(dim)
             e[k] = 1.0
             g_fd[k] = (_W_at(dim, h, X + dg * e) - _W_at(dim, h, X - dg * e)) / (2 * dg)
-            l1 += (_W_at(dim, h, X + dl * e) - 2 * w + _W_at(dim, h, X - dl * e)) / dl ** 2
+            l1 += (_W_at(dim, h, X + dl * e) - 2 * w + _W_at(dim, h, X - dl * e)) / dl**2
             l2 += (_W_at(dim, h, X + 0.5 * dl * e) - 2 * w + _W_at(dim, h, X - 0.5 * dl * e)) / (0.5 * dl) ** 2
         l_fd = (4 * l2 - l1) / 3
-        gscale = 5 * kernel_eval(dim, h, 0.0)[0] / h      # ~ max |W'|
-        lscale = 5 * kernel_eval(dim, h, 0.0)[0] / h ** 2  # ~ max |lap W|
+        gscale = 5 * kernel_eval(dim, h, 0.0)[0] / h  # ~ max |W'|
+        lscale = 5 * kernel_eval(dim, h, 0.0)[0] / h**2  # ~ max |lap W|
         assert np.abs(grad - g_fd).max() <= 1e-9 * gscale, (X, grad, g_fd)
         assert abs(lap - l_fd) <= 1e-8 * lscale, (X, lap, l_fd)
 
@@ -112,7 +114,7 @@ def test_kernel_radial_derivatives_match_finite_differences(dim):
 
         def diffs(d, r=r, w=w):
             wp, wm = kernel_eval(dim, h, r + d)[0], kernel_eval(dim, h, r - d)[0]
-            return (wp - wm) / (2 * d), (wp - 2 * w + wm) / d ** 2
+            return (wp - wm) / (2 * d), (wp - 2 * w + wm) / d**2
 
         # Richardson-extrapolated central differences (truncation O(d^4))
         d = 1e-3 * h
@@ -122,13 +124,14 @@ def test_kernel_radial_derivatives_match_finite_differences(dim):
         w2 = (4 * b2 - a2) / 3
         scale = kernel_eval(dim, h, 0.0)[0]
         assert abs(dw_r * r - w1) <= 1e-10 * scale / h, (q, dw_r * r, w1)
-        assert abs(lap - (w2 + (dim - 1) * w1 / r)) <= 1e-7 * scale / h ** 2, (q, lap, w2)
+        assert abs(lap - (w2 + (dim - 1) * w1 / r)) <= 1e-7 * scale / h**2, (q, lap, w2)
 
 
 def test_kernel_rejects_bad_arguments():
     import ctypes
 
     from _physics_helpers import core
+
     out = (ctypes.c_double * 3)()
     assert core().pfsph_kernel_eval(4, 1.0, 0.5, out) != 0
     assert core().pfsph_kernel_eval(0, 1.0, 0.5, out) != 0
@@ -226,7 +229,7 @@ def test_pwave_speed(dim, model):
     lam, mu = lame(E, NU)
     _, _, cp = material_eval(model, dim, np.eye(dim), rho=RHO, E=E, nu=NU)
     if model == "linear" and dim == 1:
-        expected = np.sqrt(E / RHO)            # the uniaxial rod
+        expected = np.sqrt(E / RHO)  # the uniaxial rod
     else:
         expected = np.sqrt((lam + 2 * mu) / RHO)
     assert cp == pytest.approx(expected, rel=1e-14)
@@ -239,13 +242,16 @@ def test_pwave_speed_1d_linear_rod_without_nu():
     assert psi == pytest.approx(0.5 * 200e9 * 1e-6, rel=1e-9)
 
 
-@pytest.mark.parametrize("E_, nu, rho, cp_table", [
-    (17e6, 0.45, 1100.0, 242.1),      # columns (seed text)
-    (17e6, 0.49, 1100.0, 514.3),      # columns (seed captions)
-    (17e6, 0.499, 1100.0, 1607.0),    # locking test
-    (1e6, 0.4, 1000.0, 46.29),        # punch
-    (21e9, 0.3, 7000.0, 2009.6),      # tensile cube
-])
+@pytest.mark.parametrize(
+    "E_, nu, rho, cp_table",
+    [
+        (17e6, 0.45, 1100.0, 242.1),  # columns (seed text)
+        (17e6, 0.49, 1100.0, 514.3),  # columns (seed captions)
+        (17e6, 0.499, 1100.0, 1607.0),  # locking test
+        (1e6, 0.4, 1000.0, 46.29),  # punch
+        (21e9, 0.3, 7000.0, 2009.6),  # tensile cube
+    ],
+)
 def test_pwave_speed_table(E_, nu, rho, cp_table):
     for dim in (2, 3):
         cp = material_eval("neohookean", dim, np.eye(dim), rho=rho, E=E_, nu=nu)[2]
@@ -258,4 +264,4 @@ def test_material_rejects_bad_parameters():
     with pytest.raises(ValueError):
         material_eval("neohookean", 3, np.eye(3), nu=0.5)
     with pytest.raises(ValueError):
-        material_eval("neohookean", 3, np.eye(3), nu=None)   # nu is needed except for the 1D rod
+        material_eval("neohookean", 3, np.eye(3), nu=None)  # nu is needed except for the 1D rod

@@ -7,6 +7,7 @@ count, bond hash) and the evolving state (x, v, f = V dp/dt, F) are compared exa
 also checks that the body really did cross sub-domain boundaries, and that particles changed
 owner, so that it cannot pass by construction.
 """
+
 from __future__ import annotations
 
 import re
@@ -18,7 +19,7 @@ from conftest import DECKS, run_lmp, write_block_data
 from pfsph.io import error_lines, read_dump, read_thermo
 
 DECK = DECKS / "foundation_migration.lmp"
-N = (8, 8, 8)            # 512 particles
+N = (8, 8, 8)  # 512 particles
 DX = 0.1
 BOX = ((-0.2, 3.8), (-0.2, 2.6), (-0.2, 1.6))
 NSTEPS = 200
@@ -29,17 +30,15 @@ VARS = {"nsteps": NSTEPS, "skin": SKIN, "vx": 12.0, "vy": 7.0, "vz": 2.0, "w": 1
 
 # (ranks, processor grid or None for LAMMPS's choice)
 CONFIGS = [
-    (2, None),          # 2 x 1 x 1
+    (2, None),  # 2 x 1 x 1
     (2, (1, 2, 1)),
-    (3, None),          # 3 x 1 x 1
-    (4, None),          # 2 x 2 x 1
+    (3, None),  # 3 x 1 x 1
+    (4, None),  # 2 x 2 x 1
     (4, (4, 1, 1)),
 ]
 
 REFERENCE_COLUMNS = ["c_s[1]", "c_s[2]", "c_s[3]", "c_s[4]", "c_s[5]", "c_s[6]"]  # X0 vol np hash
-STATE_COLUMNS = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"] + [
-    f"f_PFSPH_STATE[{k}]" for k in range(1, 10)
-]
+STATE_COLUMNS = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"] + [f"f_PFSPH_STATE[{k}]" for k in range(1, 10)]
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +46,7 @@ def runs(tmp_path_factory):
     """Run each configuration once (lazily) and keep (output, final frame, owner frames, grid)."""
     base = tmp_path_factory.mktemp("migration")
     data = base / "block.data"
-    write_block_data(data, N, DX, origin=(0.0, 0.0, 0.0), box=BOX, mass=1.0)     # V = m / rho0 = 1e-3 = dx^3
+    write_block_data(data, N, DX, origin=(0.0, 0.0, 0.0), box=BOX, mass=1.0)  # V = m / rho0 = 1e-3 = dx^3
     cache = {}
 
     def get(np_, grid=None):
@@ -94,8 +93,8 @@ def test_serial_reference_is_sane(runs):
     builds = int(re.search(r"Neighbor list builds = (\d+)", out).group(1))
     assert builds >= NSTEPS // 4, builds
     # the reference data are what the block data file says
-    assert np.all(fr.col("c_s[4]") == 1.0e-3)       # V = m / rho0 = dx^3
-    assert fr.col("c_s[5]").min() > 10              # corner particles still have partners
+    assert np.all(fr.col("c_s[4]") == 1.0e-3)  # V = m / rho0 = dx^3
+    assert fr.col("c_s[5]").min() > 10  # corner particles still have partners
 
 
 def _config_id(cfg):
@@ -117,12 +116,12 @@ def test_parallel_invariance(runs, np_, grid):
     split = np.array(got_grid) > 1
     assert np.any(np.abs(shift[split]) > width[split]), (shift, width, got_grid)
     # (nearly) every particle changed owner, at many different times during the run
-    procs = np.array([f.sorted("id").col("proc") for f in owners])     # (frames, atoms)
+    procs = np.array([f.sorted("id").col("proc") for f in owners])  # (frames, atoms)
     changed = np.any(procs != procs[0], axis=0)
     assert changed.mean() > 0.9, changed.mean()
-    moves = np.count_nonzero(np.diff(procs, axis=0), axis=1)            # changes per interval
+    moves = np.count_nonzero(np.diff(procs, axis=0), axis=1)  # changes per interval
     assert np.count_nonzero(moves) >= 3, moves
-    assert len(np.unique(procs)) == np_          # every rank owned particles at some point
+    assert len(np.unique(procs)) == np_  # every rank owned particles at some point
 
     # ---- identical results
     assert np.array_equal(fr.col("id"), ref.col("id"))
@@ -132,5 +131,7 @@ def test_parallel_invariance(runs, np_, grid):
         a, b = fr.col(c), ref.col(c)
         if not np.array_equal(a, b):
             rel = np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
-            pytest.fail(f"{c} on {np_} ranks (grid {got_grid}) is not bitwise equal to 1 rank: "
-                        f"{np.count_nonzero(a != b)} values differ, max relative {rel:.3g}")
+            pytest.fail(
+                f"{c} on {np_} ranks (grid {got_grid}) is not bitwise equal to 1 rank: "
+                f"{np.count_nonzero(a != b)} values differ, max relative {rel:.3g}"
+            )

@@ -7,6 +7,7 @@ reduced size is run serially and with 2 and 3 threads (``-sf omp -pk omp N``, ov
 2 cores), and on 2 MPI ranks x 2 threads against 2 ranks serially, and the final positions and
 velocities must be **bitwise** equal.  The log must show that the threaded style ran.
 """
+
 from __future__ import annotations
 
 import re
@@ -38,8 +39,9 @@ def results(tmp_path_factory):
         wd.mkdir()
         deck = WRAPPER.format(deck=EXAMPLES / case / f"in.{case}")
         args = ["-sf", "omp", "-pk", "omp", str(nth)] if nth else []
-        rc, out = run_lmp(deck, np=np_, vars=SMALL[case], cwd=wd, timeout=180, args=args,
-                          env={"OMP_NUM_THREADS": str(max(nth, 1))})
+        rc, out = run_lmp(
+            deck, np=np_, vars=SMALL[case], cwd=wd, timeout=180, args=args, env={"OMP_NUM_THREADS": str(max(nth, 1))}
+        )
         assert rc == 0 and not error_lines(out), f"{case} np {np_} threads {nth}: rc {rc}\n{out[-3000:]}"
         fr = read_dump(wd / "final.dump")[-1].sorted("id")
         return out, fr
@@ -49,8 +51,8 @@ def results(tmp_path_factory):
         return {j: r for j, r in zip(jobs, ex.map(lambda j: run(*j), jobs))}
 
 
-@pytest.mark.mpi           # results: the 2-rank configurations too
-@pytest.mark.slow          # results: 35 runs, ~45 s
+@pytest.mark.mpi  # results: the 2-rank configurations too
+@pytest.mark.slow  # results: 35 runs, ~45 s
 @pytest.mark.parametrize("np_,nth", [c for c in CONFIGS if c[1]], ids=lambda c: str(c))
 @pytest.mark.parametrize("case", sorted(SMALL))
 def test_threads_bitwise(results, case, np_, nth):
@@ -66,8 +68,7 @@ def test_threads_bitwise(results, case, np_, nth):
     moved = False
     for c in ("x", "y", "z", "vx", "vy", "vz"):
         a, b = fr.col(c), ref.col(c)
-        assert np.array_equal(a, b), (f"{case} np {np_} x {nth} threads: {c} differs by "
-                                      f"{np.max(np.abs(a - b)):.3g}")
+        assert np.array_equal(a, b), f"{case} np {np_} x {nth} threads: {c} differs by {np.max(np.abs(a - b)):.3g}"
         moved |= c.startswith("v") and bool(np.any(a != 0))
     assert moved, "nothing moved: the comparison would be empty"
 
@@ -78,7 +79,8 @@ def test_omp_style_without_suffix(tmp_path):
     deck = re.sub(r"^pair_style\s+pfsph\b", "pair_style      pfsph/omp", deck, count=1, flags=re.M)
     assert "pfsph/omp" in deck
     (tmp_path / "in.omp").write_text(deck)
-    rc, out = run_lmp(tmp_path / "in.omp", vars=SMALL["cube_lowdisp"], cwd=tmp_path, timeout=120,
-                      env={"OMP_NUM_THREADS": "2"})
+    rc, out = run_lmp(
+        tmp_path / "in.omp", vars=SMALL["cube_lowdisp"], cwd=tmp_path, timeout=120, env={"OMP_NUM_THREADS": "2"}
+    )
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert "pair pfsph/omp: 2 OpenMP thread(s) per MPI rank" in out

@@ -10,6 +10,7 @@ Required: final positions equal to <= 1e-10 relative (max |x - x_1rank| / max |x
 same relative to the largest displacement).  Bitwise equality is expected too: whether it holds is
 recorded per run in ``BITWISE`` and printed in the summary test (run with -s to see it).
 """
+
 from __future__ import annotations
 
 import re
@@ -53,7 +54,7 @@ BITWISE = {}
 
 def _other_grid(case, default):
     """A 2-rank grid split along another axis than LAMMPS's default choice."""
-    if case in ("punch", "rod1d"):          # 2D boxes: x or y
+    if case in ("punch", "rod1d"):  # 2D boxes: x or y
         return "2 1 1" if default[0] == 1 else "1 2 1"
     return "1 1 2" if default[2] == 1 else "2 1 1"
 
@@ -142,10 +143,12 @@ def test_bending_same_on_1_2_4_ranks(tmp_path):
         d = tmp_path / f"np{np_}"
         d.mkdir()
         extra = d / "in.wrap"
-        extra.write_text(f"include {deck}\nwrite_dump all custom final.dump id x y z vx vy vz "
-                         "modify sort id format float %.17g\n")
-        rc, out = run_lmp(extra, np=np_, vars={"n": 5, "tend": 200 * 0.000402, "dumpfile": "none.dump"},
-                          cwd=d, timeout=300)
+        extra.write_text(
+            f"include {deck}\nwrite_dump all custom final.dump id x y z vx vy vz modify sort id format float %.17g\n"
+        )
+        rc, out = run_lmp(
+            extra, np=np_, vars={"n": 5, "tend": 200 * 0.000402, "dumpfile": "none.dump"}, cwd=d, timeout=300
+        )
         assert rc == 0, out[-3000:]
         fr = read_dump(d / "final.dump")[-1].sorted()
         final[np_] = fr.data

@@ -9,6 +9,7 @@ evaluates time as atime + (step - atimestep) dt with atime = t_N from the file i
 step * dt, which differs in the last bit (a LAMMPS property, not pfsph's); the state then agrees
 to 2.2e-13 relative (asserted <= 1e-12).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -18,15 +19,13 @@ from conftest import DECKS, run_lmp, write_block_data
 from pfsph.io import error_lines, read_dump, read_thermo
 
 DECK = DECKS / "foundation_restart.lmp"
-N = (10, 4, 4)          # 160 particles, a column along x
+N = (10, 4, 4)  # 160 particles, a column along x
 DX = 0.1
 BOX = ((-0.3, 1.6), (-0.5, 0.9), (-0.5, 0.9))
 NFIRST, NSECOND = 60, 60
 
 REFERENCE_COLUMNS = ["c_s[1]", "c_s[2]", "c_s[3]", "c_s[4]", "c_s[5]", "c_s[6]"]
-STATE_COLUMNS = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"] + [
-    f"f_PFSPH_STATE[{k}]" for k in range(1, 10)
-]
+STATE_COLUMNS = ["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"] + [f"f_PFSPH_STATE[{k}]" for k in range(1, 10)]
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +41,13 @@ def restart_case(tmp_path_factory):
             return cache[key]
         wd = base / f"{mode}_np{np_}_{tag}_{len(cache)}"
         wd.mkdir()
-        v = {"mode": mode, "data": data, "nfirst": NFIRST, "nsecond": NSECOND,
-             "restart": restart or (wd / "state.restart")}
+        v = {
+            "mode": mode,
+            "data": data,
+            "nfirst": NFIRST,
+            "nsecond": NSECOND,
+            "restart": restart or (wd / "state.restart"),
+        }
         v.update(extra)
         rc, out = run_lmp(DECK, np=np_, vars=v, cwd=wd, timeout=120)
         assert rc == 0 and not error_lines(out), f"{mode} np {np_} failed (rc {rc}):\n{out[-3000:]}"
@@ -90,7 +94,7 @@ def test_uninterrupted_run_is_sane(restart_case):
     fr = full["final"]
     th = read_thermo(full["out"])[-1]
     assert th["Step"][-1] == NFIRST + NSECOND
-    assert th["c_e[2]"][-1] > 10.0                 # the column is strained
+    assert th["c_e[2]"][-1] > 10.0  # the column is strained
     assert 0.8 < th["c_e[10]"].min() < 1.0
     # the clamp holds and the tip is pulled with vx = 1.5
     x0 = fr.col("c_s[1]")
@@ -99,8 +103,11 @@ def test_uninterrupted_run_is_sane(restart_case):
     assert not np.allclose(fr.cols("f_PFSPH_STATE["), np.eye(3).ravel(), atol=1e-3)
 
 
-@pytest.mark.parametrize("np_write,np_read", [(1, 1), *(pytest.param(*c, marks=pytest.mark.mpi) for c in ((2, 1), (2, 3), (1, 2)))],
-                         ids=["1to1", "2to1", "2to3", "1to2"])
+@pytest.mark.parametrize(
+    "np_write,np_read",
+    [(1, 1), *(pytest.param(*c, marks=pytest.mark.mpi) for c in ((2, 1), (2, 3), (1, 2)))],
+    ids=["1to1", "2to1", "2to3", "1to2"],
+)
 def test_restart_bitwise(restart_case, np_write, np_read):
     full = restart_case("full", 1)
     second = _continue(restart_case, np_write, np_read)

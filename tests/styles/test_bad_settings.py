@@ -5,6 +5,7 @@ out of process and asserts: non-zero exit status, a line starting with "ERROR", 
 error names the keyword / value.  A few cases are repeated in-process to check that the Python
 module raises an exception whose text starts with "ERROR:" and that the instance stays usable.
 """
+
 from __future__ import annotations
 
 import re
@@ -97,174 +98,420 @@ CASES = [
     ("atom-ids-off", edit(BASE, "atom_modify", "atom_modify     id no map array"), [r"atoms? .*IDs"]),
     ("atom-ids-off-no-map", edit(BASE, "atom_modify", "atom_modify     id no"), [r"atoms? .*IDs"]),
     # unknown keywords
-    ("pair-style-keyword", edit(BASE, "pair_style", "pair_style      pfsph hratio 1.3 bogus 2"),
-     [r"pair_style pfsph", r"unknown keyword bogus"]),
-    ("pair-coeff-keyword", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3 bogus 1"),
-     [r"pair_coeff", r"bogus"]),
-    ("pair-coeff-model", edit(BASE, "pair_coeff", "pair_coeff      * * rubber rho 1000 E 1e6 nu 0.3"),
-     [r"pair_coeff", r"rubber"]),
-    ("integrate-keyword", edit(BASE, "fix             step", "fix             step all pfsph/integrate bogus 1"),
-     [r"pfsph/integrate", r"unknown keyword bogus"]),
-    ("integrate-scheme", edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme euler"),
-     [r"scheme", r"euler"]),
-    ("compute-atom-keyword", edit(BASE, "compute         s", "compute         s all pfsph/atom pressure bogus"),
-     [r"pfsph/atom", r"unknown keyword bogus"]),
-    ("compute-global-keyword", edit(BASE, "compute         e", "compute         e all pfsph/global bogus"),
-     [r"pfsph/global", r"bogus"]),
-    ("velocity-keyword", edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0 0 bogus"),
-     [r"pfsph/velocity", r"bogus"]),
+    (
+        "pair-style-keyword",
+        edit(BASE, "pair_style", "pair_style      pfsph hratio 1.3 bogus 2"),
+        [r"pair_style pfsph", r"unknown keyword bogus"],
+    ),
+    (
+        "pair-coeff-keyword",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3 bogus 1"),
+        [r"pair_coeff", r"bogus"],
+    ),
+    (
+        "pair-coeff-model",
+        edit(BASE, "pair_coeff", "pair_coeff      * * rubber rho 1000 E 1e6 nu 0.3"),
+        [r"pair_coeff", r"rubber"],
+    ),
+    (
+        "integrate-keyword",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate bogus 1"),
+        [r"pfsph/integrate", r"unknown keyword bogus"],
+    ),
+    (
+        "integrate-scheme",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme euler"),
+        [r"scheme", r"euler"],
+    ),
+    (
+        "compute-atom-keyword",
+        edit(BASE, "compute         s", "compute         s all pfsph/atom pressure bogus"),
+        [r"pfsph/atom", r"unknown keyword bogus"],
+    ),
+    (
+        "compute-global-keyword",
+        edit(BASE, "compute         e", "compute         e all pfsph/global bogus"),
+        [r"pfsph/global", r"bogus"],
+    ),
+    (
+        "velocity-keyword",
+        edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0 0 bogus"),
+        [r"pfsph/velocity", r"bogus"],
+    ),
     # material values
     ("nu-0.5", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.5"), [r"\bnu\b", r"0\.5"]),
     ("nu-0.7", edit(BASE, "pair_coeff", "pair_coeff      * * linear rho 1000 E 1e6 nu 0.7"), [r"\bnu\b", r"0\.7"]),
     ("E-zero", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 0 nu 0.3"), [r"\bE\b", r"> 0"]),
-    ("E-negative", edit(BASE, "pair_coeff", "pair_coeff      * * linear rho 1000 E -1e6 nu 0.3"), [r"\bE\b", r"-1e\+?0?6|-1000000"]),
+    (
+        "E-negative",
+        edit(BASE, "pair_coeff", "pair_coeff      * * linear rho 1000 E -1e6 nu 0.3"),
+        [r"\bE\b", r"-1e\+?0?6|-1000000"],
+    ),
     ("rho-zero", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 0 E 1e6 nu 0.3"), [r"\brho\b", r"> 0"]),
-    ("rho-negative", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho -5 E 1e6 nu 0.3"), [r"\brho\b", r"-5"]),
-    ("mu-kappa-and-E", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3 mu 1e5 kappa 1e6"),
-     [r"E nu", r"mu kappa"]),
+    (
+        "rho-negative",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho -5 E 1e6 nu 0.3"),
+        [r"\brho\b", r"-5"],
+    ),
+    (
+        "mu-kappa-and-E",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3 mu 1e5 kappa 1e6"),
+        [r"E nu", r"mu kappa"],
+    ),
     # numerical settings
     ("hratio-1", edit(BASE, "pair_style", "pair_style      pfsph hratio 1.0"), [r"hratio", r"got 1"]),
     ("hratio-0.5", edit(BASE, "pair_style", "pair_style      pfsph hratio 0.5"), [r"hratio", r"0\.5"]),
     ("h-negative", edit(BASE, "pair_style", "pair_style      pfsph h -0.1"), [r"\bh\b", r"-0\.1"]),
     ("stretch-below-1", edit(BASE, "pair_style", "pair_style      pfsph stretch 0.9"), [r"stretch", r"0\.9"]),
-    ("cfl-zero", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 0"), [r"cfl", r"> 0"]),
-    ("cfl-negative", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl -0.3"), [r"cfl", r"-0\.3"]),
-    ("cfl-unstable", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 5"), [r"cfl", r"stability"]),
-    ("kappa4-negative", edit(BASE, "fix             step", "fix             step all pfsph/integrate kappa4 -0.01"),
-     [r"kappa4", r"-0\.01"]),
+    (
+        "cfl-zero",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 0"),
+        [r"cfl", r"> 0"],
+    ),
+    (
+        "cfl-negative",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl -0.3"),
+        [r"cfl", r"-0\.3"],
+    ),
+    (
+        "cfl-unstable",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 5"),
+        [r"cfl", r"stability"],
+    ),
+    (
+        "kappa4-negative",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate kappa4 -0.01"),
+        [r"kappa4", r"-0\.01"],
+    ),
     # wrong host settings and combinations
     ("run-style-respa", before_run(BASE, "run_style       respa 2 2"), [r"respa"]),
     ("units-metal", edit(BASE, "units", "units           metal"), [r"units metal"]),
     ("no-pair-coeff", edit(BASE, "pair_coeff", ""), [r"pair.?coeff"]),
-    ("integrate-group", edit(BASE, "fix             step", "fix             step base pfsph/integrate"),
-     [r"pfsph/integrate", r"group all", r"\bbase\b"]),
+    (
+        "integrate-group",
+        edit(BASE, "fix             step", "fix             step base pfsph/integrate"),
+        [r"pfsph/integrate", r"group all", r"\bbase\b"],
+    ),
     ("two-integrators", before_run(BASE, "fix             extra all nve"), [r"nve", r"integrat"]),
-    ("symmetry-axis", before_run(BASE, "fix             sym all pfsph/symmetry w 0.0"), [r"pfsph/symmetry", r"axis", r"\bw\b"]),
-
+    (
+        "symmetry-axis",
+        before_run(BASE, "fix             sym all pfsph/symmetry w 0.0"),
+        [r"pfsph/symmetry", r"axis", r"\bw\b"],
+    ),
     # ---- wrong argument counts of every style
-    ("pair-style-hratio-no-value", edit(BASE, "pair_style", "pair_style      pfsph hratio"),
-     [r"pair_style pfsph", r"hratio", r"missing argument"]),
-    ("pair-coeff-types-only", edit(BASE, "pair_coeff", "pair_coeff      * *"), [r"pair_coeff", r"pfsph", r"missing argument"]),
-    ("pair-coeff-nu-no-value", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu"),
-     [r"pair_coeff", r"\bnu\b", r"no value"]),
-    ("integrate-cfl-no-value", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl"),
-     [r"pfsph/integrate", r"\bcfl\b", r"missing argument"]),
-    ("integrate-body-two-values", edit(BASE, "fix             step", "fix             step all pfsph/integrate body 0 0"),
-     [r"pfsph/integrate", r"\bbody\b", r"missing argument"]),
-    ("velocity-two-values", edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0"),
-     [r"pfsph/velocity", r"missing argument"]),
-    ("velocity-four-values", edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0 0 0"),
-     [r"pfsph/velocity", r"unknown keyword 0"]),
-    ("symmetry-no-coord", before_run(BASE, "fix             sym all pfsph/symmetry x"),
-     [r"pfsph/symmetry", r"missing argument"]),
-    ("symmetry-type-no-value", before_run(BASE, "fix             sym all pfsph/symmetry x -0.05 type"),
-     [r"pfsph/symmetry", r"\btype\b"]),
-    ("compute-global-extra-arg", edit(BASE, "compute         e", "compute         e all pfsph/global 1"),
-     [r"pfsph/global", r"unknown keyword 1"]),
-    ("compute-atom-no-keyword", edit(BASE, "compute         s", "compute         s all pfsph/atom"),
-     [r"pfsph/atom", r"at least one keyword"]),
+    (
+        "pair-style-hratio-no-value",
+        edit(BASE, "pair_style", "pair_style      pfsph hratio"),
+        [r"pair_style pfsph", r"hratio", r"missing argument"],
+    ),
+    (
+        "pair-coeff-types-only",
+        edit(BASE, "pair_coeff", "pair_coeff      * *"),
+        [r"pair_coeff", r"pfsph", r"missing argument"],
+    ),
+    (
+        "pair-coeff-nu-no-value",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu"),
+        [r"pair_coeff", r"\bnu\b", r"no value"],
+    ),
+    (
+        "integrate-cfl-no-value",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl"),
+        [r"pfsph/integrate", r"\bcfl\b", r"missing argument"],
+    ),
+    (
+        "integrate-body-two-values",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate body 0 0"),
+        [r"pfsph/integrate", r"\bbody\b", r"missing argument"],
+    ),
+    (
+        "velocity-two-values",
+        edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0"),
+        [r"pfsph/velocity", r"missing argument"],
+    ),
+    (
+        "velocity-four-values",
+        edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 0 0 0"),
+        [r"pfsph/velocity", r"unknown keyword 0"],
+    ),
+    (
+        "symmetry-no-coord",
+        before_run(BASE, "fix             sym all pfsph/symmetry x"),
+        [r"pfsph/symmetry", r"missing argument"],
+    ),
+    (
+        "symmetry-type-no-value",
+        before_run(BASE, "fix             sym all pfsph/symmetry x -0.05 type"),
+        [r"pfsph/symmetry", r"\btype\b"],
+    ),
+    (
+        "compute-global-extra-arg",
+        edit(BASE, "compute         e", "compute         e all pfsph/global 1"),
+        [r"pfsph/global", r"unknown keyword 1"],
+    ),
+    (
+        "compute-atom-no-keyword",
+        edit(BASE, "compute         s", "compute         s all pfsph/atom"),
+        [r"pfsph/atom", r"at least one keyword"],
+    ),
     ("set-no-keyword", BASE + "pfsph/set all\n", [r"pfsph/set", r"missing argument"]),
     ("set-no-value", BASE + "pfsph/set all Fxx\n", [r"pfsph/set", r"missing argument"]),
-    ("state-with-args", before_run(BASE, "fix             st all PFSPH_STATE 1"),
-     [r"PFSPH_STATE", r"no arguments"]),
+    ("state-with-args", before_run(BASE, "fix             st all PFSPH_STATE 1"), [r"PFSPH_STATE", r"no arguments"]),
     # ---- non-numeric values (LAMMPS's own parser message names the value)
     ("hratio-text", edit(BASE, "pair_style", "pair_style      pfsph hratio abc"), [r"floating point", r"'abc'"]),
-    ("nu-text", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu abc"), [r"floating point", r"'abc'"]),
-    ("E-nan-text", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E nan nu 0.3"), [r"floating point", r"'nan'"]),
-    ("cfl-text", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl fast"), [r"floating point", r"'fast'"]),
-    ("velocity-text", edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 abc 0"), [r"floating point", r"'abc'"]),
-    ("symmetry-coord-text", before_run(BASE, "fix             sym all pfsph/symmetry x abc"), [r"floating point", r"'abc'"]),
+    (
+        "nu-text",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu abc"),
+        [r"floating point", r"'abc'"],
+    ),
+    (
+        "E-nan-text",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E nan nu 0.3"),
+        [r"floating point", r"'nan'"],
+    ),
+    (
+        "cfl-text",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl fast"),
+        [r"floating point", r"'fast'"],
+    ),
+    (
+        "velocity-text",
+        edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity 0 abc 0"),
+        [r"floating point", r"'abc'"],
+    ),
+    (
+        "symmetry-coord-text",
+        before_run(BASE, "fix             sym all pfsph/symmetry x abc"),
+        [r"floating point", r"'abc'"],
+    ),
     ("set-value-text", BASE + "pfsph/set all Fxx abc\n", [r"floating point", r"'abc'"]),
     # ---- values out of range
-    ("nu-below-minus-1", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu -1.5"), [r"\bnu\b", r"\(-1, 0\.5\)", r"-1\.5"]),
-    ("nu-minus-1", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu -1"), [r"\bnu\b", r"got -1\b"]),
+    (
+        "nu-below-minus-1",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu -1.5"),
+        [r"\bnu\b", r"\(-1, 0\.5\)", r"-1\.5"],
+    ),
+    (
+        "nu-minus-1",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6 nu -1"),
+        [r"\bnu\b", r"got -1\b"],
+    ),
     ("nu-missing", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean rho 1000 E 1e6"), [r"\bnu\b", r"missing"]),
-    ("no-model", edit(BASE, "pair_coeff", "pair_coeff      * * rho 1000 E 1e6 nu 0.3"), [r"pair_coeff", r"material model", r"got rho"]),
-    ("kappa2-negative", edit(BASE, "fix             step", "fix             step all pfsph/integrate kappa2 -1"), [r"kappa2", r">= 0", r"-1"]),
-    ("sensor-zero", edit(BASE, "fix             step", "fix             step all pfsph/integrate sensor 0"), [r"sensor", r"\(0, 1\]", r"got 0"]),
-    ("sensor-above-1", edit(BASE, "fix             step", "fix             step all pfsph/integrate sensor 1.5"), [r"sensor", r"1\.5"]),
-    ("angmom-maybe", edit(BASE, "fix             step", "fix             step all pfsph/integrate angmom maybe"), [r"angmom", r"yes or no", r"maybe"]),
-    ("cfl-rk2-0.7", edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 0.7"),
-     [r"cfl 0\.7", r"stability limit 0\.6", r"rk2"]),
-    ("cfl-rk3-1.2", edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme rk3 cfl 1.2"),
-     [r"cfl 1\.2", r"stability limit 1\b", r"rk3"]),
+    (
+        "no-model",
+        edit(BASE, "pair_coeff", "pair_coeff      * * rho 1000 E 1e6 nu 0.3"),
+        [r"pair_coeff", r"material model", r"got rho"],
+    ),
+    (
+        "kappa2-negative",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate kappa2 -1"),
+        [r"kappa2", r">= 0", r"-1"],
+    ),
+    (
+        "sensor-zero",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate sensor 0"),
+        [r"sensor", r"\(0, 1\]", r"got 0"],
+    ),
+    (
+        "sensor-above-1",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate sensor 1.5"),
+        [r"sensor", r"1\.5"],
+    ),
+    (
+        "angmom-maybe",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate angmom maybe"),
+        [r"angmom", r"yes or no", r"maybe"],
+    ),
+    (
+        "cfl-rk2-0.7",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 0.7"),
+        [r"cfl 0\.7", r"stability limit 0\.6", r"rk2"],
+    ),
+    (
+        "cfl-rk3-1.2",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme rk3 cfl 1.2"),
+        [r"cfl 1\.2", r"stability limit 1\b", r"rk3"],
+    ),
     ("hratio-5", edit(BASE, "pair_style", "pair_style      pfsph hratio 5"), [r"hratio", r"\(1, 4\]", r"got 5"]),
     ("dim-4", edit(BASE, "pair_style", "pair_style      pfsph dim 4"), [r"\bdim\b", r"got 4"]),
     ("dim-2-in-3d-box", edit(BASE, "pair_style", "pair_style      pfsph dim 2"), [r"dim 2", r"dimension 2"]),
-    ("dim-1-not-a-line", edit(edit(BASE, "pair_style", "pair_style      pfsph dim 1"), "pair_coeff",
-                              "pair_coeff      * * linear rho 1000 E 1e6"), [r"dim 1", r"one line along x", r"spread"]),
+    (
+        "dim-1-not-a-line",
+        edit(
+            edit(BASE, "pair_style", "pair_style      pfsph dim 1"),
+            "pair_coeff",
+            "pair_coeff      * * linear rho 1000 E 1e6",
+        ),
+        [r"dim 1", r"one line along x", r"spread"],
+    ),
     ("correction-foo", edit(BASE, "pair_style", "pair_style      pfsph correction foo"), [r"correction", r"\bfoo\b"]),
-    ("formulation-foo", edit(BASE, "pair_style", "pair_style      pfsph formulation foo"), [r"formulation", r"\bfoo\b"]),
-    ("symmetry-type-foo", before_run(BASE, "fix             sym all pfsph/symmetry x -0.05 type foo"), [r"pfsph/symmetry", r"\btype\b", r"\bfoo\b"]),
+    (
+        "formulation-foo",
+        edit(BASE, "pair_style", "pair_style      pfsph formulation foo"),
+        [r"formulation", r"\bfoo\b"],
+    ),
+    (
+        "symmetry-type-foo",
+        before_run(BASE, "fix             sym all pfsph/symmetry x -0.05 type foo"),
+        [r"pfsph/symmetry", r"\btype\b", r"\bfoo\b"],
+    ),
     # ---- material files
-    ("material-file-wrong-units", edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/cgs.pfsph"),
-     [r"pair_coeff", r"cgs\.pfsph", r"units cgs", r"units si"]),
-    ("material-file-no-units", edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/nounits.pfsph"),
-     [r"pair_coeff", r"nounits\.pfsph", r"must start with 'units", r"found model"]),
-    ("material-file-missing", edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/none.pfsph"),
-     [r"pair_coeff", r"cannot open material file", r"none\.pfsph"]),
-    ("material-file-bad-keyword", edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/badkey.pfsph"),
-     [r"badkey\.pfsph|material keyword", r"youngs"]),
-    ("model-before-file", edit(BASE, "pair_coeff", "pair_coeff      * * neohookean file rubber.pfsph"),
-     [r"pair_coeff", r"unknown keyword file"]),
+    (
+        "material-file-wrong-units",
+        edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/cgs.pfsph"),
+        [r"pair_coeff", r"cgs\.pfsph", r"units cgs", r"units si"],
+    ),
+    (
+        "material-file-no-units",
+        edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/nounits.pfsph"),
+        [r"pair_coeff", r"nounits\.pfsph", r"must start with 'units", r"found model"],
+    ),
+    (
+        "material-file-missing",
+        edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/none.pfsph"),
+        [r"pair_coeff", r"cannot open material file", r"none\.pfsph"],
+    ),
+    (
+        "material-file-bad-keyword",
+        edit(BASE, "pair_coeff", "pair_coeff      * * file MATDIR/badkey.pfsph"),
+        [r"badkey\.pfsph|material keyword", r"youngs"],
+    ),
+    (
+        "model-before-file",
+        edit(BASE, "pair_coeff", "pair_coeff      * * neohookean file rubber.pfsph"),
+        [r"pair_coeff", r"unknown keyword file"],
+    ),
     # ---- host settings, order of commands, groups
     ("units-real", edit(BASE, "units", "units           real"), [r"pair_style pfsph", r"units real"]),
-    ("velocity-without-integrate", edit(BASE, "fix             step", ""),
-     [r"pfsph/velocity", r"needs fix pfsph/integrate"]),
-    ("two-pfsph-integrators", before_run(BASE, "fix             step2 all pfsph/integrate"),
-     [r"pfsph/integrate", r"step2", r"exactly one time integrator"]),
+    (
+        "velocity-without-integrate",
+        edit(BASE, "fix             step", ""),
+        [r"pfsph/velocity", r"needs fix pfsph/integrate"],
+    ),
+    (
+        "two-pfsph-integrators",
+        before_run(BASE, "fix             step2 all pfsph/integrate"),
+        [r"pfsph/integrate", r"step2", r"exactly one time integrator"],
+    ),
     ("no-pair-style", edit(edit(BASE, "pair_style", ""), "pair_coeff", ""), [r"needs pair_style pfsph"]),
-    ("velocity-missing-group", edit(BASE, "fix             clamp", "fix             clamp nogroup pfsph/velocity 0 0 0"),
-     [r"group", r"nogroup"]),
-    ("compute-atom-missing-group", edit(BASE, "compute         s", "compute         s nogroup pfsph/atom J"),
-     [r"group", r"nogroup", r"pfsph/atom"]),
-    ("velocity-missing-variable", edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity v_nope 0 0"),
-     [r"pfsph/velocity", r"variable nope does not exist"]),
-    ("velocity-atom-variable", edit(BASE, "fix             clamp",
-                                    "variable        a atom x\nfix             clamp base pfsph/velocity v_a 0 0"),
-     [r"pfsph/velocity", r"variable a", r"equal-style"]),
+    (
+        "velocity-missing-group",
+        edit(BASE, "fix             clamp", "fix             clamp nogroup pfsph/velocity 0 0 0"),
+        [r"group", r"nogroup"],
+    ),
+    (
+        "compute-atom-missing-group",
+        edit(BASE, "compute         s", "compute         s nogroup pfsph/atom J"),
+        [r"group", r"nogroup", r"pfsph/atom"],
+    ),
+    (
+        "velocity-missing-variable",
+        edit(BASE, "fix             clamp", "fix             clamp base pfsph/velocity v_nope 0 0"),
+        [r"pfsph/velocity", r"variable nope does not exist"],
+    ),
+    (
+        "velocity-atom-variable",
+        edit(
+            BASE, "fix             clamp", "variable        a atom x\nfix             clamp base pfsph/velocity v_a 0 0"
+        ),
+        [r"pfsph/velocity", r"variable a", r"equal-style"],
+    ),
     ("state-group", before_run(BASE, "fix             st base PFSPH_STATE"), [r"PFSPH_STATE", r"group all"]),
     # ---- pfsph/set
-    ("set-before-run-0", before_run(BASE, "pfsph/set       all Fxx 1.01"),
-     [r"pfsph/set", r"reference configuration does not exist", r"run 0"]),
+    (
+        "set-before-run-0",
+        before_run(BASE, "pfsph/set       all Fxx 1.01"),
+        [r"pfsph/set", r"reference configuration does not exist", r"run 0"],
+    ),
     ("set-missing-group", BASE + "pfsph/set nogroup Fxx 1\n", [r"pfsph/set", r"group nogroup"]),
     ("set-bad-keyword", BASE + "pfsph/set all Fqq 1\n", [r"pfsph/set", r"unknown keyword Fqq"]),
     ("set-F-foo", BASE + "pfsph/set all F foo\n", [r"pfsph/set", r"positions", r"\bfoo\b"]),
     ("set-missing-variable", BASE + "pfsph/set all Fxx v_nope\n", [r"pfsph/set", r"variable nope"]),
-    ("set-equal-variable", BASE + "variable q equal 1\npfsph/set all Fxx v_q\n", [r"pfsph/set", r"variable q", r"atom-style"]),
+    (
+        "set-equal-variable",
+        BASE + "variable q equal 1\npfsph/set all Fxx v_q\n",
+        [r"pfsph/set", r"variable q", r"atom-style"],
+    ),
     ("set-outside-dim-2", BASE2D + "run 0\npfsph/set all Fxz 0.5\n", [r"pfsph/set", r"Fxz", r"dim 2"]),
     ("set-Fzz-in-dim-2", BASE2D + "run 0\npfsph/set all Fzz 2\n", [r"pfsph/set", r"Fzz", r"dim 2"]),
     # ---- symmetry planes
-    ("symmetry-both-sides", before_run(BASE, "fix             sym all pfsph/symmetry x 0.2"),
-     [r"pfsph/symmetry", r"both sides", r"x = 0\.2"]),
-    ("symmetry-group", before_run(BASE, "fix             sym base pfsph/symmetry x -0.05"),
-     [r"pfsph/symmetry", r"group all", r"\bbase\b"]),
-    ("symmetry-three-planes", before_run(BASE, "fix s1 all pfsph/symmetry x -0.05\nfix s2 all pfsph/symmetry x 0.45\n"
-                                               "fix s3 all pfsph/symmetry x 0.5"), [r"pfsph/symmetry", r"at most two", r"axis x"]),
-    ("symmetry-same-plane", before_run(BASE, "fix s1 all pfsph/symmetry x -0.05\nfix s2 all pfsph/symmetry x -0.05"),
-     [r"pfsph/symmetry", r"same position", r"axis x"]),
-    ("symmetry-angmom-yes", edit(before_run(BASE, "fix             sym all pfsph/symmetry x -0.05"), "fix             step",
-                                 "fix             step all pfsph/integrate angmom yes"), [r"angmom yes", r"pfsph/symmetry"]),
+    (
+        "symmetry-both-sides",
+        before_run(BASE, "fix             sym all pfsph/symmetry x 0.2"),
+        [r"pfsph/symmetry", r"both sides", r"x = 0\.2"],
+    ),
+    (
+        "symmetry-group",
+        before_run(BASE, "fix             sym base pfsph/symmetry x -0.05"),
+        [r"pfsph/symmetry", r"group all", r"\bbase\b"],
+    ),
+    (
+        "symmetry-three-planes",
+        before_run(
+            BASE, "fix s1 all pfsph/symmetry x -0.05\nfix s2 all pfsph/symmetry x 0.45\nfix s3 all pfsph/symmetry x 0.5"
+        ),
+        [r"pfsph/symmetry", r"at most two", r"axis x"],
+    ),
+    (
+        "symmetry-same-plane",
+        before_run(BASE, "fix s1 all pfsph/symmetry x -0.05\nfix s2 all pfsph/symmetry x -0.05"),
+        [r"pfsph/symmetry", r"same position", r"axis x"],
+    ),
+    (
+        "symmetry-angmom-yes",
+        edit(
+            before_run(BASE, "fix             sym all pfsph/symmetry x -0.05"),
+            "fix             step",
+            "fix             step all pfsph/integrate angmom yes",
+        ),
+        [r"angmom yes", r"pfsph/symmetry"],
+    ),
     ("symmetry-z-in-2d", BASE2D + "fix s all pfsph/symmetry z 0.0\nrun 5\n", [r"pfsph/symmetry", r"axis z", r"2D"]),
-    ("symmetry-periodic-axis", BASE.replace("boundary        s s s", "boundary        p s s")
-     .replace("region          body block 0 0.4", "region          box block -1 1.4 0 0.4 0 0.4 units box\n"
-              "region          body block 0 0.4").replace("create_box      1 body", "create_box      1 box")
-     .replace("run             5\n", "fix             sym all pfsph/symmetry x -0.05\nrun             5\n"),
-     [r"pfsph/symmetry", r"periodic", r"\bx\b"]),
-    ("symmetry-added-after-first-run", BASE + "fix             sym all pfsph/symmetry x -0.05\nrun 5\n",
-     [r"pfsph/symmetry", r"mirror planes \[ \]", r"x=-0\.05"]),
+    (
+        "symmetry-periodic-axis",
+        BASE.replace("boundary        s s s", "boundary        p s s")
+        .replace(
+            "region          body block 0 0.4",
+            "region          box block -1 1.4 0 0.4 0 0.4 units box\nregion          body block 0 0.4",
+        )
+        .replace("create_box      1 body", "create_box      1 box")
+        .replace("run             5\n", "fix             sym all pfsph/symmetry x -0.05\nrun             5\n"),
+        [r"pfsph/symmetry", r"periodic", r"\bx\b"],
+    ),
+    (
+        "symmetry-added-after-first-run",
+        BASE + "fix             sym all pfsph/symmetry x -0.05\nrun 5\n",
+        [r"pfsph/symmetry", r"mirror planes \[ \]", r"x=-0\.05"],
+    ),
     # ---- changes after the first run
-    ("hratio-changed-after-run", BASE + "pair_style pfsph hratio 1.5\npair_coeff * * neohookean rho 1000 E 1e6 nu 0.3\nrun 5\n",
-     [r"pair_style pfsph", r"h = 0\.15", r"cannot change"]),
-    ("dim-changed-after-run", BASE + "pair_style pfsph dim 1\npair_coeff * * linear rho 1000 E 1e6\nrun 5\n",
-     [r"dim 3", r"dim 1"]),
-    ("periodic-box-too-small", BASE.replace("boundary        s s s", "boundary        p s s").replace("hratio 1.3", "hratio 3.9"),
-     [r"twice", r"periodic box is smaller"]),
-    ("isolated-particles", BASE.replace("boundary        s s s", "boundary        f f f")
-     .replace("create_box      1 body", "region          big block 0 0.4 0 0.4 0 3.0 units box\ncreate_box      1 big")
-     .replace("create_atoms    1 region body", "create_atoms    1 region body\n"
-              "create_atoms    1 single 0.2 0.2 2.5 units box\ncreate_atoms    1 single 0.2 0.2 2.0 units box"),
-     [r"kernel-correction matrix is singular", r"2 particle\(s\)", r"IDs: (82 81|81 82)"]),
+    (
+        "hratio-changed-after-run",
+        BASE + "pair_style pfsph hratio 1.5\npair_coeff * * neohookean rho 1000 E 1e6 nu 0.3\nrun 5\n",
+        [r"pair_style pfsph", r"h = 0\.15", r"cannot change"],
+    ),
+    (
+        "dim-changed-after-run",
+        BASE + "pair_style pfsph dim 1\npair_coeff * * linear rho 1000 E 1e6\nrun 5\n",
+        [r"dim 3", r"dim 1"],
+    ),
+    (
+        "periodic-box-too-small",
+        BASE.replace("boundary        s s s", "boundary        p s s").replace("hratio 1.3", "hratio 3.9"),
+        [r"twice", r"periodic box is smaller"],
+    ),
+    (
+        "isolated-particles",
+        BASE.replace("boundary        s s s", "boundary        f f f")
+        .replace(
+            "create_box      1 body", "region          big block 0 0.4 0 0.4 0 3.0 units box\ncreate_box      1 big"
+        )
+        .replace(
+            "create_atoms    1 region body",
+            "create_atoms    1 region body\n"
+            "create_atoms    1 single 0.2 0.2 2.5 units box\ncreate_atoms    1 single 0.2 0.2 2.0 units box",
+        ),
+        [r"kernel-correction matrix is singular", r"2 particle\(s\)", r"IDs: (82 81|81 82)"],
+    ),
 ]
 
 
@@ -304,11 +551,13 @@ def bad_runs(tmp_path_factory):
         return dict(ex.map(one, CASES))
 
 
-@pytest.mark.slow          # bad_runs: all the cases, ~30 s
+@pytest.mark.slow  # bad_runs: all the cases, ~30 s
 @pytest.mark.parametrize("case,patterns", [(c[0], c[2]) for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_setting_out_of_process(bad_runs, case, patterns):
     rc, out = bad_runs[case]
-    assert 0 < rc < 128, f"exit status {rc}: " + ("the bad deck ran to the end" if rc == 0 else "a signal") + "\n" + out[-3000:]
+    assert 0 < rc < 128, (
+        f"exit status {rc}: " + ("the bad deck ran to the end" if rc == 0 else "a signal") + "\n" + out[-3000:]
+    )
     _check_error(out, patterns)
 
 
@@ -331,8 +580,15 @@ def test_bad_setting_on_two_ranks(tmp_path):
     _check_error(out, [r"nve"])
 
 
-PY_CASES = ["pair-style-keyword", "nu-0.5", "hratio-1", "kappa4-negative", "two-integrators",
-            "run-style-respa", "integrate-group"]
+PY_CASES = [
+    "pair-style-keyword",
+    "nu-0.5",
+    "hratio-1",
+    "kappa4-negative",
+    "two-integrators",
+    "run-style-respa",
+    "integrate-group",
+]
 
 
 @pytest.mark.parametrize("case", PY_CASES)
@@ -385,7 +641,8 @@ def test_plane_missing_after_read_restart(tmp_path):
     """Bonds built with a mirror plane, restart without redefining the plane: an ERROR that lists
     both sets of planes (the bonds' and the current ones)."""
     first = before_run(BASE, "fix             sym all pfsph/symmetry x -0.05").replace(
-        "run             5\n", "run             5\nwrite_restart   state.restart\n")
+        "run             5\n", "run             5\nwrite_restart   state.restart\n"
+    )
     first = edit(first, "fix             step", "fix             step all pfsph/integrate angmom no")
     rc, out = run_lmp(first, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]

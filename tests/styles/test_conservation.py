@@ -9,6 +9,7 @@
 * linear momentum is conserved to round-off by every scheme; under `formulation disp` with
   leapfrog (`scheme verlet`) angular momentum is conserved to round-off as well.
 """
+
 import numpy as np
 import pytest
 
@@ -21,11 +22,16 @@ BODIES = [(3, 6), (2, 10), (1, 20)]
 
 
 def _free_body(dim, n, fix, pair_opts="", material=NEOHOOKEAN):
-    return make_block(dim, n, material=material, pair_opts=pair_opts,
-                      extra=f"fix step all pfsph/integrate {fix}\n"
-                            "compute e all pfsph/global\n"
-                            "thermo_style custom step c_e[1] c_e[2] c_e[3]\n"
-                            "run 0\n")
+    return make_block(
+        dim,
+        n,
+        material=material,
+        pair_opts=pair_opts,
+        extra=f"fix step all pfsph/integrate {fix}\n"
+        "compute e all pfsph/global\n"
+        "thermo_style custom step c_e[1] c_e[2] c_e[3]\n"
+        "run 0\n",
+    )
 
 
 def _set_velocity(lmp, dim, n, kind, amp=2.0, omega=20.0):
@@ -34,19 +40,21 @@ def _set_velocity(lmp, dim, n, kind, amp=2.0, omega=20.0):
     Y = X / L
     c = np.cos
     pi = np.pi
-    vib = np.stack([c(pi * Y[:, 0]) + c(pi * Y[:, 1]),
-                    c(pi * Y[:, 2]) - 0.5 * c(pi * Y[:, 0]),
-                    c(pi * Y[:, 0]) * c(pi * Y[:, 1])], axis=1)
+    vib = np.stack(
+        [c(pi * Y[:, 0]) + c(pi * Y[:, 1]), c(pi * Y[:, 2]) - 0.5 * c(pi * Y[:, 0]), c(pi * Y[:, 0]) * c(pi * Y[:, 1])],
+        axis=1,
+    )
     if dim == 1:
         vib = np.stack([c(pi * Y[:, 0]) + 0.5 * c(2 * pi * Y[:, 0]), 0 * Y[:, 0], 0 * Y[:, 0]], axis=1)
     if dim == 2:
-        vib = np.stack([c(pi * Y[:, 0]) + c(pi * Y[:, 1]),
-                        c(pi * Y[:, 0]) * c(pi * Y[:, 1]) - 0.5 * c(pi * Y[:, 0]),
-                        0 * Y[:, 0]], axis=1)
+        vib = np.stack(
+            [c(pi * Y[:, 0]) + c(pi * Y[:, 1]), c(pi * Y[:, 0]) * c(pi * Y[:, 1]) - 0.5 * c(pi * Y[:, 0]), 0 * Y[:, 0]],
+            axis=1,
+        )
     w = np.array([0.3, -0.5, 1.0]) * omega if dim == 3 else np.array([0.0, 0.0, omega])
     spin = np.cross(w, X - 0.5 * L) + np.array([1.0, -2.0, 0.5])
     if dim == 1:
-        spin = np.tile([1.0, 0.0, 0.0], (len(X), 1))      # no rotation of a 1D rod: translation
+        spin = np.tile([1.0, 0.0, 0.0], (len(X), 1))  # no rotation of a 1D rod: translation
     if kind == "vibrate":
         vel = amp * vib
     elif kind == "spin":
@@ -65,24 +73,29 @@ def _energy_history(lmp, nsteps, every=1):
     """total energy c_e[3] at step 0, every, 2 every, ... nsteps of the next run"""
     lmp.command(f"fix ev all vector {every} c_e[3]")
     lmp.command(f"run {nsteps}")
-    hist = np.array([lmp.extract_fix("ev", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, i)
-                     for i in range(nsteps // every + 1)])
+    hist = np.array([lmp.extract_fix("ev", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, i) for i in range(nsteps // every + 1)])
     lmp.command("unfix ev")
     return hist
 
 
 # ---------------------------------------------------------------- pF == disp without JST
 
+
 def _trajectory(formulation, scheme, dim, n, nsteps, corr):
     # the regression identity of §C3 holds for p-F without JST and without the projection
-    lmp = _free_body(dim, n, f"scheme {scheme} kappa4 0 kappa2 0 angmom no",
-                     pair_opts=f"formulation {formulation} correction {corr}")
+    lmp = _free_body(
+        dim, n, f"scheme {scheme} kappa4 0 kappa2 0 angmom no", pair_opts=f"formulation {formulation} correction {corr}"
+    )
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")
         lmp.command(f"run {nsteps}")
         o = order_by_tag(lmp)
-        return (np.array(atom_view(lmp, "x"))[o], np.array(atom_view(lmp, "v"))[o],
-                np.array(F_view(lmp))[o], global_vector(lmp, "e", 10))
+        return (
+            np.array(atom_view(lmp, "x"))[o],
+            np.array(atom_view(lmp, "v"))[o],
+            np.array(F_view(lmp))[o],
+            global_vector(lmp, "e", 10),
+        )
     finally:
         lmp.close()
 
@@ -103,10 +116,12 @@ def test_pF_without_jst_equals_disp(dim, n, scheme, corr):
     eF = np.abs(Fa - Fb).max() / np.abs(Fa).max()
     eE = abs(ea[2] - eb[2]) / abs(ea[2])
     assert max(ex, ev, eF, eE) <= 1e-9, (
-        f"pF (kappa4 0) differs from disp under {scheme}: x {ex:.2e}, v {ev:.2e}, F {eF:.2e}, E {eE:.2e}")
+        f"pF (kappa4 0) differs from disp under {scheme}: x {ex:.2e}, v {ev:.2e}, F {eF:.2e}, E {eE:.2e}"
+    )
 
 
 # ---------------------------------------------------------------- energy
+
 
 def _rk3_drift(dim, n, cfl, nsteps, material):
     # undamped: no JST and no projection (the projection does work on a spinning body)
@@ -127,7 +142,7 @@ def _rk3_drift(dim, n, cfl, nsteps, material):
 def test_rk3_energy_drift_is_third_order(dim, n, material):
     mat = NEOHOOKEAN if material == "neohookean" else LINEAR
     cfls = [0.4, 0.2, 0.1, 0.05]
-    n0 = 40      # steps at cfl 0.4: about two periods of the block's fundamental mode
+    n0 = 40  # steps at cfl 0.4: about two periods of the block's fundamental mode
     runs = [_rk3_drift(dim, n, c, n0 * round(0.4 / c), mat) for c in cfls]
     drift = np.array([r[0] for r in runs])
     E0 = runs[0][1]
@@ -135,7 +150,7 @@ def test_rk3_energy_drift_is_third_order(dim, n, material):
     assert np.allclose(times, times[0], rtol=1e-12)
     # SSP-RK3 on the undamped (purely oscillatory) semi-discrete system only loses energy
     assert np.all(drift < 0.0), drift
-    assert abs(drift[0]) > 1e-4 * E0          # measurable at the coarsest step
+    assert abs(drift[0]) > 1e-4 * E0  # measurable at the coarsest step
     order = np.polyfit(np.log(cfls[:3]), np.log(np.abs(drift[:3])), 1)[0]
     assert 2.5 <= order <= 3.5, f"energy drift order {order:.3f} (drifts {drift / E0})"
     # and asymptotically: the last halving gives 3 closely
@@ -153,7 +168,7 @@ def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol
     round-off.  The default D2 acts on the velocity less its local rigid rotation, which is
     not provably dissipative: there the bound is 1e-7 of the energy per step."""
     mat = NEOHOOKEAN if material == "neohookean" else LINEAR
-    lmp = _free_body(dim, n, d2, material=mat)      # rk2, cfl 0.3, default kappa4
+    lmp = _free_body(dim, n, d2, material=mat)  # rk2, cfl 0.3, default kappa4
     try:
         _set_velocity(lmp, dim, n, kind)
         e0 = global_vector(lmp, "e", 10)
@@ -162,8 +177,8 @@ def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol
         inc = np.diff(hist)
         worst = int(np.argmax(inc))
         assert inc.max() <= tol * hist[0], (
-            f"total energy rose by {inc.max():.3e} (relative {inc.max() / hist[0]:.3e}) at step "
-            f"{worst + 1}")
+            f"total energy rose by {inc.max():.3e} (relative {inc.max() / hist[0]:.3e}) at step {worst + 1}"
+        )
         assert hist[-1] < hist[0]
     finally:
         lmp.close()
@@ -185,6 +200,7 @@ def test_rk2_without_dissipation_gains_energy(dim, n):
 
 # ---------------------------------------------------------------- momentum
 
+
 @pytest.mark.parametrize("corr", ["mixed", "gradient"])
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
 def test_disp_verlet_conserves_linear_and_angular_momentum(dim, n, corr):
@@ -194,7 +210,7 @@ def test_disp_verlet_conserves_linear_and_angular_momentum(dim, n, corr):
         e0 = global_vector(lmp, "e", 10)
         lmp.command("run 200")
         e1 = global_vector(lmp, "e", 10)
-        assert e1[9] < 0.995                     # the body did deform
+        assert e1[9] < 0.995  # the body did deform
         P0, P1 = e0[3:6], e1[3:6]
         A0, A1 = e0[6:9], e1[6:9]
         dP = np.abs(P1 - P0).max() / np.abs(P0).max()
@@ -205,8 +221,7 @@ def test_disp_verlet_conserves_linear_and_angular_momentum(dim, n, corr):
         lmp.close()
 
 
-@pytest.mark.parametrize("formulation,scheme", [("pF", "rk2"), ("pF", "rk3"), ("disp", "rk2"),
-                                                ("disp", "rk3")])
+@pytest.mark.parametrize("formulation,scheme", [("pF", "rk2"), ("pF", "rk3"), ("disp", "rk2"), ("disp", "rk3")])
 @pytest.mark.parametrize("dim,n", BODIES)
 def test_linear_momentum_conserved_every_scheme(dim, n, formulation, scheme):
     fix = f"scheme {scheme}" + (" kappa4 0.05" if formulation == "pF" else "")

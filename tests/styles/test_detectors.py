@@ -1,4 +1,5 @@
 """The failure detectors of compute pfsph/global (formulation.md §10) see what they are for."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,7 +23,7 @@ region box block {lo - 0.5} {hi + 0.5} {lo - 0.5} {hi + 0.5} {lo - 0.5} {hi + 0.
 region b block {lo} {hi} {lo} {hi} {lo} {hi} units box
 create_box 1 box
 create_atoms 1 region b
-mass 1 {1000 * dx ** 3}
+mass 1 {1000 * dx**3}
 pair_style pfsph
 pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
 compute e all pfsph/global
@@ -49,7 +50,7 @@ def test_chequerboard_reads_one_wherever_the_lattice_sits(lmp):
         s = np.where(idx % 2, -1.0, 1.0)
         F = lmp.numpy.extract_fix("PFSPH_STATE", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)
         Fa = np.tile(np.eye(3).ravel(), (n, 1))
-        Fa[:, 0] = 1.0 + 1e-3 * s + 2e-3      # a uniform part that c_N must not count
+        Fa[:, 0] = 1.0 + 1e-3 * s + 2e-3  # a uniform part that c_N must not count
         F[:n] = Fa
         values.append(detectors(lmp))
     for d in values:

@@ -32,6 +32,7 @@ The checks:
 The test fails when a keyword is added to (or removed from) the code but not the manual, or
 the other way round.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -72,7 +73,7 @@ pair_style      pfsph
 pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3
 neighbor        0.02 bin
 """
-DX = 0.1            # the lattice spacing of BASE3D (reference volume 1 / 1000 = DX^3)
+DX = 0.1  # the lattice spacing of BASE3D (reference volume 1 / 1000 = DX^3)
 
 
 # --------------------------------------------------------------------------- the manual
@@ -131,9 +132,10 @@ def parse_tables(page: str) -> dict[str, Table]:
             j += 1
         if j < len(lines) and lines[j].lstrip().startswith("|"):
             header = [c.lower() for c in _cells(lines[j])]
-            assert len(header) >= 3 and header[1] == "value" and header[2] == "default", \
+            assert len(header) >= 3 and header[1] == "value" and header[2] == "default", (
                 f"{page}: table {name!r} must have the columns keyword | value | default | ...; got {header}"
-            j += 2      # header and separator
+            )
+            j += 2  # header and separator
             while j < len(lines) and lines[j].lstrip().startswith("|"):
                 cells = _cells(lines[j])
                 kws = TICKS.findall(cells[0])
@@ -143,8 +145,9 @@ def parse_tables(page: str) -> dict[str, Table]:
                 j += 1
         else:
             text = lines[j] if j < len(lines) else ""
-            assert "no keywords" in text.lower(), \
+            assert "no keywords" in text.lower(), (
                 f"{page}: marker {name!r} is followed neither by a table nor by 'This style has no keywords.'"
+            )
         tables[name] = t
     return tables
 
@@ -240,8 +243,7 @@ class CodeKeywords:
     values: dict[str, set[str]]
 
 
-def classify(body: str, key: frozenset[str], val: frozenset[str], ignore: frozenset[str],
-             where: str) -> CodeKeywords:
+def classify(body: str, key: frozenset[str], val: frozenset[str], ignore: frozenset[str], where: str) -> CodeKeywords:
     """Keywords are the literals compared with a key expression; a value literal belongs to the
     keyword compared last before it."""
     kws: set[str] = set()
@@ -255,14 +257,17 @@ def classify(body: str, key: frozenset[str], val: frozenset[str], ignore: frozen
             assert current is not None, f"{where}: value literal {lit!r} before any keyword"
             vals.setdefault(current, set()).add(lit)
         elif expr not in ignore:
-            raise AssertionError(f"{where}: unclassified comparison {expr} == \"{lit}\"; "
-                                 "classify the expression in tests/test_docs_keywords.py")
+            raise AssertionError(
+                f'{where}: unclassified comparison {expr} == "{lit}"; '
+                "classify the expression in tests/styles/test_docs_keywords.py"
+            )
     return CodeKeywords(kws, vals)
 
 
 @dataclass(frozen=True)
 class Spec:
     """One marked keyword table and the parsing code it documents."""
+
     table: str
     page: str
     src: str = ""
@@ -270,38 +275,85 @@ class Spec:
     key: frozenset[str] = frozenset()
     val: frozenset[str] = frozenset()
     ignore: frozenset[str] = frozenset()
-    command: str | None = None            # regex of the example lines of this style
-    generated: str | None = None          # template of a command that tries a candidate keyword
+    command: str | None = None  # regex of the example lines of this style
+    generated: str | None = None  # template of a command that tries a candidate keyword
     reject: bool = True
 
 
 SPECS = [
-    Spec("pair_style pfsph", "pair_pfsph.md", "pair_pfsph.cpp", r"\bPairPfsph::settings\s*\(",
-         key=frozenset({"key"}), val=frozenset({"val"}), ignore=frozenset({"units"}),
-         command=r"^pair_style\s+pfsph\b"),
+    Spec(
+        "pair_style pfsph",
+        "pair_pfsph.md",
+        "pair_pfsph.cpp",
+        r"\bPairPfsph::settings\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        ignore=frozenset({"units"}),
+        command=r"^pair_style\s+pfsph\b",
+    ),
     Spec("pair_coeff pfsph", "pair_pfsph.md", command=r"^pair_coeff\b"),
     Spec("materials pfsph", "pair_pfsph.md", command=r"^pair_coeff\b", reject=False),
     Spec("material file", "pair_pfsph.md", reject=False),
-    Spec("fix pfsph/integrate", "fix_pfsph_integrate.md", "fix_pfsph_integrate.cpp",
-         r"\bFixPfsphIntegrate::FixPfsphIntegrate\s*\(", key=frozenset({"key"}), val=frozenset({"val"}),
-         command=r"^fix\s+\S+\s+\S+\s+pfsph/integrate\b"),
-    Spec("fix pfsph/velocity", "fix_pfsph_velocity.md", "fix_pfsph_velocity.cpp",
-         r"\bFixPfsphVelocity::FixPfsphVelocity\s*\(", ignore=frozenset({"s"}),
-         command=r"^fix\s+\S+\s+\S+\s+pfsph/velocity\b"),
-    Spec("fix pfsph/symmetry", "fix_pfsph_symmetry.md", "fix_pfsph_symmetry.cpp",
-         r"\bFixPfsphSymmetry::FixPfsphSymmetry\s*\(", key=frozenset({"arg[iarg]"}), val=frozenset({"t"}),
-         ignore=frozenset({"ax"}), command=r"^fix\s+\S+\s+\S+\s+pfsph/symmetry\b"),
-    Spec("compute pfsph/global", "compute_pfsph_global.md", "compute_pfsph_global.cpp",
-         r"\bComputePfsphGlobal::ComputePfsphGlobal\s*\(", command=r"^compute\s+\S+\s+\S+\s+pfsph/global\b"),
-    Spec("compute pfsph/atom", "compute_pfsph_atom.md", "compute_pfsph_atom.cpp",
-         r"\bComputePfsphAtom::ComputePfsphAtom\s*\(", key=frozenset({"k"}),
-         command=r"^compute\s+\S+\s+\S+\s+pfsph/atom\b",
-         generated="compute pfsph_doc_probe all pfsph/atom {kw}"),
-    Spec("pfsph/set", "pfsph_set.md", "command_pfsph_set.cpp", r"\bPfsphSet::command\s*\(",
-         key=frozenset({"key"}), val=frozenset({"val"}), command=r"^pfsph/set\b",
-         generated="pfsph/set all {kw} 1.0"),
-    Spec("fix PFSPH_STATE", "fix_pfsph_state.md", "fix_pfsph_state.cpp",
-         r"\bFixPfsphState::FixPfsphState\s*\(", reject=False),
+    Spec(
+        "fix pfsph/integrate",
+        "fix_pfsph_integrate.md",
+        "fix_pfsph_integrate.cpp",
+        r"\bFixPfsphIntegrate::FixPfsphIntegrate\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/integrate\b",
+    ),
+    Spec(
+        "fix pfsph/velocity",
+        "fix_pfsph_velocity.md",
+        "fix_pfsph_velocity.cpp",
+        r"\bFixPfsphVelocity::FixPfsphVelocity\s*\(",
+        ignore=frozenset({"s"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/velocity\b",
+    ),
+    Spec(
+        "fix pfsph/symmetry",
+        "fix_pfsph_symmetry.md",
+        "fix_pfsph_symmetry.cpp",
+        r"\bFixPfsphSymmetry::FixPfsphSymmetry\s*\(",
+        key=frozenset({"arg[iarg]"}),
+        val=frozenset({"t"}),
+        ignore=frozenset({"ax"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/symmetry\b",
+    ),
+    Spec(
+        "compute pfsph/global",
+        "compute_pfsph_global.md",
+        "compute_pfsph_global.cpp",
+        r"\bComputePfsphGlobal::ComputePfsphGlobal\s*\(",
+        command=r"^compute\s+\S+\s+\S+\s+pfsph/global\b",
+    ),
+    Spec(
+        "compute pfsph/atom",
+        "compute_pfsph_atom.md",
+        "compute_pfsph_atom.cpp",
+        r"\bComputePfsphAtom::ComputePfsphAtom\s*\(",
+        key=frozenset({"k"}),
+        command=r"^compute\s+\S+\s+\S+\s+pfsph/atom\b",
+        generated="compute pfsph_doc_probe all pfsph/atom {kw}",
+    ),
+    Spec(
+        "pfsph/set",
+        "pfsph_set.md",
+        "command_pfsph_set.cpp",
+        r"\bPfsphSet::command\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        command=r"^pfsph/set\b",
+        generated="pfsph/set all {kw} 1.0",
+    ),
+    Spec(
+        "fix PFSPH_STATE",
+        "fix_pfsph_state.md",
+        "fix_pfsph_state.cpp",
+        r"\bFixPfsphState::FixPfsphState\s*\(",
+        reject=False,
+    ),
 ]
 SPEC_IDS = [s.table for s in SPECS]
 
@@ -338,7 +390,7 @@ def pair_coeff_code() -> tuple[CodeKeywords, set[str]]:
         elif expr == "arg[2]":
             inline.add(lit)
         else:
-            raise AssertionError(f"PairPfsph::coeff: unclassified comparison {expr} == \"{lit}\"")
+            raise AssertionError(f'PairPfsph::coeff: unclassified comparison {expr} == "{lit}"')
     return CodeKeywords(inline | params, {}), filekeys | params
 
 
@@ -380,7 +432,7 @@ class Lmp:
     def run(self, text: str) -> str | None:
         try:
             self.lmp.commands_string(text)
-        except Exception as e:        # LAMMPS errors: "ERROR: ..."
+        except Exception as e:  # LAMMPS errors: "ERROR: ..."
             return str(e)
         return None
 
@@ -390,7 +442,7 @@ class Lmp:
 
 @pytest.fixture
 def in_tmp(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)      # dumps and logs of the examples land here
+    monkeypatch.chdir(tmp_path)  # dumps and logs of the examples land here
     return tmp_path
 
 
@@ -426,7 +478,9 @@ def test_documented_literal_keywords_equal_the_code(spec):
         documented = {k for k in documented if k in code.keywords or not set(k) <= set(alphabet) or len(k) > 3}
     missing = code.keywords - documented
     extra = documented - code.keywords
-    assert not missing, f"docs/{spec.page} ({spec.table}) does not document keywords the code accepts: {sorted(missing)}"
+    assert not missing, (
+        f"docs/{spec.page} ({spec.table}) does not document keywords the code accepts: {sorted(missing)}"
+    )
     assert not extra, f"docs/{spec.page} ({spec.table}) documents keywords the code does not accept: {sorted(extra)}"
 
 
@@ -437,7 +491,8 @@ def test_documented_values_equal_the_code(spec):
     for kw in sorted(doc.keywords | set(code.values)):
         assert doc.values(kw) == code.values.get(kw, set()), (
             f"docs/{spec.page} ({spec.table}): keyword {kw} takes the literal values "
-            f"{sorted(code.values.get(kw, set()))} in the code, the manual lists {sorted(doc.values(kw))}")
+            f"{sorted(code.values.get(kw, set()))} in the code, the manual lists {sorted(doc.values(kw))}"
+        )
 
 
 def test_shipped_material_files_use_documented_keys():
@@ -479,7 +534,9 @@ def test_generated_keywords_are_documented(spec, in_tmp):
     doc = parse_tables(spec.page)[spec.table].keywords
     in_space = {k for k in doc if k not in literal and set(k) <= set(alphabet) and len(k) <= 3}
     assert accepted - doc == set(), f"docs/{spec.page}: undocumented keywords {sorted(accepted - doc)}"
-    assert in_space - accepted == set(), f"docs/{spec.page}: documented keywords rejected by the code {sorted(in_space - accepted)}"
+    assert in_space - accepted == set(), (
+        f"docs/{spec.page}: documented keywords rejected by the code {sorted(in_space - accepted)}"
+    )
     outside = doc - literal - accepted
     assert not outside, f"docs/{spec.page}: documented keywords the code does not accept: {sorted(outside)}"
 
@@ -530,8 +587,9 @@ def test_documented_values_are_accepted(spec, kw, value, in_tmp):
     assert err is None, f"{' '.join(line)}: {err}"
 
 
-@pytest.mark.parametrize("spec", [s for s in SPECS if s.command and s.reject],
-                         ids=[s.table for s in SPECS if s.command and s.reject])
+@pytest.mark.parametrize(
+    "spec", [s for s in SPECS if s.command and s.reject], ids=[s.table for s in SPECS if s.command and s.reject]
+)
 def test_undocumented_keyword_is_rejected(spec, in_tmp):
     line = next(ln for ln in examples(spec.page) if re.match(spec.command, ln))
     bogus = "no_such_keyword"
@@ -561,9 +619,11 @@ DEFAULT_CHECKS = {
     ("pair_style pfsph", "hratio"): ("bonds", "hratio", float),
     ("pair_style pfsph", "correction"): ("bonds", "correction", str),
 }
-INTEGRATE_LOG = re.compile(r"pfsph/integrate: scheme (?P<scheme>\w+), dt = \S+ \(dt c_p/h = (?P<cfl>[^,]+), .*?"
-                           r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor>[^)]+)\), "
-                           r"angmom (?P<angmom>\w+)")
+INTEGRATE_LOG = re.compile(
+    r"pfsph/integrate: scheme (?P<scheme>\w+), dt = \S+ \(dt c_p/h = (?P<cfl>[^,]+), .*?"
+    r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor>[^)]+)\), "
+    r"angmom (?P<angmom>\w+)"
+)
 BONDS_LOG = re.compile(r"reference bonds built: dim \d, h = (?P<h>\S+) .* (?P<correction>\w+) correction")
 
 
@@ -582,7 +642,8 @@ def test_documented_defaults_are_the_code_defaults(in_tmp):
         doc = tables[table].default(kw)
         assert doc is not None, f"{table}: the Default cell of {kw} has no `value`"
         if kind is float:
-            assert float(found[key]) == pytest.approx(float(doc), rel=2e-3), \
+            assert float(found[key]) == pytest.approx(float(doc), rel=2e-3), (
                 f"{table} {kw}: the manual says {doc}, the code uses {found[key]}"
+            )
         else:
             assert found[key] == doc, f"{table} {kw}: the manual says {doc}, the code uses {found[key]}"

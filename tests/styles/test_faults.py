@@ -9,6 +9,7 @@
 
 Never a signal, a hang or a NaN in the thermo output.
 """
+
 from __future__ import annotations
 
 import re
@@ -19,8 +20,10 @@ from test_bad_settings import BASE
 from conftest import run_lmp
 from pfsph.io import error_lines, read_thermo
 
-J_ERROR = re.compile(r"pair pfsph: particle (\d+) has J = det F = (\S+) at step (\d+) \(time (\S+)\); "
-                     r"(\d+) particle\(s\) are inverted or non-finite")
+J_ERROR = re.compile(
+    r"pair pfsph: particle (\d+) has J = det F = (\S+) at step (\d+) \(time (\S+)\); "
+    r"(\d+) particle\(s\) are inverted or non-finite"
+)
 
 
 def _clean_failure(rc, out):
@@ -41,7 +44,7 @@ def _j_error(out):
     assert m, f"no J error naming the particle, J and the step:\n{text}"
     pid, J, step = int(m.group(1)), float(m.group(2)), int(m.group(3))
     assert pid >= 1 and step >= 1
-    assert J <= 0 or J != J, J          # inverted (or NaN, 'non-finite')
+    assert J <= 0 or J != J, J  # inverted (or NaN, 'non-finite')
     return pid, J, step
 
 
@@ -58,8 +61,10 @@ def test_j_negative_compressed_block(tmp_path):
 def test_j_negative_rk2_without_dissipation(tmp_path):
     """rk2 with kappa4 = kappa2 = 0 near the cfl limit is weakly unstable: a warning at set-up,
     then the J error (well before the 3000 requested steps)."""
-    deck = BASE.replace("fix             step all pfsph/integrate",
-                        "fix             step all pfsph/integrate kappa4 0 kappa2 0 cfl 0.59")
+    deck = BASE.replace(
+        "fix             step all pfsph/integrate",
+        "fix             step all pfsph/integrate kappa4 0 kappa2 0 cfl 0.59",
+    )
     deck = deck.replace("run             5", "thermo          500\nrun             3000")
     rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
     _clean_failure(rc, out)
@@ -74,8 +79,11 @@ def test_timestep_above_limit_warns_then_fails(tmp_path, np_):
     rk2) and the largest stable step, then the J error, on 1 and 2 ranks alike."""
     deck = BASE.replace("run             5", "timestep        0.01\nrun             50")
     rc, out = run_lmp(deck, np=np_, cwd=tmp_path, timeout=60)
-    m = re.search(r"WARNING: fix pfsph/integrate: timestep 0\.01 gives dt c_p / h = ([\d.]+), above the "
-                  r"stability limit 0\.6 of this scheme; the largest stable timestep is about ([\d.e+-]+)", out)
+    m = re.search(
+        r"WARNING: fix pfsph/integrate: timestep 0\.01 gives dt c_p / h = ([\d.]+), above the "
+        r"stability limit 0\.6 of this scheme; the largest stable timestep is about ([\d.e+-]+)",
+        out,
+    )
     assert m, out[-3000:]
     courant, dtmax = float(m.group(1)), float(m.group(2))
     assert courant > 0.6
@@ -86,7 +94,9 @@ def test_timestep_above_limit_warns_then_fails(tmp_path, np_):
 
 def test_timestep_below_limit_is_used_without_warning(tmp_path):
     """The counterpart: a timestep given before the first run and below the limit is used silently."""
-    deck = BASE.replace("run             5", "timestep        0.001\nthermo_style    custom step dt c_e[10]\nrun             5")
+    deck = BASE.replace(
+        "run             5", "timestep        0.001\nthermo_style    custom step dt c_e[10]\nrun             5"
+    )
     rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert "above the stability limit" not in out
@@ -132,8 +142,11 @@ def test_partner_missing_on_several_ranks(tmp_path, np_):
     errs = _clean_failure(rc, out)
     assert f"{np_} by 1 by 1 MPI processor grid" in out
     text = "\n".join(errs)
-    m = re.search(r"pfsph: (\d+) bond partner\(s\) missing at step (\d+): particle (\d+) lost its partner "
-                  r"(\d+)\. The partner is farther away than the ghost cutoff \(([\d.]+)\)", text)
+    m = re.search(
+        r"pfsph: (\d+) bond partner\(s\) missing at step (\d+): particle (\d+) lost its partner "
+        r"(\d+)\. The partner is farther away than the ghost cutoff \(([\d.]+)\)",
+        text,
+    )
     assert m, text
     assert int(m.group(1)) >= 1 and int(m.group(3)) != int(m.group(4))
     assert float(m.group(5)) == pytest.approx(2 * 1.3 * 0.1 * 1.0 + 0.02)
@@ -154,10 +167,15 @@ def test_partner_missing_is_cured_by_stretch(tmp_path):
     assert rc == 0 and not error_lines(out), out[-3000:]
 
 
-ISOLATED = BASE.replace("boundary        s s s", "boundary        f f f").replace(
-    "create_box      1 body", "region          big block 0 0.4 0 0.4 0 3.0 units box\ncreate_box      1 big").replace(
-    "create_atoms    1 region body", "create_atoms    1 region body\n"
-    "create_atoms    1 single 0.2 0.2 2.5 units box\ncreate_atoms    1 single 0.2 0.2 2.0 units box")
+ISOLATED = (
+    BASE.replace("boundary        s s s", "boundary        f f f")
+    .replace("create_box      1 body", "region          big block 0 0.4 0 0.4 0 3.0 units box\ncreate_box      1 big")
+    .replace(
+        "create_atoms    1 region body",
+        "create_atoms    1 region body\n"
+        "create_atoms    1 single 0.2 0.2 2.5 units box\ncreate_atoms    1 single 0.2 0.2 2.0 units box",
+    )
+)
 
 
 @pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
@@ -167,7 +185,9 @@ def test_singular_correction_names_the_particles(tmp_path, np_):
     rc, out = run_lmp(ISOLATED, np=np_, cwd=tmp_path, timeout=60)
     errs = _clean_failure(rc, out)
     text = "\n".join(errs)
-    m = re.search(r"kernel-correction matrix is singular or ill-conditioned .* at (\d+) particle\(s\), IDs: ([\d ]+)", text)
+    m = re.search(
+        r"kernel-correction matrix is singular or ill-conditioned .* at (\d+) particle\(s\), IDs: ([\d ]+)", text
+    )
     assert m, text
     assert int(m.group(1)) == 2
     assert sorted(int(t) for t in m.group(2).split()) == [81, 82]

@@ -13,6 +13,7 @@ count) cleanly; a mutation that creates a huge number of particles is counted as
 (not a failure) when it times out.  The counts are printed (run with -s) and written to
 ``fuzz_summary.json`` in the pytest temporary folder.
 """
+
 from __future__ import annotations
 
 import json
@@ -70,10 +71,10 @@ def mutate(text: str, rng: random.Random):
         body, sep, comment = ln.partition(" #")
         words = body.split()
         if kind == "drop":
-            new = lines[:k] + lines[k + 1:]
+            new = lines[:k] + lines[k + 1 :]
             return kind, f"line {k + 1} dropped: {ln.strip()[:60]}", new
         if kind == "duplicate":
-            new = lines[:k + 1] + [ln] + lines[k + 1:]
+            new = lines[: k + 1] + [ln] + lines[k + 1 :]
             return kind, f"line {k + 1} duplicated: {ln.strip()[:60]}", new
         if kind == "swap":
             if len(words) < 3:
@@ -88,12 +89,18 @@ def mutate(text: str, rng: random.Random):
             if not hits:
                 continue
             m = rng.choice(hits)
-            repl = rng.choice([
-                repr(round(rng.uniform(-10, 10), 3)), "-" + m.group(0).lstrip("+-"), "0", "1e30", "nan",
-                repr(rng.randint(2, 50)),
-            ])
+            repl = rng.choice(
+                [
+                    repr(round(rng.uniform(-10, 10), 3)),
+                    "-" + m.group(0).lstrip("+-"),
+                    "0",
+                    "1e30",
+                    "nan",
+                    repr(rng.randint(2, 50)),
+                ]
+            )
             new = lines[:]
-            new[k] = body[:m.start()] + repl + body[m.end():]
+            new[k] = body[: m.start()] + repl + body[m.end() :]
             return kind, f"line {k + 1} {m.group(0)!r}->{repl!r}: {new[k].strip()[:80]}", new
     raise RuntimeError("no mutation found")
 
@@ -140,7 +147,7 @@ def classify(rc, out, timed_out):
     if errs:
         return "FAIL", "ERROR line but exit 0"
     tables = read_thermo(out)
-    tail = out[out.rfind("Step"):] if "Step" in out else ""
+    tail = out[out.rfind("Step") :] if "Step" in out else ""
     last = tail.split("Loop time")[0]
     if re.search(r"(?<![\w])[-+]?(nan|inf)(?![\w])", last, re.I):
         return "FAIL", "nan/inf in the final thermo output without an error"
@@ -160,8 +167,16 @@ def fuzz_results(tmp_path_factory):
         n, case, kind, what, deck = c
         rc, out, to = _run(base / f"{n:03d}_{case}", case, deck)
         verdict, reason = classify(rc, out, to)
-        return dict(n=n, case=case, kind=kind, mutation=what, rc=rc, verdict=verdict, reason=reason,
-                    tail=out[-1500:] if verdict == "FAIL" else "")
+        return dict(
+            n=n,
+            case=case,
+            kind=kind,
+            mutation=what,
+            rc=rc,
+            verdict=verdict,
+            reason=reason,
+            tail=out[-1500:] if verdict == "FAIL" else "",
+        )
 
     with ThreadPoolExecutor(2) as ex:
         res = list(ex.map(one, cases))
@@ -169,7 +184,11 @@ def fuzz_results(tmp_path_factory):
     for v in ("clean", "error", "oversized", "FAIL"):
         counts[v] = sum(r["verdict"] == v for r in res)
     (base / "fuzz_summary.json").write_text(json.dumps({"seed": SEED, "counts": counts, "cases": res}, indent=1))
-    print(f"\nfuzz (seed {SEED}): " + ", ".join(f"{k} {v}" for k, v in counts.items()) + f"  [{base / 'fuzz_summary.json'}]")
+    print(
+        f"\nfuzz (seed {SEED}): "
+        + ", ".join(f"{k} {v}" for k, v in counts.items())
+        + f"  [{base / 'fuzz_summary.json'}]"
+    )
     for r in res:
         print(f"  {r['n']:3d} {r['case']:14s} {r['verdict']:9s} {r['mutation'][:70]:70s} {r['reason'][:90]}")
     return res
@@ -179,13 +198,15 @@ def test_mutations_are_deterministic():
     a, b = _cases(), _cases()
     assert [c[3] for c in a] == [c[3] for c in b]
     assert len(a) == NCASES
-    assert len({c[2] for c in a}) == 4          # every kind of mutation occurs
+    assert len({c[2] for c in a}) == 4  # every kind of mutation occurs
 
 
-@pytest.mark.slow          # fuzz_results: 60 runs, ~20 s
+@pytest.mark.slow  # fuzz_results: 60 runs, ~20 s
 def test_fuzz_outcomes(fuzz_results):
     bad = [r for r in fuzz_results if r["verdict"] == "FAIL"]
-    assert not bad, "\n\n".join(f"case {r['n']} ({r['case']}, {r['mutation']}): {r['reason']}\n{r['tail']}" for r in bad)
+    assert not bad, "\n\n".join(
+        f"case {r['n']} ({r['case']}, {r['mutation']}): {r['reason']}\n{r['tail']}" for r in bad
+    )
     # the fuzzing exercises both outcomes
     assert sum(r["verdict"] == "clean" for r in fuzz_results) >= 5
     assert sum(r["verdict"] == "error" for r in fuzz_results) >= 5

@@ -13,6 +13,7 @@ checked on small free lattice blocks inside an in-process LAMMPS.
   implementation of formulation.md §2.1, §3.2, §4.1, §4.3 and §C2 (catches wrong scalings such as
   h in place of hmin, or c_p, which the identities above cannot see).
 """
+
 import numpy as np
 import pytest
 
@@ -48,9 +49,15 @@ GRAD_TOL = 1e-10
 
 def _block(case, corr, material=NEOHOOKEAN, extra="", formulation="pF", pair_opts="", vol2=None):
     dim, boxd, n = CASES[case]
-    lmp = make_block(dim, n, material=material, box1d_dim=boxd, vol2=vol2,
-                     pair_opts=f"correction {corr} formulation {formulation} {pair_opts}",
-                     extra=extra + "\nrun 0\n")
+    lmp = make_block(
+        dim,
+        n,
+        material=material,
+        box1d_dim=boxd,
+        vol2=vol2,
+        pair_opts=f"correction {corr} formulation {formulation} {pair_opts}",
+        extra=extra + "\nrun 0\n",
+    )
     return lmp, dim, n
 
 
@@ -72,10 +79,11 @@ def _check_F_equals(lmp, dim, A, X, n, label):
     F = dims_block(F9, dim)
     err = np.abs(F - A).max(axis=(1, 2)) / np.abs(A).max()
     corners = _corner_mask(X, n)
-    assert corners.sum() == 2 ** dim
+    assert corners.sum() == 2**dim
     assert err.max() <= GRAD_TOL, (
         f"{label}: corrected gradient of an affine map not exact: max rel err {err.max():.3e} "
-        f"(corners {err[corners].max():.3e}) at particle index {int(err.argmax())}")
+        f"(corners {err[corners].max():.3e}) at particle index {int(err.argmax())}"
+    )
     # the out-of-plane part of F stays the identity
     F3 = F9.reshape(-1, 3, 3)
     rest = F3.copy()
@@ -103,8 +111,7 @@ def test_gradient_of_affine_map_exact_via_pfsph_set(case, corr):
 @pytest.mark.parametrize("case", list(CASES))
 def test_gradient_of_affine_map_exact_via_formulation_disp(case, corr):
     rng = np.random.default_rng(12)
-    lmp, dim, n = _block(case, corr, formulation="disp",
-                         extra="compute s all pfsph/atom x0 y0 z0")
+    lmp, dim, n = _block(case, corr, formulation="disp", extra="compute s all pfsph/atom x0 y0 z0")
     try:
         x = atom_view(lmp, "x")
         X = x[:, :dim].copy()
@@ -125,8 +132,9 @@ def test_gradient_of_affine_map_exact_via_formulation_disp(case, corr):
 @pytest.mark.parametrize("case", ["2d", "3d"])
 def test_rigid_rotation_gives_zero_stress_and_force(case, corr, formulation):
     rng = np.random.default_rng(13)
-    lmp, dim, n = _block(case, corr, formulation=formulation,
-                         extra="compute s all pfsph/atom Pxx Pxy Pxz Pyx Pyy Pyz Pzx Pzy Pzz J")
+    lmp, dim, n = _block(
+        case, corr, formulation=formulation, extra="compute s all pfsph/atom Pxx Pxy Pxz Pyx Pyy Pyz Pzx Pzy Pzz J"
+    )
     try:
         x = atom_view(lmp, "x")
         X = x[:, :dim].copy()
@@ -144,9 +152,10 @@ def test_rigid_rotation_gives_zero_stress_and_force(case, corr, formulation):
         assert np.abs(J - 1.0).max() <= 1e-12
         assert np.abs(P).max() <= 1e-10 * E_MOD, f"P under a rigid rotation: {np.abs(P).max():.3e}"
         f = atom_view(lmp, "f")[:, :dim]
-        fscale = E_MOD * DX ** (dim - 1)     # |V dp/dt| of a unit strain gradient over dx
+        fscale = E_MOD * DX ** (dim - 1)  # |V dp/dt| of a unit strain gradient over dx
         assert np.abs(f).max() <= 1e-10 * fscale, (
-            f"force under a rigid rotation: {np.abs(f).max():.3e} (scale {fscale:.3e})")
+            f"force under a rigid rotation: {np.abs(f).max():.3e} (scale {fscale:.3e})"
+        )
     finally:
         lmp.close()
 
@@ -206,8 +215,8 @@ def test_jst_conservative_and_dissipative_on_random_velocity(case, corr):
     lmp, dim, n = _jst_block(case, corr)
     try:
         for trial in range(3):
-            vr = rng.normal(size=(n ** dim, dim))
-            if trial == 2:        # a smooth field plus noise
+            vr = rng.normal(size=(n**dim, dim))
+            if trial == 2:  # a smooth field plus noise
                 X = atom_view(lmp, "x")[:, :dim]
                 vr = np.sin(7.0 * X + 1.0) + 0.1 * vr
             fr = _forces_for_velocity(lmp, dim, vr)
@@ -217,8 +226,7 @@ def test_jst_conservative_and_dissipative_on_random_velocity(case, corr):
             # sum_a V_a v_a . D4_a <= 0: the dissipation only removes kinetic energy
             power = float((vr * fr).sum())
             scale = float(np.abs(vr * fr).sum())
-            assert power < -1e-3 * scale, (
-                f"JST power sum v.f = {power:.6e} (scale {scale:.3e}) is not dissipative")
+            assert power < -1e-3 * scale, f"JST power sum v.f = {power:.6e} (scale {scale:.3e}) is not dissipative"
     finally:
         lmp.close()
 
@@ -269,10 +277,11 @@ def test_disp_flux_exerts_no_net_torque(case, corr):
             tq = np.cross(x, f)
             torque = tq.sum(axis=0)
             scale = np.abs(tq).sum(axis=0).max()
-        assert scale > 1e-3 * E_MOD * DX ** dim
+        assert scale > 1e-3 * E_MOD * DX**dim
         assert np.abs(f.sum(axis=0)).max() <= 1e-13 * np.abs(f).sum(axis=0).max()
         assert np.abs(torque).max() <= 1e-12 * scale, (
-            f"net torque {torque} (relative {np.abs(torque).max() / scale:.3e})")
+            f"net torque {torque} (relative {np.abs(torque).max() / scale:.3e})"
+        )
     finally:
         lmp.close()
 
@@ -294,7 +303,7 @@ def _reference_setup(lmp, dim, variant):
     hratio, vol2 = VARIANTS[variant]
     X = np.array(atom_view(lmp, "x")[:, :dim])
     typ = np.array(lmp.numpy.extract_atom("type")[: len(X)])
-    V = np.where(typ == 2, (vol2 or 1.0) * DX ** dim, DX ** dim)
+    V = np.where(typ == 2, (vol2 or 1.0) * DX**dim, DX**dim)
     if vol2 is not None:
         assert 0.2 < (typ == 2).mean() < 0.8
     return X, V, hratio * V.max() ** (1.0 / dim)
@@ -309,11 +318,11 @@ def test_F_from_positions_matches_reference(case, corr, variant):
     try:
         X, V, h = _reference_setup(lmp, dim, variant)
         G, _ = ref_operators(X, V, h, mixed=(corr == "mixed"))
-        u = 0.01 * rng.normal(size=X.shape)             # a non-affine displacement
+        u = 0.01 * rng.normal(size=X.shape)  # a non-affine displacement
         x = atom_view(lmp, "x")
         x[:, :dim] = X + u
         lmp.command("pfsph/set all F positions")
-        du = u[None, :, :] - u[:, None, :]               # u_b - u_a
+        du = u[None, :, :] - u[:, None, :]  # u_b - u_a
         Fref = np.eye(dim) + np.einsum("b,abi,abj->aij", V, du, G)
         F = dims_block(np.array(F_view(lmp)), dim)
         err = np.abs(F - Fref).max() / np.abs(Fref - np.eye(dim)).max()
@@ -336,8 +345,7 @@ def test_momentum_flux_matches_reference(case, corr, variant):
         Fv[:, :] = F3.reshape(-1, 9)
         lmp.command("run 0")
         f = np.array(atom_view(lmp, "f")[:, :dim])
-        fref = ref_flux_force(X, V, h, ref_neohookean_pk1(F3[:, :dim, :dim], dim),
-                              mixed=(corr == "mixed"))
+        fref = ref_flux_force(X, V, h, ref_neohookean_pk1(F3[:, :dim, :dim], dim), mixed=(corr == "mixed"))
         err = np.abs(f - fref).max() / np.abs(fref).max()
         assert err <= REF_TOL, f"momentum flux vs reference (M1): {err:.3e}"
     finally:

@@ -1,6 +1,7 @@
 """The JST terms of fix pfsph/integrate (formulation.md §C2, §4.3): both vanish on rigid and
 affine motion; the angular-momentum projection holds the angular momentum; the bending column
 gives the same trajectory on 1, 2 and 4 ranks."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +27,7 @@ region box block {lo - 1} {hi + 1} {lo - 1} {hi + 1} {lo - 1} {hi + 1} units box
 region b block {lo} {hi} {lo} {hi} {lo} {hi} units box
 create_box 1 box
 create_atoms 1 region b
-mass 1 {1000 * DX ** 3}
+mass 1 {1000 * DX**3}
 pair_style pfsph
 pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
 compute e all pfsph/global
@@ -143,15 +144,20 @@ def test_projection_holds_angular_momentum(lmp, proj, bound):
         assert drift > 1e-8, drift
 
 
-@pytest.mark.parametrize("hratio,kappa4,warned,lowered", [(1.2, "0.125", True, False), (1.3, "default", False, False),
-                                                          (1.2, "default", False, True)])
+@pytest.mark.parametrize(
+    "hratio,kappa4,warned,lowered",
+    [(1.2, "0.125", True, False), (1.3, "default", False, False), (1.2, "default", False, True)],
+)
 def test_d4_rate_bound(tmp_path, hratio, kappa4, warned, lowered):
     """kappa4 = 1/8 is stable on the columns at hratio 1.3 (D4 rate bound 5.7) but not at 1.2
     (bound 8.0, J < 0 after 56 steps): a kappa4 the user gives is kept with a warning naming a
     safe value; the default is lowered to the safe bound, and the column then runs."""
-    rc, out = run_lmp(EXAMPLES / "bending" / "in.bending",
-                      vars={"hratio": hratio, "kappa4": kappa4, "tend": 0.002 if warned else 0.03,
-                            "dumpfile": "d.dump"}, cwd=tmp_path, timeout=300)
+    rc, out = run_lmp(
+        EXAMPLES / "bending" / "in.bending",
+        vars={"hratio": hratio, "kappa4": kappa4, "tend": 0.002 if warned else 0.03, "dumpfile": "d.dump"},
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert rc == 0, out[-2000:]
     lines = [ln for ln in out.splitlines() if ln.startswith("WARNING") and "D4 rate bound" in ln]
     assert bool(lines) == warned, out[-2000:]

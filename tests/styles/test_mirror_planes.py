@@ -1,5 +1,6 @@
 """Mirror-image planes (fix pfsph/symmetry) are part of the reference bonds: they must be the
 same planes whenever the body runs, and they must reproduce a uniform stress state."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,13 +20,12 @@ region box block -0.4 1.4 -0.4 1.4 -0.4 1.4 units box
 region cube block {-0.5 * DX} {1 + 0.5 * DX} {-0.5 * DX} {1 + 0.5 * DX} {-0.5 * DX} {1 + 0.5 * DX} units box
 create_box 1 box
 create_atoms 1 region cube
-mass 1 {1100 * DX ** 3}
+mass 1 {1100 * DX**3}
 pair_style pfsph
 pair_coeff * * linear rho 1100 E 17e6 nu 0.45
 neighbor {DX} bin
 """
-PLANES = ["fix sx all pfsph/symmetry x 0.0", "fix sy all pfsph/symmetry y 0.0",
-          "fix sz all pfsph/symmetry z 0.0"]
+PLANES = ["fix sx all pfsph/symmetry x 0.0", "fix sy all pfsph/symmetry y 0.0", "fix sz all pfsph/symmetry z 0.0"]
 
 
 def test_uniform_stress_is_in_equilibrium_next_to_three_symmetry_planes(lmp):
@@ -46,7 +46,7 @@ def test_uniform_stress_is_in_equilibrium_next_to_three_symmetry_planes(lmp):
     # a particle feels a free face through its partners' corrections: two supports 2h away
     far = X.max(axis=1) < 1.0 - 2 * 2.6 * DX - 1e-9
     assert far.sum() >= 8
-    scale = np.abs(f).max()                   # the free faces carry forces of this size
+    scale = np.abs(f).max()  # the free faces carry forces of this size
     assert scale > 0
     assert np.abs(f[far]).max() < 1e-12 * scale
 
@@ -54,12 +54,15 @@ def test_uniform_stress_is_in_equilibrium_next_to_three_symmetry_planes(lmp):
 def test_plane_added_after_the_first_run_is_an_error(lmp):
     lmp.commands_string(BLOCK + PLANES[0] + "\nfix step all pfsph/integrate\nrun 0 post no")
     lmp.command(PLANES[1])
-    with pytest.raises(Exception, match=r"ERROR: fix pfsph/symmetry: the reference bonds were built with the mirror planes"):
+    with pytest.raises(
+        Exception, match=r"ERROR: fix pfsph/symmetry: the reference bonds were built with the mirror planes"
+    ):
         lmp.command("run 0 post no")
 
 
 def test_plane_missing_after_read_restart_is_an_error(tmp_path):
     from conftest import run_lmp
+
     first = BLOCK + PLANES[0] + f"\nfix step all pfsph/integrate\nrun 5\nwrite_restart {tmp_path}/r.restart\n"
     rc, out = run_lmp(first, cwd=tmp_path)
     assert rc == 0, out[-2000:]
@@ -71,8 +74,11 @@ run 5
 """
     rc, out = run_lmp(second, cwd=tmp_path)
     assert rc != 0
-    assert any("mirror planes [ x=0(symmetric) ] but the planes now are [ ]" in ln for ln in out.splitlines()
-               if ln.startswith("ERROR")), out[-2000:]
+    assert any(
+        "mirror planes [ x=0(symmetric) ] but the planes now are [ ]" in ln
+        for ln in out.splitlines()
+        if ln.startswith("ERROR")
+    ), out[-2000:]
     rc, out = run_lmp(second.replace("fix step", PLANES[0] + "\nfix step"), cwd=tmp_path)
     assert rc == 0, out[-2000:]
 
@@ -94,5 +100,7 @@ pair_coeff * * linear rho 1000 E 1e6
 fix sy all pfsph/symmetry y 0.0
 fix step all pfsph/integrate
 """)
-    with pytest.raises(Exception, match=r"ERROR: fix sy pfsph/symmetry: a plane normal to y does not exist in a dim 1 model"):
+    with pytest.raises(
+        Exception, match=r"ERROR: fix sy pfsph/symmetry: a plane normal to y does not exist in a dim 1 model"
+    ):
         lmp.command("run 0")

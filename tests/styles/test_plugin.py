@@ -2,6 +2,7 @@
 mpirun -np 2 lmp -in deck, Python ``from lammps import lammps``) find the styles without a
 ``plugin load`` line.  A failed auto-load is only a log line ("Loaded 0 plugins"), so these
 assertions are what catches a broken install."""
+
 from __future__ import annotations
 
 import re
@@ -19,8 +20,15 @@ RESULT = re.compile(r"^PFSPH_RESULT (\S+) (\S+)$", re.M)
 
 def test_styles_list_is_complete():
     names = {n for _, n in pfsph.STYLES}
-    for required in ("pfsph", "pfsph/integrate", "pfsph/velocity", "pfsph/symmetry",
-                     "PFSPH_STATE", "pfsph/global", "pfsph/atom"):
+    for required in (
+        "pfsph",
+        "pfsph/integrate",
+        "pfsph/velocity",
+        "pfsph/symmetry",
+        "PFSPH_STATE",
+        "pfsph/global",
+        "pfsph/atom",
+    ):
         assert required in names
 
 
@@ -51,7 +59,7 @@ def _check_deck_output(out: str):
     res = RESULT.search(out)
     assert res, out[-3000:]
     etot, minj = float(res.group(1)), float(res.group(2))
-    assert 0.9 < minj < 1.0         # the block was compressed (clamped base, moving top)
+    assert 0.9 < minj < 1.0  # the block was compressed (clamped base, moving top)
     return etot, minj
 
 
@@ -65,8 +73,11 @@ def test_entry_lmp(tmp_path):
 def test_entry_mpirun_np2(tmp_path):
     rc, out = run_lmp(DECK, np=2, cwd=tmp_path, timeout=60)
     assert rc == 0, out[-3000:]
-    assert "2 by 1 by 1 MPI processor grid" in out or "1 by 2 by 1 MPI processor grid" in out \
+    assert (
+        "2 by 1 by 1 MPI processor grid" in out
+        or "1 by 2 by 1 MPI processor grid" in out
         or "1 by 1 by 2 MPI processor grid" in out
+    )
     etot2, minj2 = _check_deck_output(out)
     rc1, out1 = run_lmp(DECK, np=1, cwd=tmp_path / "np1", timeout=60)
     etot1, minj1 = _check_deck_output(out1)
@@ -83,7 +94,7 @@ def test_entry_python(tmp_path):
     inst = lammps(cmdargs=["-log", str(log), "-screen", "none", "-nocite"])
     try:
         inst.file(str(DECK))
-        etot = inst.extract_compute("e", 0, 1)     # LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+        etot = inst.extract_compute("e", 0, 1)  # LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
         assert inst.get_thermo("step") == NSTEPS
         assert etot is not None
         e3 = etot[2]
