@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from pfsph.benchlib import Bench, us_per_particle_step, write_json
-from pfsph.cases import cube_errors_from_dumps
+from pfsph.cases import cube_errors_from_dumps, generic_phase_errors
 
 B = Bench.of(__file__)
 DECKS, RESULTS, WORK = B.decks, B.results, B.work
@@ -69,11 +69,7 @@ def main(argv=None) -> int:
             wd = WORK / f"chk_k2cube_{n}_{k2}"
             r = run_lmp(ex / "cube_lowdisp" / "in.cube_lowdisp", {"N": n, "kappa2": k2, "out": "c"}, wd)
             files = sorted(glob.glob(str(wd / "c.*.dump")))
-            errs = {}
-            for e in cube_errors_from_dumps(files, n) if files else []:
-                for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
-                    if abs(e["phase"] - ph) < 1e-6:
-                        errs[f"e_v_{tag}"], errs[f"e_P_{tag}"] = float(e["e_v"]), float(e["e_P"])
+            errs = generic_phase_errors(cube_errors_from_dumps(files, n)) if files else {}
             for f in files:
                 Path(f).unlink()
             res[kind].append(dict(cost(r), n=n, kappa2=k2, **errs))

@@ -32,9 +32,35 @@ def met(x):
     return "–" if x is None else ("**met**" if x else "**not met**")
 
 
+def sweep_records(case: str) -> dict:
+    """{method: record} of the sweep records of a case that exist."""
+    recs = {m: load(f"{case}_{m}.json") for m in METHODS}
+    return {m: r for m, r in recs.items() if r}
+
+
+#: the header of the first cells of a sweep table (run_cells) and the rule under an 11-column header
+RUN_HEADER = "| method | N | particles | steps | Loop time (s) | CPU use | µs/particle-step | "
+RUN_RULE = "|---|---|---|---|---|---|---|---|---|---|---|"
+
+
+def run_cells(m: str, r: dict) -> str:
+    """The first cells of a sweep table row: method, N, particles, steps, Loop time, CPU use, cost."""
+    return (
+        f"| {m} | {r['n']} | {r.get('atoms', '–')} | {r.get('steps', '–')} | {f(r.get('loop_time'))} | "
+        f"{f(r.get('cpu_use'), '.0f', True)} | {f(r.get('us_per_particle_step'))} | "
+    )
+
+
+def sweep_table(out: list[str], recs: dict, header: str, cells) -> None:
+    """A table of every run of a sweep: the common first cells, then header / cells(run)."""
+    out += [RUN_HEADER + header, RUN_RULE]
+    for m, d in recs.items():
+        for r in d["runs"]:
+            out.append(run_cells(m, r) + cells(r) + (f" ERROR: {r['error']}" if r.get("error") else ""))
+
+
 def rod_section(out: list[str]) -> dict:
-    recs = {m: load(f"rod1d_{m}.json") for m in METHODS}
-    recs = {m: r for m, r in recs.items() if r}
+    recs = sweep_records("rod1d")
     if not recs:
         return {}
     out += [
@@ -45,19 +71,16 @@ def rod_section(out: list[str]) -> dict:
         "(`pfsph.cases.rod_errors`). Wall = LAMMPS Loop time; CPU = Loop time × the log's CPU use "
         "(the loop's CPU seconds, less sensitive to background load).",
         "",
-        "| method | N | particles | steps | Loop time (s) | CPU use | µs/particle-step | RMS 4T | overshoot | "
-        "period error | RMS 2T |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for m, d in recs.items():
-        for r in d["runs"]:
-            out.append(
-                f"| {m} | {r['n']} | {r.get('atoms', '–')} | {r.get('steps', '–')} | {f(r.get('loop_time'))} | "
-                f"{f(r.get('cpu_use'), '.0f', True)} | {f(r.get('us_per_particle_step'))} | "
-                f"{f(r.get('rms_4T'), '.3f', True)} | {f(r.get('overshoot_4T'), '.1f', True)} | "
-                f"{f(r.get('period_error_4T'), '+.3f', True)} | {f(r.get('rms_2T'), '.3f', True)} |"
-                + (f" ERROR: {r['error']}" if r.get("error") else "")
-            )
+    sweep_table(
+        out,
+        recs,
+        "RMS 4T | overshoot | period error | RMS 2T |",
+        lambda r: (
+            f"{f(r.get('rms_4T'), '.3f', True)} | {f(r.get('overshoot_4T'), '.1f', True)} | "
+            f"{f(r.get('period_error_4T'), '+.3f', True)} | {f(r.get('rms_2T'), '.3f', True)} |"
+        ),
+    )
     out.append("")
     out += ["Observed orders of the 4-period tip-u RMS (consecutive resolutions):", ""]
     for m, d in recs.items():
@@ -78,8 +101,7 @@ def ratio_line(tr: dict) -> str:
 
 
 def cube_section(out: list[str]) -> dict:
-    recs = {m: load(f"cube_{m}.json") for m in METHODS}
-    recs = {m: r for m, r in recs.items() if r}
+    recs = sweep_records("cube")
     if not recs:
         return {}
     out += [
@@ -89,18 +111,16 @@ def cube_section(out: list[str]) -> dict:
         "(`pfsph.cases.cube_errors_from_dumps`; machdyn: the same norms on the octant, Cauchy stress, "
         "see the set-up notes). N = particles per edge of the octant.",
         "",
-        "| method | N | particles | steps | Loop time (s) | CPU use | µs/particle-step | e_v T/8 | e_v 3T/8 | "
-        "e_P T/8 | e_P 3T/8 |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for m, d in recs.items():
-        for r in d["runs"]:
-            out.append(
-                f"| {m} | {r['n']} | {r.get('atoms', '–')} | {r.get('steps', '–')} | {f(r.get('loop_time'))} | "
-                f"{f(r.get('cpu_use'), '.0f', True)} | {f(r.get('us_per_particle_step'))} | "
-                f"{f(r.get('e_v_T8'), '.3e')} | {f(r.get('e_v_3T8'), '.3e')} | {f(r.get('e_P_T8'), '.3e')} | "
-                f"{f(r.get('e_P_3T8'), '.3e')} |" + (f" ERROR: {r['error']}" if r.get("error") else "")
-            )
+    sweep_table(
+        out,
+        recs,
+        "e_v T/8 | e_v 3T/8 | e_P T/8 | e_P 3T/8 |",
+        lambda r: (
+            f"{f(r.get('e_v_T8'), '.3e')} | {f(r.get('e_v_3T8'), '.3e')} | "
+            f"{f(r.get('e_P_T8'), '.3e')} | {f(r.get('e_P_3T8'), '.3e')} |"
+        ),
+    )
     out += [
         "",
         "Observed orders (dx = 1/(N−1)):",

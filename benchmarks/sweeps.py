@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from pfsph.benchlib import Bench, finite, us_per_particle_step, write_json
-from pfsph.cases import LowDispersionCube, Rod, cube_errors_from_dumps, rod_errors
-from pfsph.io import parse_log, read_frames, read_history
+from pfsph.cases import LowDispersionCube, Rod, cube_errors_from_dumps, generic_phase_errors, later_frames, rod_errors
+from pfsph.io import parse_log, read_history
 
 B = Bench.of(__file__)
 DECKS, RESULTS, WORK = B.decks, B.results, B.work
@@ -74,19 +74,27 @@ def set_examples(root: str | Path | None) -> None:
         CUBE_DECK = Path(root) / "examples" / "cube_lowdisp" / "in.cube_lowdisp"
 
 
-def rod_task(method: str, n: int, defaults: dict) -> dict:
-    wd = WORK / f"rod1d_{method}_{n}"
+def sweep_run(case: str, method: str, n: int, out: str, defaults: dict) -> tuple[dict, Path]:
+    """One run of a sweep in a fresh folder: the machdyn deck, or the example deck (with the
+    baseline's settings for disp); returns its record and folder."""
+    wd = WORK / f"{case}_{method}_{n}"
     shutil.rmtree(wd, ignore_errors=True)
+    var = {"N": n, "out": out}
     if method == "machdyn":
-        deck, var = DECKS / "machdyn_rod.in", {"N": n, "out": "tip.dat"}
+        deck = DECKS / ("machdyn_rod.in" if case == "rod1d" else "machdyn_cube.in")
     else:
-        deck, var = ROD_DECK, {"N": n, "out": "tip.dat"}
+        deck = ROD_DECK if case == "rod1d" else CUBE_DECK
         if method == "disp":
             var.update(DISP_VARS)
-        elif deck_default(deck, "sensor") not in (None, "default") and "sensor" in defaults:
+        elif case == "rod1d" and deck_default(deck, "sensor") not in (None, "default") and "sensor" in defaults:
             var["sensor"] = defaults["sensor"]  # the integrator's default, not the deck's
     rec = run_lmp(deck, var, wd)
-    rec.update(case="rod1d", method=method, n=n)
+    rec.update(case=case, method=method, n=n)
+    return rec, wd
+
+
+def rod_task(method: str, n: int, defaults: dict) -> dict:
+    rec, wd = sweep_run("rod1d", method, n, "tip.dat", defaults)
     hist = wd / "tip.dat"
     if "error" not in rec and hist.exists():
         d = read_history(hist)
@@ -113,42 +121,26 @@ def machdyn_cube_errors(files, n: int, cube=LowDispersionCube(), dtc: float = 0.
     dt = (cube.period / 8) / n8
     out = []
     comps = [(0, 0, "Sxx"), (1, 1, "Syy"), (2, 2, "Szz"), (0, 1, "Sxy"), (0, 2, "Sxz"), (1, 2, "Syz")]
-    for f in files:
-        for fr in read_frames(f):
-            step, d = fr.timestep, fr.data
-            if step == 0:
-                continue
-            c = {name: k for k, name in enumerate(fr.columns)}
-            X = d[:, [c["X"], c["Y"], c["Z"]]]
-            m = (X >= -1e-9 * dx).all(axis=1)
-            X, dm = X[m], d[m]
-            v = dm[:, [c["vx"], c["vy"], c["vz"]]]
-            S = np.zeros((len(X), 3, 3))
-            for a, b, k in comps:
-                S[:, a, b] = S[:, b, a] = dm[:, c[k]]
-            ev, eP = cube.errors(X, np.full(len(X), dx**3), v, S, cube.period / 4 + step * dt)
-            out.append({"step": step, "phase": step * dt / cube.period, "e_v": ev, "e_P": eP})
+    for fr in later_frames(files):
+        step = fr.timestep
+        X = fr.take(["X", "Y", "Z"])
+        m = (X >= -1e-9 * dx).all(axis=1)
+        X = X[m]
+        v = fr.take(["vx", "vy", "vz"])[m]
+        S = np.zeros((len(X), 3, 3))
+        for a, b, k in comps:
+            S[:, a, b] = S[:, b, a] = fr.col(k)[m]
+        ev, eP = cube.errors(X, np.full(len(X), dx**3), v, S, cube.period / 4 + step * dt)
+        out.append({"step": step, "phase": step * dt / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
 
 
 def cube_task(method: str, n: int, defaults: dict) -> dict:
-    wd = WORK / f"cube_{method}_{n}"
-    shutil.rmtree(wd, ignore_errors=True)
-    if method == "machdyn":
-        deck, var = DECKS / "machdyn_cube.in", {"N": n, "out": "cube"}
-    else:
-        deck, var = CUBE_DECK, {"N": n, "out": "cube"}
-        if method == "disp":
-            var.update(DISP_VARS)
-    rec = run_lmp(deck, var, wd)
-    rec.update(case="cube", method=method, n=n)
+    rec, wd = sweep_run("cube", method, n, "cube", defaults)
     files = sorted(glob.glob(str(wd / "cube.*.dump")))
     if "error" not in rec and files:
         errs = machdyn_cube_errors(files, n) if method == "machdyn" else cube_errors_from_dumps(files, n)
-        for r in errs:
-            for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
-                if abs(r["phase"] - ph) < 1e-6:
-                    rec[f"e_v_{tag}"], rec[f"e_P_{tag}"] = float(r["e_v"]), float(r["e_P"])
+        rec.update(generic_phase_errors(errs))
         if all(k in rec for k in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")):
             rec["e_v"] = 0.5 * (rec["e_v_T8"] + rec["e_v_3T8"])
             rec["e_P"] = 0.5 * (rec["e_P_T8"] + rec["e_P_3T8"])
@@ -333,38 +325,10 @@ def plot(case: str, recs: dict[str, list[dict]], tkey: str = "loop_time") -> lis
     return out
 
 
+RUN_FIELDS = ["method", "n", "atoms", "steps", "loop_time", "us_per_particle_step", "cpu_use"]
 CSV_FIELDS = {
-    "rod1d": [
-        "method",
-        "n",
-        "atoms",
-        "steps",
-        "loop_time",
-        "us_per_particle_step",
-        "cpu_use",
-        "rms_4T",
-        "overshoot_4T",
-        "period_error_4T",
-        "rms_2T",
-        "overshoot_2T",
-        "error",
-    ],
-    "cube": [
-        "method",
-        "n",
-        "atoms",
-        "steps",
-        "loop_time",
-        "us_per_particle_step",
-        "cpu_use",
-        "e_v_T8",
-        "e_v_3T8",
-        "e_P_T8",
-        "e_P_3T8",
-        "e_v",
-        "e_P",
-        "error",
-    ],
+    "rod1d": [*RUN_FIELDS, "rms_4T", "overshoot_4T", "period_error_4T", "rms_2T", "overshoot_2T", "error"],
+    "cube": [*RUN_FIELDS, "e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8", "e_v", "e_P", "error"],
 }
 
 

@@ -9,9 +9,7 @@ then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 
 import argparse
 
-import numpy as np
-
-from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, read_history
+from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, print_swing, read_history
 
 
 def main():
@@ -22,13 +20,9 @@ def main():
     a = ap.parse_args()
     h = read_history(a.hist)
     t, E, minJ, ux = h[:, 1], h[:, 4], h[:, 5], h[:, 6]
-    k = np.argmax(np.abs(ux))
     print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s")
     print_energy(t, E, minJ)
-    print(f"tip-centre ux: peak {ux[k]:.6g} m at t = {t[k]:.4g} s; final {ux[-1]:.6g} m")
-    s = np.where(np.diff(np.sign(ux[1:])) != 0)[0]
-    if len(s):
-        print(f"tip-centre ux first returns through 0 at t = {t[s[0] + 1]:.4g} s (half period)")
+    print_swing(t, ux, "tip-centre ux", "m", "tip-centre ux")
     print(f"pressure range over the run [{h[:, 9].min():.4g}, {h[:, 8].max():.4g}] Pa")
     print_detectors(h, 10)
     print_eta(a.dump)

@@ -8,6 +8,8 @@ import argparse
 
 import numpy as np
 
+from pfsph.io import read_history
+
 
 def exact(t, L, v0, c):
     """Tip u and v of the clamped-free rod with a uniform initial velocity v0."""
@@ -32,7 +34,7 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    h = np.loadtxt(a.hist, comments="#", ndmin=2)
+    h = read_history(a.hist)
     t, u, v = h[:, 1], h[:, 2], h[:, 3]
     ue, ve = exact(t, a.L, a.v0, a.c)
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)

@@ -11,7 +11,7 @@ import argparse
 
 import numpy as np
 
-from pfsph.analysis import print_detectors, print_energy, read_history
+from pfsph.analysis import plot_histories, print_detectors, print_energy, read_history
 
 
 def main():
@@ -39,21 +39,8 @@ def main():
     print(f"linear momentum: relative drift max {dP.max():.3e} (|P| max {np.abs(P).max():.3e} kg m/s)")
     print_detectors(h, 14)
     if a.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-        ax[0].plot(t, E / E[0])
-        ax[0].set_ylabel("$E/E_0$")
-        ax[1].semilogy(t, np.maximum(dL, 1e-17))
-        ax[1].set_ylabel("$|L-L_0|/|L_0|$")
-        ax[2].plot(t, minJ)
-        ax[2].set_ylabel("min J")
-        ax[2].set_xlabel("t (s)")
-        fig.tight_layout()
-        fig.savefig(a.plot, dpi=120)
+        panels = [(E / E[0], "$E/E_0$"), (np.maximum(dL, 1e-17), "$|L-L_0|/|L_0|$", "log"), (minJ, "min J")]
+        plot_histories(t, panels, "t (s)", a.plot, figsize=(7, 8))
 
 
 if __name__ == "__main__":

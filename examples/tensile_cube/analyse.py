@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from pfsph.analysis import eta_history, print_detectors, print_energy, read_history
+from pfsph.analysis import eta_history, plot_histories, print_detectors, print_energy, read_history
 
 
 def main():
@@ -49,21 +49,8 @@ def main():
                 f"fixed-normaliser {eta[ww, 2].mean() / eta[ww, 3].mean() if ww.any() else np.nan:.4f}"
             )
     if a.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
-        ax[0].plot(t, uz)
-        ax[0].set_ylabel("top-centre $u_z$ (m)")
-        ax[1].plot(t, E / E[0])
-        ax[1].set_ylabel("$E/E_0$")
-        ax[2].semilogy(t, np.maximum(cN, 1e-16))
-        ax[2].set_ylabel("$c_N$")
-        ax[2].set_xlabel("t (s)")
-        fig.tight_layout()
-        fig.savefig(a.plot, dpi=120)
+        panels = [(uz, "top-centre $u_z$ (m)"), (E / E[0], "$E/E_0$"), (np.maximum(cN, 1e-16), "$c_N$", "log")]
+        plot_histories(t, panels, "t (s)", a.plot, figsize=(7, 8))
 
 
 if __name__ == "__main__":

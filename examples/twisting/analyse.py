@@ -12,7 +12,7 @@ import argparse
 
 import numpy as np
 
-from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, read_history
+from pfsph.analysis import plot_histories, print_detectors, print_energy, print_eta, print_swing, read_history
 
 
 def main():
@@ -24,13 +24,9 @@ def main():
     h = read_history(a.hist)
     t, E, minJ = h[:, 1], h[:, 4], h[:, 5]
     theta = np.unwrap(np.arctan2(h[:, 7], h[:, 6])) - np.arctan2(h[0, 7], h[0, 6])
-    k = np.argmax(np.abs(theta))
     print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s")
     print_energy(t, E, minJ)
-    print(f"top-corner twist: peak {theta[k]:.6g} rad at t = {t[k]:.4g} s; final {theta[-1]:.6g} rad")
-    s = np.where(np.diff(np.sign(theta[1:])) != 0)[0]
-    if len(s):
-        print(f"twist first returns through 0 at t = {t[s[0] + 1]:.4g} s (half period)")
+    print_swing(t, theta, "top-corner twist", "rad", "twist")
     print(f"top-corner height: min z = {h[:, 8].min():.6g} m")
     print(f"pressure range over the run [{h[:, 11].min():.4g}, {h[:, 10].max():.4g}] Pa")
     print_detectors(h, 12)

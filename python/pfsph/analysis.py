@@ -139,16 +139,27 @@ def print_energy(t, E, minJ):
     )
 
 
-def plot_histories(x, panels, xlabel, out):
-    """Stacked history panels [(y, ylabel), ...] against x, written to the PNG file out."""
+def print_swing(t, y, name, unit, short):
+    """The peak (largest |y|) and final value of a history y(t), and when it first returns
+    through 0 (half a period of a swinging body)."""
+    k = np.argmax(np.abs(y))
+    print(f"{name}: peak {y[k]:.6g} {unit} at t = {t[k]:.4g} s; final {y[-1]:.6g} {unit}")
+    s = np.where(np.diff(np.sign(y[1:])) != 0)[0]
+    if len(s):
+        print(f"{short} first returns through 0 at t = {t[s[0] + 1]:.4g} s (half period)")
+
+
+def plot_histories(x, panels, xlabel, out, figsize=None):
+    """Stacked history panels [(y, ylabel), ...] against x, written to the PNG file out; a panel
+    (y, ylabel, "log") has a logarithmic y axis.  figsize defaults to (7, 3 per panel)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(len(panels), 1, figsize=(7, 3 * len(panels)), sharex=True)
-    for axi, (y, label) in zip(ax, panels):
-        axi.plot(x, y)
+    fig, ax = plt.subplots(len(panels), 1, figsize=figsize or (7, 3 * len(panels)), sharex=True)
+    for axi, (y, label, *scale) in zip(ax, panels):
+        (axi.semilogy if scale == ["log"] else axi.plot)(x, y)
         axi.set_ylabel(label)
     ax[-1].set_xlabel(xlabel)
     fig.tight_layout()

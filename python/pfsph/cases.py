@@ -7,13 +7,13 @@ the same thing.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .io import read_frames, read_history  # noqa: F401  (read_history: kept for pfsph.cases users)
+from .io import Frame, read_frames, read_history  # noqa: F401  (read_history: kept for pfsph.cases users)
 
 # ------------------------------------------------------------------------------------ 1D rod
 
@@ -135,25 +135,34 @@ def read_dump_frames(path: str | Path) -> Iterable[tuple[int, list[str], np.ndar
         yield fr.timestep, fr.columns, fr.data
 
 
+def later_frames(files: Iterable[str | Path]) -> Iterator[Frame]:
+    """The frames after step 0 of the dump files, file by file."""
+    for f in files:
+        yield from (fr for fr in read_frames(f) if fr.timestep != 0)
+
+
+def generic_phase_errors(errs: Iterable[dict]) -> dict:
+    """{e_v_T8, e_P_T8, e_v_3T8, e_P_3T8}: the errors of cube_errors_from_dumps() at the generic
+    phases T/8 and 3T/8 (formulation.md §C5), those of them that were dumped."""
+    out = {}
+    for r in errs:
+        for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
+            if abs(r["phase"] - ph) < 1e-6:
+                out[f"e_v_{tag}"], out[f"e_P_{tag}"] = float(r["e_v"]), float(r["e_P"])
+    return out
+
+
 def cube_errors_from_dumps(
     files: Iterable[str | Path], n: int, cfl: float = 0.3, cube: LowDispersionCube = LowDispersionCube()
 ) -> list[dict]:
     """Errors at every dumped time except t = 0, for dumps written by in.cube_lowdisp."""
     _, dt = cube.step_size(n, cfl)
     out = []
-    for f in files:
-        for fr in read_frames(f):
-            step, d = fr.timestep, fr.data
-            if step == 0:
-                continue
-            c = {name: k for k, name in enumerate(fr.columns)}
-            X = d[:, [c["X"], c["Y"], c["Z"]]]
-            V = d[:, c["V"]]
-            v = d[:, [c["vx"], c["vy"], c["vz"]]]
-            P = d[:, [c[f"P{a}{b}"] for a in "xyz" for b in "xyz"]].reshape(-1, 3, 3)
-            t = step * dt
-            ev, eP = cube.errors(X, V, v, P, t)
-            out.append({"step": step, "phase": t / cube.period, "e_v": ev, "e_P": eP})
+    for fr in later_frames(files):
+        P = fr.take([f"P{a}{b}" for a in "xyz" for b in "xyz"]).reshape(-1, 3, 3)
+        t = fr.timestep * dt
+        ev, eP = cube.errors(fr.take(["X", "Y", "Z"]), fr.col("V"), fr.take(["vx", "vy", "vz"]), P, t)
+        out.append({"step": fr.timestep, "phase": t / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NamedTuple, Union
 
@@ -57,6 +57,10 @@ class Frame(NamedTuple):
     def col(self, name: str) -> np.ndarray:
         """One column by its name in the ITEM: ATOMS header."""
         return self.data[:, self.columns.index(name)]
+
+    def take(self, names: Sequence[str]) -> np.ndarray:
+        """The named columns, in that order, as an (natoms, len(names)) array."""
+        return self.data[:, [self.columns.index(c) for c in names]]
 
     def cols(self, prefix: str) -> np.ndarray:
         """All columns whose name starts with ``prefix`` (e.g. 'c_s[' or 'f_PFSPH_STATE[')."""

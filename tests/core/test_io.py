@@ -210,3 +210,17 @@ def test_deck_text_and_timeout(tmp_path):
     rc, out = res
     assert rc is None and out == res.output
     assert os.path.isdir(prun.run(None, lmp="/bin/true", log=None, nocite=False).cwd)  # a fresh folder
+
+
+def test_frames_after_step_0_and_generic_phases(tmp_path):
+    p = tmp_path / "dump.txt"
+    p.write_text(DUMP)
+    later = list(cases.later_frames([p, p]))
+    assert [f.timestep for f in later] == [10, 20, 10, 20]
+    np.testing.assert_array_equal(later[0].take(["c_s[2]", "id"]), [[7, 3], [8, 1], [9, 2]])
+    errs = [
+        {"phase": 0.125, "e_v": 1, "e_P": 2},
+        {"phase": 0.25, "e_v": 3, "e_P": 4},
+        {"phase": 0.375 + 1e-9, "e_v": 5, "e_P": 6},
+    ]
+    assert cases.generic_phase_errors(errs) == {"e_v_T8": 1.0, "e_P_T8": 2.0, "e_v_3T8": 5.0, "e_P_3T8": 6.0}
