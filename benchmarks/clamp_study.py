@@ -10,17 +10,22 @@ neighbours inside the body), RMS over the row, divided by the RMS of p - mean(p)
 then averaged over the dumps after 0.5 ms.  Usage:
     python benchmarks/clamp_study.py [--tend 2e-3] [--n 11]
 """
+
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from pfsph.benchlib import Bench
+from pfsph.io import read_dump
+from pfsph.run import lmp_path
+from pfsph.run import run as run_lmp
 
 DECK = """
 units si
@@ -55,7 +60,7 @@ def load(files: list[Path]) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """step -> (reference positions, pressure), ID-sorted"""
     out = {}
     for fn in files:
-        d = np.loadtxt(fn, skiprows=9)
+        d = read_dump(fn)[0].data
         out[int(fn.name.split(".")[1])] = (d[:, 2:5], d[:, 1])
     return out
 
@@ -84,30 +89,37 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--tend", type=float, default=2e-3)
     ap.add_argument("--n", type=int, default=11)
-    ap.add_argument("--lmp", default=str(Path(sys.executable).parent / "lmp"))
+    ap.add_argument("--lmp", default=str(lmp_path()))
     args = ap.parse_args()
     result = {}
     nref = 3 * args.n - 2
     with tempfile.TemporaryDirectory() as tmp:
+
         def run(name: str, n: int, mirror: str, extra: int, every: int) -> dict:
             prefix = os.path.join(tmp, name)
             deck = DECK.format(n=n, extra=extra, mirror=mirror, every=every, dump=prefix, tend=args.tend)
-            (Path(tmp) / f"in.{name}").write_text(deck)
-            out = subprocess.run([args.lmp, "-in", f"in.{name}", "-log", "none"], cwd=tmp,
-                                 capture_output=True, text=True)
-            if out.returncode != 0:
-                raise RuntimeError(f"{name} failed:\n{out.stdout[-2000:]}")
+            rc, out = run_lmp(deck, cwd=tmp, lmp=args.lmp, nocite=False, deck_name=f"in.{name}")
+            if rc != 0:
+                raise RuntimeError(f"{name} failed:\n{out[-2000:]}")
             return load(sorted(Path(tmp).glob(f"{name}.*.dump")))
+
         dt = 0.3 * 1.3 / (args.n - 1) / 2009.6
         dtref = 0.3 * 1.3 / (nref - 1) / 2009.6
         ref = run("reference", nref, "", 0, 3)
-        for name, mirror, extra in [("plain", "", 0), ("mirror", "fix m all pfsph/symmetry z 0.0 type antisymmetric", 0),
-                                    ("layers", "", 3)]:
+        for name, mirror, extra in [
+            ("plain", "", 0),
+            ("mirror", "fix m all pfsph/symmetry z 0.0 type antisymmetric", 0),
+            ("layers", "", 3),
+        ]:
             r = row_errors(run(name, args.n, mirror, extra, 1), ref, args.n, nref, dt, dtref)
             result[name] = r.tolist()
-            print(f"{name:7s} pressure error by row 0..4: " + " ".join(f"{v:.4f}" for v in r[:5]) +
-                  f"   rows 5..{args.n - 1} mean {np.mean(r[5:]):.4f}", flush=True)
-    out = Path(__file__).parent / "results" / "clamp_study.json"
+            print(
+                f"{name:7s} pressure error by row 0..4: "
+                + " ".join(f"{v:.4f}" for v in r[:5])
+                + f"   rows 5..{args.n - 1} mean {np.mean(r[5:]):.4f}",
+                flush=True,
+            )
+    out = Bench.of(__file__).results / "clamp_study.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"tend": args.tend, "n": args.n, "rows": result}, indent=1))
     return 0

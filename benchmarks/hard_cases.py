@@ -7,6 +7,7 @@ Each case runs its example deck (examples/<case>/in.<case>) in a scratch folder 
 benchmarks/_work/hard/, then the example's analyse.py; the printed figures and the LAMMPS Loop
 time go to benchmarks/results/hard_cases.json.  --quick shortens the end times (a smoke run).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -14,26 +15,39 @@ import json
 import re
 import subprocess
 import sys
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-LMP = Path(sys.executable).parent / "lmp"
-BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+from pfsph.benchlib import Bench
+from pfsph.cases import BASELINE
+from pfsph.io import error_lines, loops
+from pfsph.run import run as run_lmp
+
+B = Bench.of(__file__)
+ROOT = B.root
 
 # (case, label, -var overrides)
 RUNS = [
     ("rod1d", "pF-JST", {}),
-    ("punch", "pF-JST", {}), ("punch", "disp", BASELINE),
-    ("tensile_cube", "pF-JST", {}), ("tensile_cube", "kappa4 0", {"kappa4": 0, "extra": "kappa2 0"}),
-    ("spinning_cube", "pF-JST", {}), ("spinning_cube", "no projection", {"extra": "angmom no"}),
-    ("twisting", "pF-JST nu 0.45", {"tend": 0.3}), ("twisting", "pF-JST nu 0.49", {"tend": 0.3, "nu": 0.49}),
+    ("punch", "pF-JST", {}),
+    ("punch", "disp", BASELINE),
+    ("tensile_cube", "pF-JST", {}),
+    ("tensile_cube", "kappa4 0", {"kappa4": 0, "extra": "kappa2 0"}),
+    ("spinning_cube", "pF-JST", {}),
+    ("spinning_cube", "no projection", {"extra": "angmom no"}),
+    ("twisting", "pF-JST nu 0.45", {"tend": 0.3}),
+    ("twisting", "pF-JST nu 0.49", {"tend": 0.3, "nu": 0.49}),
     ("twisting", "disp nu 0.45", {"tend": 0.3, **BASELINE}),
-    ("bending", "pF-JST nu 0.45", {"tend": 1.0}), ("bending", "pF-JST nu 0.49", {"tend": 1.0, "nu": 0.49}),
+    ("bending", "pF-JST nu 0.45", {"tend": 1.0}),
+    ("bending", "pF-JST nu 0.49", {"tend": 1.0, "nu": 0.49}),
     ("bending", "disp nu 0.45", {"tend": 1.0, **BASELINE}),
 ]
-QUICK = {"punch": {"tend": 1e-4}, "tensile_cube": {"tend": 1e-3}, "spinning_cube": {"tend": 0.02},
-         "twisting": {"tend": 0.02}, "bending": {"tend": 0.05}, "rod1d": {"periods": 1}}
+QUICK = {
+    "punch": {"tend": 1e-4},
+    "tensile_cube": {"tend": 1e-3},
+    "spinning_cube": {"tend": 0.02},
+    "twisting": {"tend": 0.02},
+    "bending": {"tend": 0.05},
+    "rod1d": {"periods": 1},
+}
 
 
 def run(case: str, label: str, vars: dict, quick: bool) -> dict:
@@ -42,23 +56,25 @@ def run(case: str, label: str, vars: dict, quick: bool) -> dict:
     v = dict(vars)
     if quick:
         v.update(QUICK.get(case, {}))
-    cmd = [str(LMP), "-in", str(ROOT / "examples" / case / f"in.{case}"), "-log", "log.lammps", "-nocite"]
-    for k, val in v.items():
-        cmd += ["-var", k, str(val)]
-    t0 = time.time()
-    p = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
-    rec = {"case": case, "label": label, "vars": v, "command": " ".join(cmd[1:]), "wall_s": time.time() - t0,
-           "returncode": p.returncode}
-    m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", p.stdout)
+    p = run_lmp(B.examples / case / f"in.{case}", vars=v, cwd=work, log="log.lammps")
+    rec = {
+        "case": case,
+        "label": label,
+        "vars": v,
+        "command": " ".join(p.cmd[1:]),
+        "wall_s": p.wall,
+        "returncode": p.returncode,
+    }
+    m = loops(p.output)
     if m:
-        lt, nprocs, steps, atoms = m[-1]
-        rec.update(loop_time=float(lt), steps=int(steps), particles=int(atoms),
-                   us_per_particle_step=1e6 * float(lt) / max(1, int(steps) * int(atoms)))
-    errs = [ln for ln in p.stdout.splitlines() if ln.startswith("ERROR")]
+        lt, steps, atoms = m[-1].time, m[-1].steps, m[-1].atoms
+        rec.update(loop_time=lt, steps=steps, particles=atoms, us_per_particle_step=1e6 * lt / max(1, steps * atoms))
+    errs = error_lines(p.output)
     if errs:
         rec["error"] = errs[0]
-    a = subprocess.run([sys.executable, str(ROOT / "examples" / case / "analyse.py")], cwd=work,
-                       capture_output=True, text=True)
+    a = subprocess.run(
+        [sys.executable, str(B.examples / case / "analyse.py")], cwd=work, capture_output=True, text=True
+    )
     rec["analysis"] = a.stdout.strip().splitlines()
     return rec
 
@@ -75,9 +91,11 @@ def main() -> int:
         rec = run(case, label, vars, args.quick)
         out.append(rec)
         status = rec.get("error", "completed")
-        print(f"== {case} [{label}] rc {rec['returncode']} {status[:140]}  "
-              f"({rec.get('loop_time', float('nan')):.1f} s, {rec.get('us_per_particle_step', float('nan')):.2f} us/particle-step)",
-              flush=True)
+        print(
+            f"== {case} [{label}] rc {rec['returncode']} {status[:140]}  "
+            f"({rec.get('loop_time', float('nan')):.1f} s, {rec.get('us_per_particle_step', float('nan')):.2f} us/particle-step)",
+            flush=True,
+        )
         for line in rec["analysis"]:
             print("   ", line, flush=True)
     res = ROOT / "benchmarks" / "results" / ("hard_cases_quick.json" if args.quick else "hard_cases.json")

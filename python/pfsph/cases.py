@@ -3,15 +3,17 @@
 Used by the example analysis scripts, the benchmarks and the tests, so that all of them measure
 the same thing.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
+from .io import Frame, read_frames, read_history  # noqa: F401  (read_history: kept for pfsph.cases users)
 
 # ------------------------------------------------------------------------------------ 1D rod
 
@@ -50,15 +52,13 @@ def rod_errors(t: np.ndarray, u: np.ndarray, v: np.ndarray, rod: Rod = Rod()) ->
     rms = float(np.sqrt(np.mean((u - ue) ** 2)) / amp)
     overshoot = float((np.max(np.abs(v)) - rod.v0) / rod.v0)
     T = rod.period
-    zc = [t[i] - u[i] * (t[i + 1] - t[i]) / (u[i + 1] - u[i])
-          for i in range(len(u) - 1) if u[i] < 0.0 <= u[i + 1] and t[i] > 0.5 * T]
+    zc = [
+        t[i] - u[i] * (t[i + 1] - t[i]) / (u[i + 1] - u[i])
+        for i in range(len(u) - 1)
+        if u[i] < 0.0 <= u[i + 1] and t[i] > 0.5 * T
+    ]
     period = float(np.mean(np.diff(zc))) if len(zc) > 1 else float("nan")
     return {"rms": rms, "overshoot": overshoot, "period_error": (period - T) / T}
-
-
-def read_history(path: str | Path) -> np.ndarray:
-    """A fix ave/time file: rows of (step, values...)."""
-    return np.loadtxt(path, comments="#", ndmin=2)
 
 
 # ------------------------------------------------------------------------ low-dispersion cube
@@ -98,8 +98,9 @@ class LowDispersionCube:
         a = math.pi / 2
         x, y, z = X.T
         s, c = np.sin, np.cos
-        shape = np.stack([s(a * x) * c(a * y) * c(a * z), c(a * x) * s(a * y) * c(a * z),
-                          c(a * x) * c(a * y) * s(a * z)], axis=1)
+        shape = np.stack(
+            [s(a * x) * c(a * y) * c(a * z), c(a * x) * s(a * y) * c(a * z), c(a * x) * c(a * y) * s(a * z)], axis=1
+        )
         v = -self.U0 * self.omega * math.sin(self.omega * t) * shape
         g = np.zeros((len(x), 3, 3))
         g[:, 0, 0] = g[:, 1, 1] = g[:, 2, 2] = a * c(a * x) * c(a * y) * c(a * z)
@@ -122,41 +123,63 @@ class LowDispersionCube:
         ve, Pe = self.exact(X, t)
         ev = math.sqrt(np.sum(V * np.sum((v - ve) ** 2, axis=1)) / V.sum()) / np.max(np.linalg.norm(ve, axis=1))
         eP = math.sqrt(np.sum(V * np.sum((P - Pe) ** 2, axis=(1, 2))) / V.sum()) / np.max(
-            np.linalg.norm(Pe, axis=(1, 2)))
+            np.linalg.norm(Pe, axis=(1, 2))
+        )
         return ev, eP
 
 
 def read_dump_frames(path: str | Path) -> Iterable[tuple[int, list[str], np.ndarray]]:
-    """Frames (step, column names, data) of a text dump file (one or several frames)."""
-    lines = Path(path).read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            n = int(lines[i + 3])
-            cols = lines[i + 8].split()[2:]
-            data = np.array([[float(w) for w in r.split()] for r in lines[i + 9:i + 9 + n]])
-            yield step, cols, data.reshape(n, len(cols))
-            i += 9 + n
-        else:
-            i += 1
+    """Frames (step, column names, data) of a text dump file: a compatibility name for
+    :func:`pfsph.io.read_frames`, which gives the frames as :class:`pfsph.io.Frame`."""
+    for fr in read_frames(path):
+        yield fr.timestep, fr.columns, fr.data
 
 
-def cube_errors_from_dumps(files: Iterable[str | Path], n: int, cfl: float = 0.3,
-                           cube: LowDispersionCube = LowDispersionCube()) -> list[dict]:
+def later_frames(files: Iterable[str | Path]) -> Iterator[Frame]:
+    """The frames after step 0 of the dump files, file by file."""
+    for f in files:
+        yield from (fr for fr in read_frames(f) if fr.timestep != 0)
+
+
+def generic_phase_errors(errs: Iterable[dict]) -> dict:
+    """{e_v_T8, e_P_T8, e_v_3T8, e_P_3T8}: the errors of cube_errors_from_dumps() at the generic
+    phases T/8 and 3T/8 (formulation.md §C5), those of them that were dumped."""
+    out = {}
+    for r in errs:
+        for ph, tag in ((0.125, "T8"), (0.375, "3T8")):
+            if abs(r["phase"] - ph) < 1e-6:
+                out[f"e_v_{tag}"], out[f"e_P_{tag}"] = float(r["e_v"]), float(r["e_P"])
+    return out
+
+
+def cube_errors_from_dumps(
+    files: Iterable[str | Path], n: int, cfl: float = 0.3, cube: LowDispersionCube = LowDispersionCube()
+) -> list[dict]:
     """Errors at every dumped time except t = 0, for dumps written by in.cube_lowdisp."""
     _, dt = cube.step_size(n, cfl)
     out = []
-    for f in files:
-        for step, cols, d in read_dump_frames(f):
-            if step == 0:
-                continue
-            c = {name: k for k, name in enumerate(cols)}
-            X = d[:, [c["X"], c["Y"], c["Z"]]]
-            V = d[:, c["V"]]
-            v = d[:, [c["vx"], c["vy"], c["vz"]]]
-            P = d[:, [c[f"P{a}{b}"] for a in "xyz" for b in "xyz"]].reshape(-1, 3, 3)
-            t = step * dt
-            ev, eP = cube.errors(X, V, v, P, t)
-            out.append({"step": step, "phase": t / cube.period, "e_v": ev, "e_P": eP})
+    for fr in later_frames(files):
+        P = fr.take([f"P{a}{b}" for a in "xyz" for b in "xyz"]).reshape(-1, 3, 3)
+        t = fr.timestep * dt
+        ev, eP = cube.errors(fr.take(["X", "Y", "Z"]), fr.col("V"), fr.take(["vx", "vy", "vz"]), P, t)
+        out.append({"step": fr.timestep, "phase": t / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
+
+
+# ------------------------------------------------------------------- example decks, test size
+
+#: the -var overrides that run every example deck (examples/<case>/in.<case>) at the reduced
+#: size of its smoke test (tests/cases/test_examples.py; benchmarks/bitwise.py fingerprints them)
+EXAMPLE_SIZES = {
+    "rod1d": {"N": 50, "periods": 1},
+    "cube_lowdisp": {"N": 5},
+    "bending": {"n": 5, "tend": 0.05},
+    "twisting": {"n": 5, "tend": 0.02},
+    "punch": {"ny": 5, "tend": 1e-4},
+    "tensile_cube": {"n": 5, "tend": 1e-3},
+    "spinning_cube": {"n": 5, "tend": 0.02},
+}
+
+#: the classical baseline the examples are compared with: displacement formulation, velocity
+#: Verlet, no dissipation
+BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}

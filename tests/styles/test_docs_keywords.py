@@ -32,22 +32,24 @@ The checks:
 The test fails when a keyword is added to (or removed from) the code but not the manual, or
 the other way round.
 """
+
 from __future__ import annotations
 
 import itertools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, FrozenSet, List, Optional, Set, Tuple
 
 import pytest
 
 import pfsph  # noqa: F401  (preloads the mpich wheel's libmpi before lammps is imported)
+
 from lammps import lammps
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 SRC = ROOT / "src"
+POTENTIALS = ROOT / "potentials"
 
 
 def src_file(name: str) -> Path:
@@ -55,7 +57,6 @@ def src_file(name: str) -> Path:
     found = sorted(SRC.rglob(name))
     assert len(found) == 1, f"src/**/{name}: found {found}"
     return found[0]
-POTENTIALS = ROOT / "potentials"
 
 # --------------------------------------------------------------------------- base decks
 
@@ -79,7 +80,7 @@ pair_style      pfsph
 pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3
 neighbor        0.02 bin
 """
-DX = 0.1            # the lattice spacing of BASE3D (reference volume 1 / 1000 = DX^3)
+DX = 0.1  # the lattice spacing of BASE3D (reference volume 1 / 1000 = DX^3)
 
 
 # --------------------------------------------------------------------------- the manual
@@ -87,25 +88,25 @@ DX = 0.1            # the lattice spacing of BASE3D (reference volume 1 / 1000 =
 
 @dataclass
 class Row:
-    keywords: List[str]
-    values: Set[str]
-    default: Optional[str]
+    keywords: list[str]
+    values: set[str]
+    default: str | None
 
 
 @dataclass
 class Table:
     name: str
     page: str
-    rows: List[Row] = field(default_factory=list)
+    rows: list[Row] = field(default_factory=list)
 
     @property
-    def keywords(self) -> Set[str]:
+    def keywords(self) -> set[str]:
         return {k for r in self.rows for k in r.keywords}
 
-    def values(self, keyword: str) -> Set[str]:
+    def values(self, keyword: str) -> set[str]:
         return {v for r in self.rows if keyword in r.keywords for v in r.values}
 
-    def default(self, keyword: str) -> Optional[str]:
+    def default(self, keyword: str) -> str | None:
         for r in self.rows:
             if keyword in r.keywords:
                 return r.default
@@ -116,16 +117,16 @@ MARKER = re.compile(r"^<!--\s*keywords:\s*(.+?)\s*-->\s*$")
 TICKS = re.compile(r"`([^`]+)`")
 
 
-def _cells(line: str) -> List[str]:
+def _cells(line: str) -> list[str]:
     line = line.strip().replace("\\|", "\x00")
     assert line.startswith("|") and line.endswith("|"), line
     return [c.replace("\x00", "|").strip() for c in line[1:-1].split("|")]
 
 
-def parse_tables(page: str) -> Dict[str, Table]:
+def parse_tables(page: str) -> dict[str, Table]:
     """All marked keyword tables of a docs page, by marker name."""
     lines = (DOCS / page).read_text().splitlines()
-    tables: Dict[str, Table] = {}
+    tables: dict[str, Table] = {}
     for i, line in enumerate(lines):
         m = MARKER.match(line)
         if not m:
@@ -138,9 +139,10 @@ def parse_tables(page: str) -> Dict[str, Table]:
             j += 1
         if j < len(lines) and lines[j].lstrip().startswith("|"):
             header = [c.lower() for c in _cells(lines[j])]
-            assert len(header) >= 3 and header[1] == "value" and header[2] == "default", \
+            assert len(header) >= 3 and header[1] == "value" and header[2] == "default", (
                 f"{page}: table {name!r} must have the columns keyword | value | default | ...; got {header}"
-            j += 2      # header and separator
+            )
+            j += 2  # header and separator
             while j < len(lines) and lines[j].lstrip().startswith("|"):
                 cells = _cells(lines[j])
                 kws = TICKS.findall(cells[0])
@@ -150,13 +152,14 @@ def parse_tables(page: str) -> Dict[str, Table]:
                 j += 1
         else:
             text = lines[j] if j < len(lines) else ""
-            assert "no keywords" in text.lower(), \
+            assert "no keywords" in text.lower(), (
                 f"{page}: marker {name!r} is followed neither by a table nor by 'This style has no keywords.'"
+            )
         tables[name] = t
     return tables
 
 
-def examples(page: str) -> List[str]:
+def examples(page: str) -> list[str]:
     """The command lines of the first code block of the page's Examples section."""
     text = (DOCS / page).read_text()
     m = re.search(r"^## Examples\s*$(.*?)^## ", text, re.M | re.S)
@@ -202,7 +205,7 @@ def _mask_comments(code: str) -> str:
     return "".join(out)
 
 
-def _block(code: str, start: int) -> Tuple[int, int]:
+def _block(code: str, start: int) -> tuple[int, int]:
     """Span of the brace block that opens at the first '{' at or after start (literals skipped)."""
     i, n, depth, open_at = start, len(code), 0, -1
     while i < n:
@@ -234,7 +237,7 @@ CMP = re.compile(r'((?:[A-Za-z_]\w*)(?:\s*(?:\.|->)\s*\w+|\s*\[[^\]]*\])*)\s*(?:
 STRCMP = re.compile(r'\bstrn?cmp\(\s*([^,()]+?)\s*,\s*"((?:[^"\\]|\\.)*)"')
 
 
-def comparisons(body: str) -> List[Tuple[int, str, str]]:
+def comparisons(body: str) -> list[tuple[int, str, str]]:
     """(position, left expression without spaces, literal) of every comparison with a string literal."""
     found = [(m.start(), re.sub(r"\s+", "", m.group(1)), m.group(2)) for m in CMP.finditer(body)]
     found += [(m.start(), re.sub(r"\s+", "", m.group(1)), m.group(2)) for m in STRCMP.finditer(body)]
@@ -243,16 +246,15 @@ def comparisons(body: str) -> List[Tuple[int, str, str]]:
 
 @dataclass
 class CodeKeywords:
-    keywords: Set[str]
-    values: Dict[str, Set[str]]
+    keywords: set[str]
+    values: dict[str, set[str]]
 
 
-def classify(body: str, key: FrozenSet[str], val: FrozenSet[str], ignore: FrozenSet[str],
-             where: str) -> CodeKeywords:
+def classify(body: str, key: frozenset[str], val: frozenset[str], ignore: frozenset[str], where: str) -> CodeKeywords:
     """Keywords are the literals compared with a key expression; a value literal belongs to the
     keyword compared last before it."""
-    kws: Set[str] = set()
-    vals: Dict[str, Set[str]] = {}
+    kws: set[str] = set()
+    vals: dict[str, set[str]] = {}
     current = None
     for _, expr, lit in comparisons(body):
         if expr in key:
@@ -262,53 +264,103 @@ def classify(body: str, key: FrozenSet[str], val: FrozenSet[str], ignore: Frozen
             assert current is not None, f"{where}: value literal {lit!r} before any keyword"
             vals.setdefault(current, set()).add(lit)
         elif expr not in ignore:
-            raise AssertionError(f"{where}: unclassified comparison {expr} == \"{lit}\"; "
-                                 "classify the expression in tests/test_docs_keywords.py")
+            raise AssertionError(
+                f'{where}: unclassified comparison {expr} == "{lit}"; '
+                "classify the expression in tests/styles/test_docs_keywords.py"
+            )
     return CodeKeywords(kws, vals)
 
 
 @dataclass(frozen=True)
 class Spec:
     """One marked keyword table and the parsing code it documents."""
+
     table: str
     page: str
     src: str = ""
     signature: str = ""
-    key: FrozenSet[str] = frozenset()
-    val: FrozenSet[str] = frozenset()
-    ignore: FrozenSet[str] = frozenset()
-    command: Optional[str] = None            # regex of the example lines of this style
-    generated: Optional[str] = None          # template of a command that tries a candidate keyword
+    key: frozenset[str] = frozenset()
+    val: frozenset[str] = frozenset()
+    ignore: frozenset[str] = frozenset()
+    command: str | None = None  # regex of the example lines of this style
+    generated: str | None = None  # template of a command that tries a candidate keyword
     reject: bool = True
 
 
 SPECS = [
-    Spec("pair_style pfsph", "pair_pfsph.md", "pair_pfsph.cpp", r"\bPairPfsph::settings\s*\(",
-         key=frozenset({"key"}), val=frozenset({"val"}), ignore=frozenset({"units"}),
-         command=r"^pair_style\s+pfsph\b"),
+    Spec(
+        "pair_style pfsph",
+        "pair_pfsph.md",
+        "pair_pfsph.cpp",
+        r"\bPairPfsph::settings\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        ignore=frozenset({"units"}),
+        command=r"^pair_style\s+pfsph\b",
+    ),
     Spec("pair_coeff pfsph", "pair_pfsph.md", command=r"^pair_coeff\b"),
     Spec("materials pfsph", "pair_pfsph.md", command=r"^pair_coeff\b", reject=False),
     Spec("material file", "pair_pfsph.md", reject=False),
-    Spec("fix pfsph/integrate", "fix_pfsph_integrate.md", "fix_pfsph_integrate.cpp",
-         r"\bFixPfsphIntegrate::FixPfsphIntegrate\s*\(", key=frozenset({"key"}), val=frozenset({"val"}),
-         command=r"^fix\s+\S+\s+\S+\s+pfsph/integrate\b"),
-    Spec("fix pfsph/velocity", "fix_pfsph_velocity.md", "fix_pfsph_velocity.cpp",
-         r"\bFixPfsphVelocity::FixPfsphVelocity\s*\(", ignore=frozenset({"s"}),
-         command=r"^fix\s+\S+\s+\S+\s+pfsph/velocity\b"),
-    Spec("fix pfsph/symmetry", "fix_pfsph_symmetry.md", "fix_pfsph_symmetry.cpp",
-         r"\bFixPfsphSymmetry::FixPfsphSymmetry\s*\(", key=frozenset({"arg[iarg]"}), val=frozenset({"t"}),
-         ignore=frozenset({"ax"}), command=r"^fix\s+\S+\s+\S+\s+pfsph/symmetry\b"),
-    Spec("compute pfsph/global", "compute_pfsph_global.md", "compute_pfsph_global.cpp",
-         r"\bComputePfsphGlobal::ComputePfsphGlobal\s*\(", command=r"^compute\s+\S+\s+\S+\s+pfsph/global\b"),
-    Spec("compute pfsph/atom", "compute_pfsph_atom.md", "compute_pfsph_atom.cpp",
-         r"\bComputePfsphAtom::ComputePfsphAtom\s*\(", key=frozenset({"k"}),
-         command=r"^compute\s+\S+\s+\S+\s+pfsph/atom\b",
-         generated="compute pfsph_doc_probe all pfsph/atom {kw}"),
-    Spec("pfsph/set", "pfsph_set.md", "command_pfsph_set.cpp", r"\bPfsphSet::command\s*\(",
-         key=frozenset({"key"}), val=frozenset({"val"}), command=r"^pfsph/set\b",
-         generated="pfsph/set all {kw} 1.0"),
-    Spec("fix PFSPH_STATE", "fix_pfsph_state.md", "fix_pfsph_state.cpp",
-         r"\bFixPfsphState::FixPfsphState\s*\(", reject=False),
+    Spec(
+        "fix pfsph/integrate",
+        "fix_pfsph_integrate.md",
+        "fix_pfsph_integrate.cpp",
+        r"\bFixPfsphIntegrate::FixPfsphIntegrate\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/integrate\b",
+    ),
+    Spec(
+        "fix pfsph/velocity",
+        "fix_pfsph_velocity.md",
+        "fix_pfsph_velocity.cpp",
+        r"\bFixPfsphVelocity::FixPfsphVelocity\s*\(",
+        ignore=frozenset({"s"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/velocity\b",
+    ),
+    Spec(
+        "fix pfsph/symmetry",
+        "fix_pfsph_symmetry.md",
+        "fix_pfsph_symmetry.cpp",
+        r"\bFixPfsphSymmetry::FixPfsphSymmetry\s*\(",
+        key=frozenset({"arg[iarg]"}),
+        val=frozenset({"t"}),
+        ignore=frozenset({"ax"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/symmetry\b",
+    ),
+    Spec(
+        "compute pfsph/global",
+        "compute_pfsph_global.md",
+        "compute_pfsph_global.cpp",
+        r"\bComputePfsphGlobal::ComputePfsphGlobal\s*\(",
+        command=r"^compute\s+\S+\s+\S+\s+pfsph/global\b",
+    ),
+    Spec(
+        "compute pfsph/atom",
+        "compute_pfsph_atom.md",
+        "compute_pfsph_atom.cpp",
+        r"\bComputePfsphAtom::ComputePfsphAtom\s*\(",
+        key=frozenset({"k"}),
+        command=r"^compute\s+\S+\s+\S+\s+pfsph/atom\b",
+        generated="compute pfsph_doc_probe all pfsph/atom {kw}",
+    ),
+    Spec(
+        "pfsph/set",
+        "pfsph_set.md",
+        "command_pfsph_set.cpp",
+        r"\bPfsphSet::command\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        command=r"^pfsph/set\b",
+        generated="pfsph/set all {kw} 1.0",
+    ),
+    Spec(
+        "fix PFSPH_STATE",
+        "fix_pfsph_state.md",
+        "fix_pfsph_state.cpp",
+        r"\bFixPfsphState::FixPfsphState\s*\(",
+        reject=False,
+    ),
 ]
 SPEC_IDS = [s.table for s in SPECS]
 
@@ -328,28 +380,29 @@ SINGLE_LINE_PRELUDE = {"pfsph_set.md": "run 0 post no\n"}
 RUN_AFTER_EXAMPLES = {p for p in PAGE_BASE if p != "pair_pfsph.md"}
 
 
-def pair_coeff_code() -> Tuple[CodeKeywords, Set[str]]:
-    """(keywords of the pair_coeff line, keys of a material file) from PairPfsph::coeff."""
-    body = function_body(src_file("pair_pfsph.cpp"), r"\bPairPfsph::coeff\s*\(")
-    m = re.search(r"while\s*\(\s*std::getline\s*\(", body)
-    assert m, "PairPfsph::coeff: the material-file loop moved: update the test"
-    a, b = _block(body, m.end())
-    inline: Set[str] = set()
-    filekeys: Set[str] = set()
-    params: Set[str] = set()
-    for pos, expr, lit in comparisons(body):
-        if expr == "kv.first":
-            params.add(lit)
-        elif expr == "key":
-            (filekeys if a <= pos < b else inline).add(lit)
-        elif expr == "arg[2]":
-            inline.add(lit)
-        else:
-            raise AssertionError(f"PairPfsph::coeff: unclassified comparison {expr} == \"{lit}\"")
+def pair_coeff_code() -> tuple[CodeKeywords, set[str]]:
+    """(keywords of the pair_coeff line, keys of a material file): PairPfsph::coeff reads the
+    line, pfsph::parse_material_file the file, and both take the parameters Material::is_parameter
+    accepts."""
+
+    def literals(path: Path, signature: str, where: str, allowed: set[str]) -> set[str]:
+        body = function_body(path, signature)
+        found = set()
+        for _, expr, lit in comparisons(body):
+            if expr not in allowed:
+                raise AssertionError(f'{where}: unclassified comparison {expr} == "{lit}"')
+            found.add(lit)
+        return found
+
+    params = literals(src_file("material.h"), r"\bbool\s+is_parameter\s*\(", "Material::is_parameter", {"key"})
+    inline = literals(src_file("pair_pfsph.cpp"), r"\bPairPfsph::coeff\s*\(", "PairPfsph::coeff", {"key", "arg[2]"})
+    filekeys = literals(src_file("material_file.h"), r"\bMaterialSpec\s+parse_material_file\s*\(",
+                        "pfsph::parse_material_file", {"key"})
+    assert params and "file" in inline and "units" in filekeys, "the material parsing moved: update the test"
     return CodeKeywords(inline | params, {}), filekeys | params
 
 
-def material_models() -> Set[str]:
+def material_models() -> set[str]:
     body = function_body(src_file("material.h"), r"\bMaterial\s*\(\s*const\s+std::string\s*&\s*model\b")
     return {lit for _, expr, lit in comparisons(body) if expr == "model"}
 
@@ -380,14 +433,14 @@ def generator_alphabet(spec: Spec) -> str:
 class Lmp:
     """An in-process LAMMPS instance whose errors come back as strings."""
 
-    def __init__(self, cwd: Path, log: Optional[Path] = None):
+    def __init__(self, cwd: Path, log: Path | None = None):
         self.cwd = cwd
         self.lmp = lammps(cmdargs=["-log", str(log) if log else "none", "-screen", "none", "-nocite"])
 
-    def run(self, text: str) -> Optional[str]:
+    def run(self, text: str) -> str | None:
         try:
             self.lmp.commands_string(text)
-        except Exception as e:        # LAMMPS errors: "ERROR: ..."
+        except Exception as e:  # LAMMPS errors: "ERROR: ..."
             return str(e)
         return None
 
@@ -397,11 +450,11 @@ class Lmp:
 
 @pytest.fixture
 def in_tmp(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)      # dumps and logs of the examples land here
+    monkeypatch.chdir(tmp_path)  # dumps and logs of the examples land here
     return tmp_path
 
 
-def run_deck(cwd: Path, text: str, log: Optional[Path] = None) -> Optional[str]:
+def run_deck(cwd: Path, text: str, log: Path | None = None) -> str | None:
     inst = Lmp(cwd, log)
     try:
         return inst.run(text)
@@ -433,7 +486,9 @@ def test_documented_literal_keywords_equal_the_code(spec):
         documented = {k for k in documented if k in code.keywords or not set(k) <= set(alphabet) or len(k) > 3}
     missing = code.keywords - documented
     extra = documented - code.keywords
-    assert not missing, f"docs/{spec.page} ({spec.table}) does not document keywords the code accepts: {sorted(missing)}"
+    assert not missing, (
+        f"docs/{spec.page} ({spec.table}) does not document keywords the code accepts: {sorted(missing)}"
+    )
     assert not extra, f"docs/{spec.page} ({spec.table}) documents keywords the code does not accept: {sorted(extra)}"
 
 
@@ -444,7 +499,8 @@ def test_documented_values_equal_the_code(spec):
     for kw in sorted(doc.keywords | set(code.values)):
         assert doc.values(kw) == code.values.get(kw, set()), (
             f"docs/{spec.page} ({spec.table}): keyword {kw} takes the literal values "
-            f"{sorted(code.values.get(kw, set()))} in the code, the manual lists {sorted(doc.values(kw))}")
+            f"{sorted(code.values.get(kw, set()))} in the code, the manual lists {sorted(doc.values(kw))}"
+        )
 
 
 def test_shipped_material_files_use_documented_keys():
@@ -486,7 +542,9 @@ def test_generated_keywords_are_documented(spec, in_tmp):
     doc = parse_tables(spec.page)[spec.table].keywords
     in_space = {k for k in doc if k not in literal and set(k) <= set(alphabet) and len(k) <= 3}
     assert accepted - doc == set(), f"docs/{spec.page}: undocumented keywords {sorted(accepted - doc)}"
-    assert in_space - accepted == set(), f"docs/{spec.page}: documented keywords rejected by the code {sorted(in_space - accepted)}"
+    assert in_space - accepted == set(), (
+        f"docs/{spec.page}: documented keywords rejected by the code {sorted(in_space - accepted)}"
+    )
     outside = doc - literal - accepted
     assert not outside, f"docs/{spec.page}: documented keywords the code does not accept: {sorted(outside)}"
 
@@ -537,8 +595,9 @@ def test_documented_values_are_accepted(spec, kw, value, in_tmp):
     assert err is None, f"{' '.join(line)}: {err}"
 
 
-@pytest.mark.parametrize("spec", [s for s in SPECS if s.command and s.reject],
-                         ids=[s.table for s in SPECS if s.command and s.reject])
+@pytest.mark.parametrize(
+    "spec", [s for s in SPECS if s.command and s.reject], ids=[s.table for s in SPECS if s.command and s.reject]
+)
 def test_undocumented_keyword_is_rejected(spec, in_tmp):
     line = next(ln for ln in examples(spec.page) if re.match(spec.command, ln))
     bogus = "no_such_keyword"
@@ -568,9 +627,11 @@ DEFAULT_CHECKS = {
     ("pair_style pfsph", "hratio"): ("bonds", "hratio", float),
     ("pair_style pfsph", "correction"): ("bonds", "correction", str),
 }
-INTEGRATE_LOG = re.compile(r"pfsph/integrate: scheme (?P<scheme>\w+), dt = \S+ \(dt c_p/h = (?P<cfl>[^,]+), .*?"
-                           r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor>[^)]+)\), "
-                           r"angmom (?P<angmom>\w+)")
+INTEGRATE_LOG = re.compile(
+    r"pfsph/integrate: scheme (?P<scheme>\w+), dt = \S+ \(dt c_p/h = (?P<cfl>[^,]+), .*?"
+    r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor>[^)]+)\), "
+    r"angmom (?P<angmom>\w+)"
+)
 BONDS_LOG = re.compile(r"reference bonds built: dim \d, h = (?P<h>\S+) .* (?P<correction>\w+) correction")
 
 
@@ -589,7 +650,8 @@ def test_documented_defaults_are_the_code_defaults(in_tmp):
         doc = tables[table].default(kw)
         assert doc is not None, f"{table}: the Default cell of {kw} has no `value`"
         if kind is float:
-            assert float(found[key]) == pytest.approx(float(doc), rel=2e-3), \
+            assert float(found[key]) == pytest.approx(float(doc), rel=2e-3), (
                 f"{table} {kw}: the manual says {doc}, the code uses {found[key]}"
+            )
         else:
             assert found[key] == doc, f"{table} {kw}: the manual says {doc}, the code uses {found[key]}"

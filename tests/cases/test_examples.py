@@ -1,27 +1,17 @@
 """Every example deck runs to completion at a reduced size (the -var overrides of its README),
 for both formulations, and its analysis script reads what the deck wrote."""
+
 from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from conftest import error_lines, read_thermo, run_lmp
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-SMALL = {
-    "rod1d": {"N": 50, "periods": 1},
-    "cube_lowdisp": {"N": 5},
-    "bending": {"n": 5, "tend": 0.05},
-    "twisting": {"n": 5, "tend": 0.02},
-    "punch": {"ny": 5, "tend": 1e-4},
-    "tensile_cube": {"n": 5, "tend": 1e-3},
-    "spinning_cube": {"n": 5, "tend": 0.02},
-}
-BASELINE = {"formulation": "disp", "scheme": "verlet", "kappa4": 0}
+from conftest import EXAMPLES, run_lmp
+from pfsph.cases import BASELINE
+from pfsph.cases import EXAMPLE_SIZES as SMALL
+from pfsph.io import error_lines, read_thermo
 
 
 @pytest.mark.parametrize("method", ["pF-JST", "disp"])
@@ -44,7 +34,8 @@ def test_example_runs(tmp_path, case, method):
 def test_example_analysis_reads_the_output(tmp_path, case):
     rc, out = run_lmp(EXAMPLES / case / f"in.{case}", vars=SMALL[case], cwd=tmp_path, timeout=300)
     assert rc == 0, out[-3000:]
-    res = subprocess.run([sys.executable, str(EXAMPLES / case / "analyse.py")], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, str(EXAMPLES / case / "analyse.py")], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     assert "min J" in res.stdout or "J" in res.stdout
