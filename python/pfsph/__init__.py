@@ -13,11 +13,12 @@ import os
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["plugin_dir", "plugin_path", "core_path", "STYLES", "preload_mpi"]
+__all__ = ["plugin_dir", "plugin_path", "core_path", "core_tests_path", "STYLES", "preload_mpi"]
 __version__ = "0.1.0"
 
 PLUGIN_NAME = "pfsphplugin.so"
 CORE_NAME = "pfsphcore.so"
+CORE_TESTS_NAME = "pfsph_core_tests"
 
 #: every style the plugin registers, as (category, name) in the form ``lammps.has_style`` takes
 STYLES = (
@@ -53,18 +54,24 @@ def _installed_file(name: str) -> Path | None:
 
 def plugin_path() -> Path:
     """Full path of ``pfsphplugin.so``; raises FileNotFoundError when the package is not built."""
-    p = _installed_file(PLUGIN_NAME)
+    return _required(PLUGIN_NAME)
+
+
+def _required(name: str) -> Path:
+    p = _installed_file(name)
     if p is None:
-        raise FileNotFoundError(f"pfsph: {PLUGIN_NAME} is not installed; run 'pip install .'")
+        raise FileNotFoundError(f"pfsph: {name} is not installed; run 'pip install .'")
     return p
 
 
 def core_path() -> Path:
-    """Full path of the LAMMPS-free numerics library used by the unit tests."""
-    p = _installed_file(CORE_NAME)
-    if p is None:
-        raise FileNotFoundError(f"pfsph: {CORE_NAME} is not installed; run 'pip install .'")
-    return p
+    """Full path of the LAMMPS-free numerics library used by the unit tests (ctypes)."""
+    return _required(CORE_NAME)
+
+
+def core_tests_path() -> Path:
+    """Full path of the C++ unit-test binary of the core (tests/core/cpp)."""
+    return _required(CORE_TESTS_NAME)
 
 
 def plugin_dir() -> str:
