@@ -13,7 +13,7 @@ from conftest import ROOT
 
 FOLDERS = ["python", "tests", "benchmarks", "examples"]
 
-pytest.importorskip("ruff")
+import ruff  # noqa: E402,F401  (the test extra pins it: a missing ruff is a failure, not a skip)
 
 
 @pytest.mark.parametrize(

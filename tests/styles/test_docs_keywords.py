@@ -58,6 +58,7 @@ def src_file(name: str) -> Path:
     assert len(found) == 1, f"src/**/{name}: found {found}"
     return found[0]
 
+
 # --------------------------------------------------------------------------- base decks
 
 BASE3D = """
@@ -396,8 +397,9 @@ def pair_coeff_code() -> tuple[CodeKeywords, set[str]]:
 
     params = literals(src_file("material.h"), r"\bbool\s+is_parameter\s*\(", "Material::is_parameter", {"key"})
     inline = literals(src_file("pair_pfsph.cpp"), r"\bPairPfsph::coeff\s*\(", "PairPfsph::coeff", {"key", "arg[2]"})
-    filekeys = literals(src_file("material_file.h"), r"\bMaterialSpec\s+parse_material_file\s*\(",
-                        "pfsph::parse_material_file", {"key"})
+    filekeys = literals(
+        src_file("material_file.h"), r"\bMaterialSpec\s+parse_material_file\s*\(", "pfsph::parse_material_file", {"key"}
+    )
     assert params and "file" in inline and "units" in filekeys, "the material parsing moved: update the test"
     return CodeKeywords(inline | params, {}), filekeys | params
 
