@@ -133,9 +133,9 @@ class ExactSum {
     }
   }
 
-  // the normalised number sum_l a[l] 2^(32 l - 1074), rounded from the four leading limbs of its
-  // magnitude (128 bits, far more than a double holds); deterministic, so every rank gets the
-  // same double
+  // the normalised number sum_l a[l] 2^(32 l - 1074), correctly rounded to the nearest double
+  // (ties to even) from its leading 96 bits and a sticky bit of the rest; deterministic, so
+  // every rank gets the same double
   static double to_double(const int64_t *a)
   {
     int64_t m[kLimbs];
@@ -144,8 +144,24 @@ class ExactSum {
     if (negative) normalise(m);
     int top = kLimbs - 1;
     while (top > 0 && m[top] == 0) top--;
-    double v = 0.0;
-    for (int l = top; l >= 0 && l >= top - 3; l--) v += std::ldexp((double) m[l], kDigit * l - 1074);
+    const int lo = top >= 2 ? top - 2 : 0;
+    unsigned __int128 lead = 0;
+    for (int l = top; l >= lo; l--) lead = (lead << kDigit) | (uint64_t) m[l];
+    bool sticky = false;
+    for (int l = lo - 1; l >= 0; l--) sticky |= (m[l] != 0);
+    const uint64_t high = (uint64_t) (lead >> 64), low = (uint64_t) lead;
+    const int bits = high ? 128 - __builtin_clzll(high) : (low ? 64 - __builtin_clzll(low) : 0);
+    double v;
+    if (bits <= 53) {
+      v = std::ldexp((double) low, kDigit * lo - 1074);    // exact (no lower limbs then)
+    } else {
+      const int shift = bits - 53;
+      uint64_t mant = (uint64_t) (lead >> shift);
+      const unsigned __int128 rem = lead & ((((unsigned __int128) 1) << shift) - 1);
+      const unsigned __int128 half = ((unsigned __int128) 1) << (shift - 1);
+      if (rem > half || (rem == half && (sticky || (mant & 1)))) mant++;    // 2^53 stays exact
+      v = std::ldexp((double) mant, kDigit * lo - 1074 + shift);
+    }
     return negative ? -v : v;
   }
 };

@@ -1,4 +1,4 @@
-"""The accumulator behind the angular-momentum projection's global sums (src/reproducible_sum.h):
+"""The accumulator behind the angular-momentum projection's global sums (src/core/exact_sum.h):
 exact (an integer multiple of 2^-1074 per quantity, rounded to double once), so its result does
 not depend on the order of the terms -- which is what makes trajectories bitwise identical on any
 number of ranks, threads and after restarts. Checked through the LAMMPS-free core library against
