@@ -27,9 +27,8 @@ __attribute__((visibility("default"))) int pfsph_kernel_eval(int dim, double h, 
 
 // P(F) (row-major 3x3, the top-left dim x dim block used) and psi(F) of a material;
 // model 0 linear, 1 neohookean; par = {rho, E, nu}; returns 0 on success
-__attribute__((visibility("default"))) int pfsph_material_eval(int model, int dim, const double *par,
-                                                               const double *F, double *P, double *psi,
-                                                               double *cp)
+__attribute__((visibility("default"))) int pfsph_material_eval(int model, int dim, const double *par, const double *F,
+                                                               double *P, double *psi, double *cp)
 {
   try {
     std::map<std::string, double> p{{"rho", par[0]}, {"E", par[1]}, {"nu", par[2]}};

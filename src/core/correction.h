@@ -72,9 +72,8 @@ template <int D> struct Correction {
 };
 
 // the correction of particle a at Xa (volume Va) from its neighbours (self excluded)
-template <int D>
-Correction<D> correct(const WendlandC2 &kernel, const Vec<D> &Xi, double Vi, const std::vector<Neighbour<D>> &nb,
-                      bool mixed)
+template <int D> Correction<D> correct(const WendlandC2 &kernel, const Vec<D> &Xi, double Vi,
+                                       const std::vector<Neighbour<D>> &nb, bool mixed)
 {
   Correction<D> out;
   // Shepard sum and its gradient (self term included)
@@ -144,9 +143,8 @@ Correction<D> correct(const WendlandC2 &kernel, const Vec<D> &Xi, double Vi, con
  * reflection T (all +1 for the partner itself).  G_b'a is formed from the owner's data with the
  * reflected bond vector and stored mapped back by T (T^2 = I), so that a pass needs only the
  * owner's state and the image's sign vector. */
-template <int D>
-void bond_record(const WendlandC2 &kernel, const Vec<D> &Xi, const Vec<D> &Xj, double Vj, const double *geom,
-                 const Correction<D> &ci, const Correction<D> &cj, double *b)
+template <int D> void bond_record(const WendlandC2 &kernel, const Vec<D> &Xi, const Vec<D> &Xj, double Vj,
+                                  const double *geom, const Correction<D> &ci, const Correction<D> &cj, double *b)
 {
   const Vec<D> r = Xi - Xj;
   const auto kv = kernel.eval(r.norm());

@@ -25,13 +25,12 @@ namespace detectors {
   /* out[i] = {smoothed pressure, hourglass error, pressure} of the owned particles, from
    * u = x - X0 and the pressure (slot layout::kSlotPressure of pv) of owned and ghost particles;
    * V_b W_ab comes from the stored D2 weight (WendlandC2::w_from_d2) */
-  template <int D>
-  void per_particle(int nlocal, const WendlandC2 &kernel, const BondStreams &b, const MirrorImages &img,
-                    const double *vol, double *const *F, double *const *u, const double *pv, double *const *out,
-                    int nth)
+  template <int D> void per_particle(int nlocal, const WendlandC2 &kernel, const BondStreams &b,
+                                     const MirrorImages &img, const double *vol, double *const *F, double *const *u,
+                                     const double *pv, double *const *out, int nth)
   {
     const double w00 = kernel.eval(0.0).w;
-    #pragma omp parallel for schedule(dynamic, 256) num_threads(nth) if (nth > 1)
+#pragma omp parallel for schedule(dynamic, 256) num_threads(nth) if (nth > 1)
     for (int i = 0; i < nlocal; i++) {
       const Mat<D> Fi = load_F<D>(F[i]);
       double ui[D];

@@ -1,6 +1,7 @@
 /* pfsph core -- one evaluation of the right-hand side of the p-F system over plain arrays:
  *   1. stress pass:  P, pressure (and strain energy) of every owned particle        (docs/theory.md (59))
- *   2. first pass:   w = rho0 L v, the pressure sensor and switch, grad v and W F    (docs/theory.md (30)-(31), (33)-(35))
+ *   2. first pass:   w = rho0 L v, the pressure sensor and switch, grad v and W F    (docs/theory.md (30)-(31),
+ * (33)-(35))
  *   3. flux pass:    f = V (flux + D4 + D2 + rho0 b), dF/dt                         (docs/theory.md (20)-(21), (22))
  * The caller (pair_style pfsph) fills the partners' copies of the fields between the passes
  * (forward communication of layout::Comm::STRESS after 1, LAPLACIAN after 2).  Each pass is a
@@ -41,12 +42,12 @@ struct Evaluation {
   const Material *mat = nullptr;    // indexed by type
   BondStreams bonds;
   const MirrorImages *images = nullptr;
-  const double *bsum = nullptr;     // layout::kSumStride reference sums per owned particle
+  const double *bsum = nullptr;    // layout::kSumStride reference sums per owned particle
   // the flat scratch fields (owned + ghosts), layout::kStride*
   double *pv = nullptr, *pw = nullptr, *wf = nullptr, *gvo = nullptr;
   jst::Coefficients jst;
-  const double *body = nullptr;     // body force per unit mass (3)
-  bool want_dF = true;              // formulation pF: dF/dt is part of the state's rate
+  const double *body = nullptr;    // body force per unit mass (3)
+  bool want_dF = true;             // formulation pF: dF/dt is part of the state's rate
 
   // 1: stress and pressure of the owned particles into pw / pv, with eng[i] = V psi(F) when
   // eng is given; returns the inverted (J <= 0 or non-finite) particles, pmax = max |pressure|
@@ -54,7 +55,7 @@ struct Evaluation {
   {
     int nbad = 0;
     double pm = 0.0;
-    #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : nbad) reduction(max : pm)
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : nbad) reduction(max : pm)
     for (int i = 0; i < nlocal; i++) {
       double *pvi = pv + layout::kStrideV * i;
       for (int a = 0; a < 3; a++) pvi[a] = v[i][a];
@@ -103,7 +104,8 @@ struct Evaluation {
         if (jst4) jst::laplacian_bond<D>(lv, lab, dv);
         if (jst2) {
           gradient_bond<D>(gva, dv, ba);
-          const double pi_j = IMG ? images->pressure_sign(pc[k]) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
+          const double pi_j =
+              IMG ? images->pressure_sign(pc[k]) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
           jst::sensor_bond(num, den, lab, pi_j);
         }
       }

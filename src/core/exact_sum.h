@@ -42,14 +42,14 @@ class ExactSum {
     if (nth < 1) nth = 1;
     if (acc_.size() < w * nth) acc_.resize(w * nth);
     std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
-    #pragma omp parallel num_threads(nth) if (nth > 1)
+#pragma omp parallel num_threads(nth) if (nth > 1)
     {
 #ifdef _OPENMP
       int64_t *mine = &acc_[w * omp_get_thread_num()];
 #else
       int64_t *mine = acc_.data();
 #endif
-      #pragma omp for schedule(static)
+#pragma omp for schedule(static)
       for (int i = 0; i < nitems; i++)
         for (int k = 0; k < n_; k++) deposit(&mine[(size_t) k * kLimbs], terms[(size_t) n_ * i + k]);
     }

@@ -41,15 +41,15 @@ namespace jst {
   // the coefficients of one evaluation
   struct Coefficients {
     double kappa4 = 0.0, kappa2 = 0.0, sensor = kSensorDefault;
-    double c4 = 0.0;               // kappa4 c_p hmin^3
-    double c2 = 0.0;               // kappa2 c_p hmin
-    double z2 = 0.0;               // dt kappa2 c_p hmin 2: the D2 rate bound per unit sum V 2|W'|/r
-    double pressure_scale = 0.0;   // pi_peak, the largest |pressure| of the run so far
+    double c4 = 0.0;                // kappa4 c_p hmin^3
+    double c2 = 0.0;                // kappa2 c_p hmin
+    double z2 = 0.0;                // dt kappa2 c_p hmin 2: the D2 rate bound per unit sum V 2|W'|/r
+    double pressure_scale = 0.0;    // pi_peak, the largest |pressure| of the run so far
     bool d4() const { return kappa4 > 0.0; }
     bool d2() const { return kappa2 > 0.0; }
   };
-  inline Coefficients coefficients(double kappa4, double kappa2, double sensor, double cmax, double hmin,
-                                   double dt, double pressure_scale)
+  inline Coefficients coefficients(double kappa4, double kappa2, double sensor, double cmax, double hmin, double dt,
+                                   double pressure_scale)
   {
     Coefficients c;
     c.kappa4 = kappa4;
@@ -114,9 +114,9 @@ namespace jst {
 
   // one bond's share of D2: d2 += wgt (v_b' - (W F)_b' X_ab / 2 - v_a), wdx += wgt X_ab, where the
   // image of (W F)_b X_ab is S (W F)_b T X_ab; wgt = eps V_b 2|W'|/r rho0_ab
-  template <int D, bool IMG>
-  inline void d2_bond(double *d2, double *wdx, double wgt, const double *vj, const double *wfj, const double *dX,
-                      const double *vi, const double *s, const double *t)
+  template <int D, bool IMG> inline void d2_bond(double *d2, double *wdx, double wgt, const double *vj,
+                                                 const double *wfj, const double *dX, const double *vi, const double *s,
+                                                 const double *t)
   {
     for (int a = 0; a < D; a++) {
       double gj = 0.0;
@@ -134,7 +134,8 @@ namespace jst {
   template <int D>
   inline void add_d2(Vec<D> &R, const Coefficients &c, const double *d2, const double *wf_i, const double *wdx)
   {
-    R += c.c2 * (Eigen::Map<const Vec<D>>(d2) - 0.5 * Eigen::Map<const RowMat<D>>(wf_i) * Eigen::Map<const Vec<D>>(wdx));
+    R +=
+        c.c2 * (Eigen::Map<const Vec<D>>(d2) - 0.5 * Eigen::Map<const RowMat<D>>(wf_i) * Eigen::Map<const Vec<D>>(wdx));
   }
 
   // Gershgorin bounds of the adjoint Laplacian pair over particle i's bonds: (row, column) of

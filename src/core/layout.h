@@ -17,14 +17,20 @@ namespace layout {
    *   2D+1         V_b Lambda_b'a    weight of a at the image, for the adjoint D4 (docs/theory.md (30)-(31))
    *   2D+2         V_b 2 |W'| / r    positive-weight Laplacian weight of D2 (docs/theory.md (36))
    *   [2D+3, 3D+3) X_b' - X_a        the reference bond vector                                */
-  constexpr int bond_width(int D) { return 3 * D + 3; }
+  constexpr int bond_width(int D)
+  {
+    return 3 * D + 3;
+  }
 
   /* In memory a bond's values are split over three streams, one per pass of an evaluation, each
    * a per-atom array of records of D+1 doubles:
    *   A: V_b G_ab, V_b Lambda_ab            (first JST pass, F rate)
    *   B: V_b T G_b'a, V_b Lambda_b'a        (flux loop)
    *   C: V_b 2 |W'| / r, X_b' - X_a         (switched D2, detectors)                          */
-  constexpr int stream_width(int D) { return D + 1; }
+  constexpr int stream_width(int D)
+  {
+    return D + 1;
+  }
 
   // canonical record -> the three stream records
   inline void split_bond(int D, const double *c, double *a, double *b, double *x)
@@ -83,14 +89,17 @@ namespace layout {
   /* ---- forward communications: what each one sends per ghost ------------------------------ */
   enum class Comm {
     NONE,
-    CORRECTION,            // L, gamma, S, beta, gamma_L of the correction         (bond build)
-    STRESS,                // P, v (+ pressure with D2)                             (evaluation)
-    LAPLACIAN,             // w = rho0 L v (+ switch and W F with D2)               (evaluation)
-    DISPLACEMENT,          // u = x - X0                                            (disp F)
-    VELOCITY,              // v                                                     (leapfrog F)
-    DISPLACEMENT_PRESSURE  // u and pressure                                        (detectors)
+    CORRECTION,              // L, gamma, S, beta, gamma_L of the correction         (bond build)
+    STRESS,                  // P, v (+ pressure with D2)                             (evaluation)
+    LAPLACIAN,               // w = rho0 L v (+ switch and W F with D2)               (evaluation)
+    DISPLACEMENT,            // u = x - X0                                            (disp F)
+    VELOCITY,                // v                                                     (leapfrog F)
+    DISPLACEMENT_PRESSURE    // u and pressure                                        (detectors)
   };
-  constexpr int correction_size(int D) { return D * D + 2 * D + 2; }
+  constexpr int correction_size(int D)
+  {
+    return D * D + 2 * D + 2;
+  }
   constexpr int comm_size(Comm c, int D, bool d2)
   {
     switch (c) {

@@ -50,8 +50,7 @@ class Material {
         E_ = E;
         nu_ = 0.0;
       } else {
-        if (!(nu > -1.0 && nu < 0.5))
-          throw std::invalid_argument("nu must be in (-1, 0.5), got " + num(nu));
+        if (!(nu > -1.0 && nu < 0.5)) throw std::invalid_argument("nu must be in (-1, 0.5), got " + num(nu));
         E_ = E;
         nu_ = nu;
       }

@@ -33,7 +33,8 @@ inline double parse_number(const std::string &where, const std::string &key, con
   char *end = nullptr;
   const double x = std::strtod(s, &end);
   if (val.empty() || end != s + val.size())
-    throw std::invalid_argument(where + ": the value of " + key + " must be a floating point number, got '" + val + "'");
+    throw std::invalid_argument(where + ": the value of " + key + " must be a floating point number, got '" + val +
+                                "'");
   return x;
 }
 

@@ -40,9 +40,8 @@ class MirrorImages {
   // on one axis or two at the same position
   explicit MirrorImages(std::vector<Plane> planes = {}) : planes_(std::move(planes))
   {
-    std::sort(planes_.begin(), planes_.end(), [](const Plane &a, const Plane &b) {
-      return a.axis != b.axis ? a.axis < b.axis : a.coord < b.coord;
-    });
+    std::sort(planes_.begin(), planes_.end(),
+              [](const Plane &a, const Plane &b) { return a.axis != b.axis ? a.axis < b.axis : a.coord < b.coord; });
     std::vector<int> on_axis[3];
     for (int p = 0; p < (int) planes_.size(); p++) on_axis[planes_[p].axis].push_back(p);
     for (int k = 0; k < 3; k++) {

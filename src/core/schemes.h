@@ -30,7 +30,7 @@ namespace scheme {
     double *const *x = nullptr, *const *v = nullptr, *const *f = nullptr;
     double *const *F = nullptr, *const *dF = nullptr;
     double *const *vn = nullptr, *const *Fn = nullptr;    // U^n
-    double *const *v1 = nullptr;                            // rk3: the stage-1 velocity
+    double *const *v1 = nullptr;                          // rk3: the stage-1 velocity
     const double *vol = nullptr;
     const int *type = nullptr;
     const double *rho0 = nullptr;    // by type

@@ -29,7 +29,7 @@ void PfsphSet::command(int narg, char **arg)
   auto state = pair ? pair->state() : nullptr;
   if (!state || !state->built())
     error->all(FLERR, "pfsph/set: the pfsph reference configuration does not exist yet; "
-               "define pair_style pfsph and do 'run 0' first");
+                      "define pair_style pfsph and do 'run 0' first");
   double **F = state->defgrad();
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
@@ -55,7 +55,8 @@ void PfsphSet::command(int narg, char **arg)
       error->all(FLERR, "pfsph/set: unknown keyword {} (Fxx ... Fzz or F positions)", key);
     const int r = strchr(xyz, key[1]) - xyz, col = strchr(xyz, key[2]) - xyz;
     if (r >= pair->dim() || col >= pair->dim())
-      error->all(FLERR, "pfsph/set: {} is outside a dim {} model (F is {}x{})", key, pair->dim(), pair->dim(), pair->dim());
+      error->all(FLERR, "pfsph/set: {} is outside a dim {} model (F is {}x{})", key, pair->dim(), pair->dim(),
+                 pair->dim());
     const int c = 3 * r + col;
     if (utils::strmatch(val, "^v_")) {
       const int ivar = input->variable->find(val.c_str() + 2);

@@ -12,7 +12,8 @@
  * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests,
  * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0),
  * hourglass = mean over bonds of |F_a X_ab - x_ab| / |X_ab|, psmooth = the Shepard average
- * of the pressure sum_b V_b p_b W_ab / sum_b V_b W_ab (docs/theory.md (66)-(69)).  One keyword gives a per-atom vector, several an array. */
+ * of the pressure sum_b V_b p_b W_ab / sum_b V_b W_ab (docs/theory.md (66)-(69)).  One keyword gives a per-atom vector,
+ * several an array. */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_ATOM_H
@@ -35,7 +36,22 @@ class ComputePfsphAtom : public Compute {
   double memory_usage() override;
 
  private:
-  enum Kind { PRESSURE, JAC, VONMISES, ENERGY, VOL, DISP, REF, FCOMP, PCOMP, NPARTNER, BONDHASH, SENSOR, HOURGLASS, PSMOOTH };
+  enum Kind {
+    PRESSURE,
+    JAC,
+    VONMISES,
+    ENERGY,
+    VOL,
+    DISP,
+    REF,
+    FCOMP,
+    PCOMP,
+    NPARTNER,
+    BONDHASH,
+    SENSOR,
+    HOURGLASS,
+    PSMOOTH
+  };
   struct Column {
     Kind kind;
     int index;
@@ -44,7 +60,7 @@ class ComputePfsphAtom : public Compute {
   int nmax = 0;
   double *vec = nullptr;
   double **arr = nullptr;
-  double **det = nullptr;      // pair pfsph detectors: smoothed pressure, hourglass error
+  double **det = nullptr;    // pair pfsph detectors: smoothed pressure, hourglass error
   int nmax_det = 0;
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;

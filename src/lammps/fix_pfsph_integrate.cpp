@@ -32,8 +32,10 @@ constexpr double kD4SafeBound = 4.0;
 FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
 {
   if (igroup != 0)
-    error->all(FLERR, "fix pfsph/integrate: integrates the whole body; use group all, not {} "
-               "(hold particles with fix pfsph/velocity)", arg[1]);
+    error->all(FLERR,
+               "fix pfsph/integrate: integrates the whole body; use group all, not {} "
+               "(hold particles with fix pfsph/velocity)",
+               arg[1]);
   time_integrate = 1;
   scalar_flag = 1;
   vector_flag = 1;
@@ -119,8 +121,10 @@ void FixPfsphIntegrate::init()
   if (!state) error->all(FLERR, "fix pfsph/integrate: fix PFSPH_STATE is missing");
   for (auto f : modify->get_fix_list())
     if (f->time_integrate && f != this)
-      error->all(FLERR, "fix pfsph/integrate: fix {} ({}) also integrates the particles; "
-                 "use exactly one time integrator", f->id, f->style);
+      error->all(FLERR,
+                 "fix pfsph/integrate: fix {} ({}) also integrates the particles; "
+                 "use exactly one time integrator",
+                 f->id, f->style);
   bcs.clear();
   for (auto f : modify->get_fix_by_style("^pfsph/velocity")) bcs.push_back(dynamic_cast<FixPfsphVelocity *>(f));
   dim_ = pair->dim();
@@ -132,14 +136,14 @@ void FixPfsphIntegrate::init()
   pair->set_dissipation(kappa2_, kappa4_, s.sensor);
   if (s.scheme == scheme::RK2 && kappa4_ == 0.0 && kappa2_ == 0.0 && comm->me == 0)
     error->warning(FLERR, "fix pfsph/integrate: scheme rk2 without dissipation (kappa4 0, kappa2 0) "
-                   "is weakly unstable (docs/theory.md (54)-(55)); use scheme verlet or rk3, or kappa4 > 0");
+                          "is weakly unstable (docs/theory.md (54)-(55)); use scheme verlet or rk3, or kappa4 > 0");
 
   // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
   // docs/theory.md (44)-(47)); mirror planes exert reactions on the body, so there it is not defined
   const bool mirrors = !modify->get_fix_by_style("^pfsph/symmetry").empty();
   if (s.angmom == 1 && mirrors)
     error->all(FLERR, "fix pfsph/integrate: angmom yes cannot be used with fix pfsph/symmetry planes "
-               "(their reactions change the body's momentum)");
+                      "(their reactions change the body's momentum)");
   // the linear model is not frame-invariant: its stress exerts a net torque of its own, which
   // the projection would fight (and do work against), so it is off by default there
   bool objective = true;
@@ -150,7 +154,8 @@ void FixPfsphIntegrate::init()
   pair->set_energy_in_compute(s.scheme == scheme::VERLET);
   set_timestep();
   if (comm->me == 0)
-    utils::logmesg(lmp, "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
+    utils::logmesg(lmp,
+                   "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
                    "kappa4 = {:.6g}, kappa2 = {:.6g} (sensor {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n",
                    scheme::kNames[s.scheme], update->dt, update->dt * pair->cmax() / pair->h(),
                    update->dt * pair->cmax() / pair->dx(), kappa4_, kappa2_, s.sensor, angmom_ ? "yes" : "no",
@@ -179,7 +184,8 @@ void FixPfsphIntegrate::set_timestep()
   } else {
     const double alpha = update->dt * pair->cmax() / pair->h();
     if (alpha > maxcfl && comm->me == 0)
-      error->warning(FLERR, "fix pfsph/integrate: timestep {} gives dt c_p / h = {:.3g}, above the "
+      error->warning(FLERR,
+                     "fix pfsph/integrate: timestep {} gives dt c_p / h = {:.3g}, above the "
                      "stability limit {} of this scheme; the largest stable timestep is about {:.4g}",
                      update->dt, alpha, maxcfl, maxcfl * pair->h() / pair->cmax());
   }
@@ -238,8 +244,10 @@ void FixPfsphIntegrate::check_d4_bound()
   if (!settings_.kappa4_set && z4 > kD4WarnBound) {
     const double k4 = kappa4_ * kD4SafeBound / z4;
     if (comm->me == 0)
-      utils::logmesg(lmp, "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g} (D4 rate "
-                     "bound dt |D4| {:.3g} -> {:.3g})\n", kappa4_, k4, z4, kD4SafeBound);
+      utils::logmesg(lmp,
+                     "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g} (D4 rate "
+                     "bound dt |D4| {:.3g} -> {:.3g})\n",
+                     kappa4_, k4, z4, kD4SafeBound);
     kappa4_ = k4;
     z4 = kD4SafeBound;
     pair->set_dissipation(kappa2_, kappa4_, settings_.sensor);
@@ -247,9 +255,11 @@ void FixPfsphIntegrate::check_d4_bound()
   if (comm->me == 0) {
     utils::logmesg(lmp, "pfsph/integrate: D4 rate bound dt |D4| = {:.4g}\n", z4);
     if (z4 > kD4WarnBound)
-      error->warning(FLERR, "fix pfsph/integrate: kappa4 {:.4g} gives a D4 rate bound dt |D4| = {:.3g} "
+      error->warning(FLERR,
+                     "fix pfsph/integrate: kappa4 {:.4g} gives a D4 rate bound dt |D4| = {:.3g} "
                      "above {} (unstable in tests at this size); use kappa4 {:.3g} or less, a larger "
-                     "hratio, or a smaller cfl", kappa4_, z4, kD4WarnBound, kappa4_ * kD4SafeBound / z4);
+                     "hratio, or a smaller cfl",
+                     kappa4_, z4, kD4WarnBound, kappa4_ * kD4SafeBound / z4);
   }
 }
 
@@ -350,7 +360,7 @@ void FixPfsphIntegrate::project(bool end_of_step)
   }
   terms.resize((size_t) pr::kTerms * std::max(nlocal, 1));
   const int nth = pair->nthreads();
-  #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) {
     const double m = vol[i] * pair->rho0(atom->type[i]);
     pr::particle_terms(dim_, vol[i], m, x[i], v[i], vn[i], f[i], body, end_of_step, half_dt, lever[i],
@@ -364,7 +374,7 @@ void FixPfsphIntegrate::project(bool end_of_step)
   projection_sums.finish(limb_sums.data(), all);
   Eigen::Vector3d lam, beta;
   pr::solve(dim_, all, lam, beta);
-  #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) pr::correct(dim_, vol[i], lever[i], lam, beta, f[i]);
 }
 

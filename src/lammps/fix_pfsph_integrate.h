@@ -65,16 +65,16 @@ class FixPfsphIntegrate : public Fix {
   int angmom_ = 0;
   int dim_ = 3;
   int dt_mode_cfl = -1;
-  double dt_stable = 0.0;                 // the cfl time step
+  double dt_stable = 0.0;    // the cfl time step
 
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;
   std::vector<class FixPfsphVelocity *> bcs;
   double **lever = nullptr;    // lever arms of the last projection
   int nmax_lever = 0;
-  double **vstage = nullptr;   // rk3: the stage-1 velocity, within one final_integrate
+  double **vstage = nullptr;    // rk3: the stage-1 velocity, within one final_integrate
   int nmax_stage = 0;
-  std::vector<double> terms;   // the projection's per-particle terms
+  std::vector<double> terms;                                     // the projection's per-particle terms
   pfsph::ExactSum projection_sums{pfsph::projection::kTerms};    // their exact global sums
   std::vector<int64_t> limb_sums;
 

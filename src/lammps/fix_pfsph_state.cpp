@@ -32,8 +32,7 @@ using pfsph::Vec;
 
 FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
 {
-  if (narg != 3)
-    error->all(FLERR, "fix PFSPH_STATE is internal (created by pair_style pfsph) and takes no arguments");
+  if (narg != 3) error->all(FLERR, "fix PFSPH_STATE is internal (created by pair_style pfsph) and takes no arguments");
   if (igroup != 0) error->all(FLERR, "fix PFSPH_STATE must be defined for group all");
   if (std::string(id) != std::string(style))
     error->all(FLERR, "fix PFSPH_STATE is internal: pair_style pfsph creates it with the ID {}, not {}", style, id);
@@ -169,21 +168,25 @@ void FixPfsphState::check_configuration(const BuildSettings &s) const
   if (dim_ != s.dim)
     error->all(FLERR, "pair_style pfsph: the bonds were built for dim {}, the pair style now says dim {}", dim_, s.dim);
   if (std::fabs(s.h - h_built) > 1.0e-12 * h_built)
-    error->all(FLERR, "pair_style pfsph: h = {} differs from the h = {} the bonds were built with; "
-               "hratio and h cannot change after the first run", s.h, h_built);
+    error->all(FLERR,
+               "pair_style pfsph: h = {} differs from the h = {} the bonds were built with; "
+               "hratio and h cannot change after the first run",
+               s.h, h_built);
   bool same = s.planes.size() == planes_built.size();
   for (size_t p = 0; same && p < s.planes.size(); p++)
     same = s.planes[p].axis == planes_built[p].axis && s.planes[p].coord == planes_built[p].coord &&
-        s.planes[p].type == planes_built[p].type;
+           s.planes[p].type == planes_built[p].type;
   if (!same) {
     auto describe = [](const std::vector<pfsph::Plane> &planes) {
       std::string out;
       for (auto &p : planes) out += fmt::format(" {}={:g}({})", "xyz"[p.axis], p.coord, pfsph::kPlaneTypeNames[p.type]);
       return out;
     };
-    error->all(FLERR, "fix pfsph/symmetry: the reference bonds were built with the mirror planes [{} ] "
+    error->all(FLERR,
+               "fix pfsph/symmetry: the reference bonds were built with the mirror planes [{} ] "
                "but the planes now are [{} ]; define the same fix pfsph/symmetry planes before the "
-               "first run and again after read_restart", describe(planes_built), describe(s.planes));
+               "first run and again after read_restart",
+               describe(planes_built), describe(s.planes));
   }
 }
 
@@ -391,8 +394,10 @@ int FixPfsphState::unpack_bonds(int i, const double *buf)
   int m = 0;
   const int np = (int) ubuf(buf[m++]).i;
   if (np > maxpartner)
-    error->one(FLERR, "fix PFSPH_STATE: the record of particle {} has {} partners, more than the {} of the "
-               "restart header", atom->tag[i], np, maxpartner);
+    error->one(FLERR,
+               "fix PFSPH_STATE: the record of particle {} has {} partners, more than the {} of the "
+               "restart header",
+               atom->tag[i], np, maxpartner);
   npartner_[i] = np;
   for (int k = 0; k < np; k++) {
     partner_[i][k] = (tagint) ubuf(buf[m++]).i;
@@ -497,7 +502,7 @@ int FixPfsphState::maxsize_restart()
 
 void FixPfsphState::write_restart(FILE *fp)
 {
-  std::vector<double> list = {(double) built_, (double) dim_, (double) maxpartner, (double) nbv, h_built,
+  std::vector<double> list = {(double) built_,       (double) dim_,  (double) maxpartner,         (double) nbv, h_built,
                               (double) natoms_built, pressure_peak_, (double) planes_built.size()};
   for (auto &p : planes_built) list.insert(list.end(), {(double) p.axis, p.coord, (double) p.type});
   if (comm->me == 0) {

@@ -33,9 +33,9 @@ class FixPfsphState : public Fix {
   // what the reference bonds are built with (pair_style pfsph gives it in its init_style)
   struct BuildSettings {
     int dim;
-    double h;                              // smoothing length: support 2h
-    bool mixed;                            // mixed kernel and gradient correction, else gradient only
-    std::vector<pfsph::Plane> planes;      // mirror planes
+    double h;                            // smoothing length: support 2h
+    bool mixed;                          // mixed kernel and gradient correction, else gradient only
+    std::vector<pfsph::Plane> planes;    // mirror planes
   };
 
   FixPfsphState(class LAMMPS *, int, char **);
@@ -96,10 +96,10 @@ class FixPfsphState : public Fix {
   pfsph::MirrorImages images_;
   class NeighList *list = nullptr;
   int built_ = 0;
-  int dim_ = 0;                // dimension the operators were built for
+  int dim_ = 0;    // dimension the operators were built for
   int maxpartner = 0;
-  int nbv = 0;                 // values of a canonical bond record
-  int na = 0, nb = 0, nc = 0;  // values of a record in the streams A, B, C
+  int nbv = 0;                   // values of a canonical bond record
+  int na = 0, nb = 0, nc = 0;    // values of a record in the streams A, B, C
   double h_built = 0.0;
   bigint natoms_built = 0;
   double pressure_peak_ = 0.0;
@@ -119,7 +119,7 @@ class FixPfsphState : public Fix {
   double **bondB = nullptr;
   double **bondC = nullptr;
   int **plocal = nullptr;
-  double **corr = nullptr;     // per-particle correction data during the build (owned + ghosts)
+  double **corr = nullptr;    // per-particle correction data during the build (owned + ghosts)
 
   void init_atom(int i);
   void update_maxexchange();

@@ -66,8 +66,10 @@ template <int D> void FixPfsphState::check_geometry() const
     MPI_Allreduce(hi, ghi, 2, MPI_DOUBLE, MPI_MAX, world);
     const double yz[2] = {ghi[0] - glo[0], ghi[1] - glo[1]};
     if (yz[0] > 1e-12 * h || (domain->dimension == 3 && yz[1] > 1e-12 * h))
-      error->all(FLERR, "pair_style pfsph dim 1: all particles must lie on one line along x "
-                 "(their y/z spread is {:.3g}/{:.3g})", yz[0], yz[1]);
+      error->all(FLERR,
+                 "pair_style pfsph dim 1: all particles must lie on one line along x "
+                 "(their y/z spread is {:.3g}/{:.3g})",
+                 yz[0], yz[1]);
   }
   for (auto &pl : images_.planes()) {
     int loc[2] = {0, 0}, glob[2];
@@ -112,13 +114,14 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
         cand[i].push_back({tag[j], code, j});
       }
     }
-    std::sort(cand[i].begin(), cand[i].end(), [](const Candidate &a, const Candidate &b) {
-      return a.tag != b.tag ? a.tag < b.tag : a.code < b.code;
-    });
+    std::sort(cand[i].begin(), cand[i].end(),
+              [](const Candidate &a, const Candidate &b) { return a.tag != b.tag ? a.tag < b.tag : a.code < b.code; });
     for (size_t k = 1; k < cand[i].size(); k++)
       if (cand[i][k].tag == cand[i][k - 1].tag && cand[i][k].code == cand[i][k - 1].code)
-        error->one(FLERR, "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
-                   "the periodic box is smaller than twice the support 2h = {}", tag[i], cand[i][k].tag, support);
+        error->one(FLERR,
+                   "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
+                   "the periodic box is smaller than twice the support 2h = {}",
+                   tag[i], cand[i][k].tag, support);
   }
   return cand;
 }
@@ -181,8 +184,8 @@ template <int D> void FixPfsphState::build_bonds_t()
     for (size_t k = 0; k < cand[i].size(); k++) {
       const auto &c = cand[i][k];
       const auto cj = pfsph::Correction<D>::unpack(corr[c.j]);
-      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[c.j], c.code), particle_volume(c.j),
-                            images_.geom(c.code), ci, cj, b);
+      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[c.j], c.code), particle_volume(c.j), images_.geom(c.code),
+                            ci, cj, b);
       set_bond(i, k, b);
       partner_[i][k] = c.tag;
       pcode_[i][k] = c.code;
@@ -200,7 +203,8 @@ template <int D> void FixPfsphState::build_bonds_t()
   bigint glob[2];
   MPI_Allreduce(count, glob, 2, MPI_LMP_BIGINT, MPI_SUM, world);
   if (comm->me == 0)
-    utils::logmesg(lmp, "pfsph: reference bonds built: dim {}, h = {:.6g} (support {:.6g}), {} bonds, "
+    utils::logmesg(lmp,
+                   "pfsph: reference bonds built: dim {}, h = {:.6g} (support {:.6g}), {} bonds, "
                    "{:.2f} per particle (max {}), {} to mirror images, {} correction\n",
                    D, settings_.h, support, glob[0], (double) glob[0] / atom->natoms, maxall, glob[1],
                    mixed ? "mixed" : "gradient");
@@ -226,7 +230,8 @@ void FixPfsphState::report_singular(const std::vector<tagint> &singular) const
       ids += fmt::format(" {}", t);
       listed++;
     }
-  error->all(FLERR, "pair pfsph: the kernel-correction matrix is singular or ill-conditioned "
+  error->all(FLERR,
+             "pair pfsph: the kernel-correction matrix is singular or ill-conditioned "
              "(rcond < {:g} or sigma_min < {:g}) at {} particle(s), IDs:{}{}. These particles have too few "
              "neighbours inside the kernel support 2h = {:g}: increase hratio, or check for isolated particles",
              pfsph::kMinRcond, pfsph::kMinSingular, nsing_all, ids, nsing_all > listed ? " ..." : "",

@@ -42,7 +42,8 @@ FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
     }
   }
   if (domain->periodicity[plane_.axis])
-    error->all(FLERR, "fix pfsph/symmetry: the box is periodic along {}; a mirror plane needs a non-periodic boundary", ax);
+    error->all(FLERR, "fix pfsph/symmetry: the box is periodic along {}; a mirror plane needs a non-periodic boundary",
+               ax);
 }
 
 void FixPfsphSymmetry::init()

@@ -48,8 +48,8 @@ std::string find_material_file(const std::string &name)
   Dl_info info;
   if (dladdr((void *) &pfsph_plugin_anchor, &info) && info.dli_fname) {
     const std::string dir = platform::path_dirname(info.dli_fname);
-    for (const std::string &cand : {platform::path_join(dir, "potentials"),
-                                    platform::path_join(platform::path_dirname(dir), "potentials")}) {
+    for (const std::string &cand :
+         {platform::path_join(dir, "potentials"), platform::path_join(platform::path_dirname(dir), "potentials")}) {
       const std::string f = platform::path_join(cand, platform::path_basename(name));
       if (platform::file_is_readable(f)) return f;
     }
@@ -99,8 +99,10 @@ void PairPfsph::settings(int narg, char **arg)
 {
   const std::string units = update->unit_style;
   if (units != "si" && units != "cgs" && units != "micro" && units != "nano" && units != "lj")
-    error->all(FLERR, "pair_style pfsph: units {} are not a consistent continuum unit system "
-               "(stress x volume must be energy); use si, cgs, micro, nano or lj", units);
+    error->all(FLERR,
+               "pair_style pfsph: units {} are not a consistent continuum unit system "
+               "(stress x volume must be energy); use si, cgs, micro, nano or lj",
+               units);
   Settings s;
   int iarg = 0;
   while (iarg < narg) {
@@ -172,8 +174,10 @@ void PairPfsph::coeff(int narg, char **arg)
     const std::string fname = find_material_file(arg[3]);
     std::ifstream in(fname);
     if (!in)
-      error->all(FLERR, "pair_coeff (pfsph): cannot open material file {} (looked in the current "
-                 "folder, $LAMMPS_POTENTIALS and the pfsph package's potentials folder)", arg[3]);
+      error->all(FLERR,
+                 "pair_coeff (pfsph): cannot open material file {} (looked in the current "
+                 "folder, $LAMMPS_POTENTIALS and the pfsph package's potentials folder)",
+                 arg[3]);
     try {
       spec = pfsph::parse_material_file(in, fname, update->unit_style);
     } catch (std::exception &e) {
@@ -183,8 +187,10 @@ void PairPfsph::coeff(int narg, char **arg)
   } else {
     spec.model = arg[2];
     if (!pfsph::Material::is_model(spec.model))
-      error->all(FLERR, "pair_coeff (pfsph): expected a material model (linear or neohookean) or "
-                 "'file FILE' after the types, got {}", spec.model);
+      error->all(FLERR,
+                 "pair_coeff (pfsph): expected a material model (linear or neohookean) or "
+                 "'file FILE' after the types, got {}",
+                 spec.model);
     iarg = 3;
   }
   if ((narg - iarg) % 2) error->all(FLERR, "pair_coeff (pfsph): keyword {} has no value", arg[narg - 1]);
@@ -215,8 +221,7 @@ void PairPfsph::coeff(int narg, char **arg)
     count++;
   }
   if (count == 0)
-    error->all(FLERR, "pair_coeff (pfsph): a material belongs to one type: use I I or * *, got {} {}", arg[0],
-               arg[1]);
+    error->all(FLERR, "pair_coeff (pfsph): a material belongs to one type: use I I or * *, got {} {}", arg[0], arg[1]);
 }
 
 /* ----------------------------------------------------------------------
@@ -243,7 +248,7 @@ void PairPfsph::init_style()
   if (!atom->tag_enable) error->all(FLERR, "pair_style pfsph needs atom IDs (atom_modify id yes)");
   if (atom->map_style == Atom::MAP_NONE)
     error->all(FLERR, "pair_style pfsph needs an atom map: add 'atom_modify map array' (or hash) "
-               "before the box is created");
+                      "before the box is created");
   if (strstr(update->integrate_style, "respa"))
     error->all(FLERR, "pair_style pfsph does not support run_style {}; use run_style verlet", update->integrate_style);
 
@@ -256,8 +261,7 @@ void PairPfsph::init_style()
     nthreads_ = 1;
   }
 #endif
-  if (omp_style_ && comm->me == 0)
-    utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads_);
+  if (omp_style_ && comm->me == 0) utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads_);
 
   state_ = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
   if (!state_) error->all(FLERR, "pair_style pfsph: fix PFSPH_STATE is missing; issue pair_style pfsph again");
@@ -450,7 +454,8 @@ template <int D> double PairPfsph::check_stress(int nbad, double pmax)
     MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, world);
     double rec[2] = {(double) bad_id, bad_J};
     MPI_Bcast(rec, 2, MPI_DOUBLE, first, world);
-    error->all(FLERR, "pair pfsph: particle {} has J = det F = {:.6g} at step {} (time {:.6g}); {} "
+    error->all(FLERR,
+               "pair pfsph: particle {} has J = det F = {:.6g} at step {} (time {:.6g}); {} "
                "particle(s) are inverted or non-finite. The body is too distorted for this "
                "resolution or the time step is unstable (lower cfl, raise kappa4)",
                (tagint) rec[0], rec[1], update->ntimestep,
@@ -601,8 +606,7 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
 {
   const int sv = layout::kStrideV, sw = layout::kStrideW, sf = layout::kStrideF;
   switch (mode) {
-    case Comm_::STRESS:
-      return {{{pw, sw, D * D}, {pv, sv, D}, {pv + layout::kSlotPressure, sv, 1}}, d2 ? 3 : 2};
+    case Comm_::STRESS: return {{{pw, sw, D * D}, {pv, sv, D}, {pv + layout::kSlotPressure, sv, 1}}, d2 ? 3 : 2};
     case Comm_::LAPLACIAN:
       return {{{pw + layout::kSlotW, sw, D}, {pw + layout::kSlotSwitch, sw, 1}, {wf, sf, D * D}}, d2 ? 3 : 1};
     case Comm_::DISPLACEMENT: return {{{uvec[0], 3, D}}, 1};

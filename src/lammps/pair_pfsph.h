@@ -88,20 +88,20 @@ class PairPfsph : public Pair {
   // the keywords of pair_style pfsph and their defaults (one place)
   struct Settings {
     double hratio = 1.3;
-    double h = 0.0;            // > 0: h given directly
+    double h = 0.0;    // > 0: h given directly
     int correction = MIXED;
     int formulation = PF;
-    int dim = 0;               // 0: the box's dimension
-    double stretch = 1.5;      // ghost cutoff = stretch x the kernel support
+    int dim = 0;             // 0: the box's dimension
+    double stretch = 1.5;    // ghost cutoff = stretch x the kernel support
   };
   Settings settings_;
   bool omp_style_ = false;
   int nthreads_ = 1;
   int dim_ = 0;
-  double h_ = 0.0;           // smoothing length (support 2h)
-  double dx_ = 0.0;          // particle spacing: max V^(1/dim)
-  double hmin_ = 0.0;        // min V^(1/dim), the JST length scale
-  double cmax_ = 0.0;        // largest p-wave speed of the materials in use
+  double h_ = 0.0;       // smoothing length (support 2h)
+  double dx_ = 0.0;      // particle spacing: max V^(1/dim)
+  double hmin_ = 0.0;    // min V^(1/dim), the JST length scale
+  double cmax_ = 0.0;    // largest p-wave speed of the materials in use
   double kappa4_ = 0.0, kappa2_ = 0.0, sensor_ = pfsph::jst::kSensorDefault;
   double body_[3] = {0.0, 0.0, 0.0};
   bool energy_in_compute_ = true;

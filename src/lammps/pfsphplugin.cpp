@@ -19,7 +19,10 @@ namespace {
 constexpr const char *kLammpsVersion = "22 Jul 2025";
 constexpr const char *kAuthor = "pfsph developers";
 
-void *pair_pfsph_creator(LAMMPS *lmp) { return new PairPfsph(lmp); }
+void *pair_pfsph_creator(LAMMPS *lmp)
+{
+  return new PairPfsph(lmp);
+}
 // pfsph/omp (picked by -sf omp): the same style with its particle loops on OpenMP threads
 void *pair_pfsph_omp_creator(LAMMPS *lmp)
 {
@@ -34,10 +37,13 @@ template <class T> void *compute_creator(LAMMPS *lmp, int argc, char **argv)
   return new T(lmp, argc, argv);
 }
 
-void *command_pfsph_set_creator(LAMMPS *lmp) { return new PfsphSet(lmp); }
+void *command_pfsph_set_creator(LAMMPS *lmp)
+{
+  return new PfsphSet(lmp);
+}
 
-void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, const char *name,
-         const char *info, lammpsplugin_factory1 *v1, lammpsplugin_factory2 *v2)
+void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, const char *name, const char *info,
+         lammpsplugin_factory1 *v1, lammpsplugin_factory2 *v2)
 {
   lammpsplugin_t p;
   p.version = kLammpsVersion;
@@ -52,8 +58,7 @@ void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, c
 }
 }    // namespace
 
-extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle,
-                                                                         void *regfunc)
+extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
   auto reg = (lammpsplugin_regfunc) regfunc;
   add(reg, lmp, handle, "pair", "pfsph", "p-F JST-CSPH corrected-kernel solid pair style",
@@ -62,8 +67,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
       (lammpsplugin_factory1 *) &pair_pfsph_omp_creator, nullptr);
   add(reg, lmp, handle, "fix", "PFSPH_STATE", "pfsph per-particle state (internal)", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphState>);
-  add(reg, lmp, handle, "fix", "pfsph/integrate", "pfsph time integration (TVD-RK2, SSP-RK3, leapfrog)",
-      nullptr, (lammpsplugin_factory2 *) &fix_creator<FixPfsphIntegrate>);
+  add(reg, lmp, handle, "fix", "pfsph/integrate", "pfsph time integration (TVD-RK2, SSP-RK3, leapfrog)", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphIntegrate>);
   add(reg, lmp, handle, "fix", "pfsph/velocity", "pfsph prescribed velocity", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphVelocity>);
   add(reg, lmp, handle, "fix", "pfsph/symmetry", "pfsph mirror-ghost symmetry planes", nullptr,

@@ -50,8 +50,8 @@ struct Rows {
 template <int D> struct Body {
   int n = 0;
   double dx = 0.0, h = 0.0;
-  Rows X;                      // reference positions (rows of 3)
-  std::vector<double> V;       // volumes
+  Rows X;                   // reference positions (rows of 3)
+  std::vector<double> V;    // volumes
   pfsph::MirrorImages img;
   std::vector<pfsph::Correction<D>> corr;
   std::vector<int> npart;
@@ -85,9 +85,8 @@ template <int D> struct Body {
 
 // a block of counts[0] x counts[1] x counts[2] particles (the first D counts) at origin + i dx,
 // with volume dx^D, h = hratio dx, the given correction and mirror planes
-template <int D>
-Body<D> lattice(std::array<int, 3> counts, double dx, double hratio = 1.3, bool mixed = true,
-                std::vector<pfsph::Plane> planes = {}, std::array<double, 3> origin = {0.0, 0.0, 0.0})
+template <int D> Body<D> lattice(std::array<int, 3> counts, double dx, double hratio = 1.3, bool mixed = true,
+                                 std::vector<pfsph::Plane> planes = {}, std::array<double, 3> origin = {0.0, 0.0, 0.0})
 {
   Body<D> b;
   for (int a = D; a < 3; a++) counts[a] = 1;

@@ -53,46 +53,46 @@ inline std::string show(double x)
 
 #define PFSPH_CAT2(a, b) a##b
 #define PFSPH_CAT(a, b) PFSPH_CAT2(a, b)
-#define TEST(name)                                                                  \
-  static void PFSPH_CAT(test_, name)();                                             \
-  static check::Register PFSPH_CAT(reg_, name)(#name, &PFSPH_CAT(test_, name));     \
+#define TEST(name)                                                              \
+  static void PFSPH_CAT(test_, name)();                                         \
+  static check::Register PFSPH_CAT(reg_, name)(#name, &PFSPH_CAT(test_, name)); \
   static void PFSPH_CAT(test_, name)()
 
-#define CHECK(cond) \
-  do { \
+#define CHECK(cond)                                                          \
+  do {                                                                       \
     if (!(cond)) check::fail(__FILE__, __LINE__, "CHECK(" #cond ") failed"); \
   } while (0)
 
-#define CHECK_MSG(cond, msg) \
-  do { \
-    if (!(cond)) { \
-      std::ostringstream s_; \
-      s_ << "CHECK(" #cond ") failed: " << msg; \
+#define CHECK_MSG(cond, msg)                     \
+  do {                                           \
+    if (!(cond)) {                               \
+      std::ostringstream s_;                     \
+      s_ << "CHECK(" #cond ") failed: " << msg;  \
       check::fail(__FILE__, __LINE__, s_.str()); \
-    } \
+    }                                            \
   } while (0)
 
-#define CHECK_NEAR(a, b, tol) \
-  do { \
-    const double a_ = (a), b_ = (b), t_ = (tol); \
-    if (!(std::fabs(a_ - b_) <= t_)) \
-      check::fail(__FILE__, __LINE__, \
+#define CHECK_NEAR(a, b, tol)                                                                                       \
+  do {                                                                                                              \
+    const double a_ = (a), b_ = (b), t_ = (tol);                                                                    \
+    if (!(std::fabs(a_ - b_) <= t_))                                                                                \
+      check::fail(__FILE__, __LINE__,                                                                               \
                   std::string("CHECK_NEAR(" #a ", " #b ") failed: ") + check::show(a_) + " vs " + check::show(b_) + \
-                      ", |diff| " + check::show(std::fabs(a_ - b_)) + " > " + check::show(t_)); \
+                      ", |diff| " + check::show(std::fabs(a_ - b_)) + " > " + check::show(t_));                     \
   } while (0)
 
-#define CHECK_THROWS(expr, substring) \
-  do { \
-    bool thrown_ = false; \
-    try { \
-      expr; \
-    } catch (std::exception & e_) { \
-      thrown_ = true; \
-      if (std::string(e_.what()).find(substring) == std::string::npos) \
-        check::fail(__FILE__, __LINE__, std::string("exception of " #expr " does not name '") + (substring) + \
-                                            "': " + e_.what()); \
-    } \
-    if (!thrown_) check::fail(__FILE__, __LINE__, "no exception from " #expr); \
+#define CHECK_THROWS(expr, substring)                                                                         \
+  do {                                                                                                        \
+    bool thrown_ = false;                                                                                     \
+    try {                                                                                                     \
+      expr;                                                                                                   \
+    } catch (std::exception & e_) {                                                                           \
+      thrown_ = true;                                                                                         \
+      if (std::string(e_.what()).find(substring) == std::string::npos)                                        \
+        check::fail(__FILE__, __LINE__,                                                                       \
+                    std::string("exception of " #expr " does not name '") + (substring) + "': " + e_.what()); \
+    }                                                                                                         \
+    if (!thrown_) check::fail(__FILE__, __LINE__, "no exception from " #expr);                                \
   } while (0)
 
 #endif

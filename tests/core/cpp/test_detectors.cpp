@@ -73,6 +73,6 @@ TEST(detectors_chequerboard_and_hourglass)
   }
   const Detected d = detect(b, u, p, pfsph::Mat<3>::Zero());
   CHECK_NEAR(d.cN, 1.0, 1e-12);
-  CHECK(d.eta > 0.5);      // the Shepard average smooths the chequerboard away
+  CHECK(d.eta > 0.5);    // the Shepard average smooths the chequerboard away
   CHECK(d.hg > 1e-3);
 }

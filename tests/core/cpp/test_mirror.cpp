@@ -21,7 +21,7 @@ TEST(mirror_tables_of_each_plane_type)
     for (int a = 0; a < 3; a++) {
       CHECK(t[a] == (a == 1 ? -1.0 : 1.0));
       const double want = type == pfsph::SYMMETRIC ? (a == 1 ? -1.0 : 1.0)
-          : type == pfsph::SKEW                    ? (a == 1 ? 1.0 : -1.0)
+                          : type == pfsph::SKEW    ? (a == 1 ? 1.0 : -1.0)
                                                    : -1.0;
       CHECK(s[a] == want);
     }
@@ -98,16 +98,16 @@ TEST(mirror_bond_operators_equal_the_full_body)
   // full body: 9 x 8 particles, symmetric about x = 0 (particles on it) and y = 0 (none on it)
   auto full = testbody::lattice<2>({9, 8, 1}, dx, 1.3, true, {}, {-4 * dx, -3.5 * dx, 0});
   // quarter body: x >= 0, y > 0, symmetry planes at x = 0 and y = 0
-  auto quarter = testbody::lattice<2>({5, 4, 1}, dx, 1.3, true, {{0, 0.0, pfsph::SYMMETRIC}, {1, 0.0, pfsph::SYMMETRIC}},
-                                      {0.0, 0.5 * dx, 0});
+  auto quarter = testbody::lattice<2>({5, 4, 1}, dx, 1.3, true,
+                                      {{0, 0.0, pfsph::SYMMETRIC}, {1, 0.0, pfsph::SYMMETRIC}}, {0.0, 0.5 * dx, 0});
   const FullBonds fb(full);
   int nimages = 0, nbonds = 0;
   double worst = 0.0;
   for (int a = 0; a < quarter.n; a++) {
     const int af = fb.index(quarter.X[a][0], quarter.X[a][1]);
     CHECK(af >= 0);
-    CHECK_MSG(quarter.npart[a] == full.npart[af], "particle " << a << ": " << quarter.npart[a] << " bonds, full body "
-                                                              << full.npart[af]);
+    CHECK_MSG(quarter.npart[a] == full.npart[af],
+              "particle " << a << ": " << quarter.npart[a] << " bonds, full body " << full.npart[af]);
     for (int k = 0; k < quarter.npart[a]; k++) {
       const int j = quarter.plocal[a][k], code = quarter.pcode[a][k];
       nimages += code != 0;
@@ -124,9 +124,9 @@ TEST(mirror_bond_operators_equal_the_full_body)
       const auto back = full.record(bf, ka);
       const double *t = quarter.img.geom(code);
       for (int c = 0; c < 2; c++) {
-        worst = std::max(worst, std::fabs(q[c] - f[c]) * dx);                 // V G_ab
-        worst = std::max(worst, std::fabs(t[c] * q[2 + c] - back[c]) * dx);   // V G_b'a
-        worst = std::max(worst, std::fabs(q[7 + c] - f[7 + c]) / dx);         // X_b' - X_a
+        worst = std::max(worst, std::fabs(q[c] - f[c]) * dx);                  // V G_ab
+        worst = std::max(worst, std::fabs(t[c] * q[2 + c] - back[c]) * dx);    // V G_b'a
+        worst = std::max(worst, std::fabs(q[7 + c] - f[7 + c]) / dx);          // X_b' - X_a
       }
       worst = std::max(worst, std::fabs(q[4] - f[4]) * dx * dx);       // V Lambda_ab
       worst = std::max(worst, std::fabs(q[5] - back[4]) * dx * dx);    // V Lambda_b'a

@@ -83,8 +83,7 @@ TEST(projection_restores_the_external_force_and_torque)
       project(c, eos, 0.01, ef, et);
       CHECK_MSG(ef < 1e-14 && et < 1e-14, "dim " << dim << ": force error " << ef << ", torque error " << et);
       if (eos)
-        for (int a = 0; a < dim; a++)
-          CHECK_NEAR(c.lever[a], c.x[a] + 0.01 * (c.v[a] - c.vn[a]), 1e-15);
+        for (int a = 0; a < dim; a++) CHECK_NEAR(c.lever[a], c.x[a] + 0.01 * (c.v[a] - c.vn[a]), 1e-15);
     }
   }
 }
@@ -107,6 +106,7 @@ TEST(projection_leaves_a_balanced_residual_alone)
   double ef, et;
   project(c, false, 0.0, ef, et);
   double worst = 0.0;
-  for (int i = 0; i < 3 * c.n; i++) worst = std::max(worst, std::fabs(c.f[i] - before[i]) / std::fabs(before[i] + 1e-300));
+  for (int i = 0; i < 3 * c.n; i++)
+    worst = std::max(worst, std::fabs(c.f[i] - before[i]) / std::fabs(before[i] + 1e-300));
   CHECK_MSG(worst < 1e-10, "largest relative change " << worst);
 }
