@@ -5,7 +5,10 @@
 # located from Python and an imported target is declared here by hand. MPI comes from the mpich
 # wheel only (a plugin compiled against another MPI's mpi.h cannot run inside this LAMMPS).
 cmake_minimum_required(VERSION 3.18)
-project(pfsph VERSION 0.1.0 LANGUAGES CXX)
+# the version is written once, in python/pfsph/__init__.py (pyproject.toml reads it too)
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/python/pfsph/__init__.py" _pfsph_version_line REGEX "^__version__ = ")
+string(REGEX REPLACE "^__version__ = \"([0-9.]+)\".*" "\\1" PFSPH_VERSION "${_pfsph_version_line}")
+project(pfsph VERSION ${PFSPH_VERSION} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

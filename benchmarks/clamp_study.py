@@ -1,4 +1,4 @@
-"""Which clamp pollutes the rows next to it least (formulation.md §C4)?
+"""Which clamp pollutes the rows next to it least (docs/theory.md §6, (65))?
 
 The tensile cube (11^3, neo-Hookean steel, w = 500 sin(pi Z/2), base clamped) is run to 2 ms
 with three clamp treatments:

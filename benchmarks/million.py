@@ -1,5 +1,5 @@
 """10^6 particles on one rank: memory and cost per particle-step of pF-JST (defaults), against
-the same deck at 16^3 = 4096 particles in the same script (benchmarks.md "10^6 particles fit in
+the same deck at 16^3 = 4096 particles in the same script (benchmarks/RESULTS.md, "10^6 particles fit in
 24 GiB with the per-particle-step cost within 1.5x of the small case").
 
     .venv/bin/python benchmarks/million.py [--n 100] [--steps 20] [--small 16] [--small-steps 300]

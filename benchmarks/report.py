@@ -306,7 +306,7 @@ def main() -> int:
             "",
         ]
     # targets summary
-    tg = ["## Targets of benchmarks.md", "", "| target | measured | status |", "|---|---|---|"]
+    tg = ["## Targets", "", "| target | measured | status |", "|---|---|---|"]
     if rod and "pF-JST" in rod:
         e = rod["pF-JST"]["evaluation"]
         a = e.get("rod_accuracy_200", {})

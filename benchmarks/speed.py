@@ -1,5 +1,5 @@
 """Cost per particle-step, 2-rank speed-up and memory per particle on the bending column,
-pF-JST against machdyn in the same script (benchmarks.md "Speed").
+pF-JST against machdyn in the same script (benchmarks/RESULTS.md, "Speed").
 
     .venv/bin/python benchmarks/speed.py [--repeats 5] [--steps9 300] [--steps17 100] [--plugin SO]
                                          [--no-hratio] [--no-ranks]

@@ -1,12 +1,12 @@
 """Resolution sweeps of rod1d and cube-lowdisp for pF-JST, disp and machdyn: error and wall time
-per run, work-precision plots (benchmarks.md "Time to solution at equal accuracy").
+per run, work-precision plots (benchmarks/RESULTS.md, "Time to solution at equal accuracy").
 
     .venv/bin/python benchmarks/sweeps.py [--cases rod1d cube] [--methods pF-JST disp machdyn]
                                           [--rod-n 50 100 200 400 800] [--rod-n-machdyn 25 50 100 200 400]
                                           [--cube-n 5 9 17 33] [--plugin SO] [--tree DIR] [--reparse]
                                           [--jobs 2]
 
-Methods (benchmarks.md):
+Methods:
   pF-JST   the example deck with the integrator's defaults (examples/rod1d/in.rod1d,
            examples/cube_lowdisp/in.cube_lowdisp)
   disp     the same decks with formulation disp, scheme verlet, kappa4 0
@@ -174,7 +174,7 @@ def wall_at_error(recs: list[dict], key: str, e: float, tkey: str = "loop_time")
 
 
 def time_ratio(pf: list[dict], other: list[dict], key: str, tkey: str = "loop_time") -> dict:
-    """t_pF(e) / t_other(e) on the error levels of both sweeps that both reach (benchmarks.md:
+    """t_pF(e) / t_other(e) on the error levels of both sweeps that both reach (benchmarks/RESULTS.md:
     pF-JST reaches a given error in <= 1/2 of the other's wall time)."""
     levels = sorted({r[key] for r in pf + other if finite(r.get(key))})
     ratios = []
@@ -203,7 +203,7 @@ def time_ratio(pf: list[dict], other: list[dict], key: str, tkey: str = "loop_ti
 
 
 def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
-    """Targets of benchmarks.md, per method."""
+    """The targets, per method."""
     ev: dict[str, dict] = {m: {} for m in recs}
     pf = recs.get("pF-JST", [])
     if case == "rod1d":

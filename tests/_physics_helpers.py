@@ -212,11 +212,11 @@ def material_eval(model, dim, F, rho=RHO, E=E_MOD, nu=NU):
     return np.array(P[:]).reshape(3, 3)[:dim, :dim].copy(), psi.value, cp.value
 
 
-# --- an independent dense NumPy reference of the operators (formulation.md §2.1, §3, §4.3, §C2)
+# --- an independent dense NumPy reference of the operators (docs/theory.md (7)-(9), §3, (17)-(18), §5, (30)-(38))
 
 
 def ref_kernel(dim, h, r):
-    """(W, (1/r) dW/dr, lap W) of the Wendland C2 kernel, formulation.md §2.1, vectorised"""
+    """(W, (1/r) dW/dr, lap W) of the Wendland C2 kernel, docs/theory.md (7)-(9), vectorised"""
     alpha = {1: 3.0 / (4.0 * h), 2: 7.0 / (4.0 * np.pi * h**2), 3: 21.0 / (16.0 * np.pi * h**3)}[dim]
     q = r / h
     s = np.where(q < 2.0, 1.0 - 0.5 * q, 0.0)

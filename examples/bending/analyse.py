@@ -1,5 +1,5 @@
 """Key figures of a bending-column run (in.bending): reads the history file (fix ave/time) and,
-if present, the dump for the pressure-smoothness indicator eta_p (formulation.md §10, §C6).
+if present, the dump for the pressure-smoothness indicator eta_p (docs/theory.md (66)-(69), §13).
 
     python analyse.py [tip.dat] [dump.bending] [--plot tip.png]
 

@@ -1,4 +1,4 @@
-"""Errors of the low-dispersion cube against the exact solution (formulation.md §9.2, §C5).
+"""Errors of the low-dispersion cube against the exact solution (docs/theory.md (73)-(74)).
 
     python analyse.py PREFIX N [CFL]     # PREFIX.*.dump written by in.cube_lowdisp -var out PREFIX
 Prints the relative L2 errors of velocity and stress at every dumped phase (T/8, T/4, 3T/8).

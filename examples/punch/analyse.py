@@ -1,5 +1,5 @@
 """Key figures of a punch run (in.punch): reads the history file (fix ave/time) and, if present,
-the dump for the pressure-smoothness indicator eta_p (formulation.md §10, §C6).
+the dump for the pressure-smoothness indicator eta_p (docs/theory.md (66)-(69), §13).
 
     python analyse.py [punch.dat] [dump.punch] [--vpunch 10] [--plot punch.png]
 

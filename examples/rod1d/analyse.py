@@ -1,4 +1,4 @@
-"""Tip errors of the 1D rod against the exact square/triangle waves (formulation.md §9.1).
+"""Tip errors of the 1D rod against the exact square/triangle waves (docs/theory.md (70)-(72)).
 
 python analyse.py [tip.dat ...]      # files written by in.rod1d (-var out NAME)
 """

@@ -1,5 +1,5 @@
 """Key figures of a tensile-cube run (in.tensile_cube): reads the history file (fix ave/time) and,
-if present, the dump for the pressure-smoothness indicator eta_p (formulation.md §10, §C6).
+if present, the dump for the pressure-smoothness indicator eta_p (docs/theory.md (66)-(69), §13).
 The chequerboard figures c_N and eta_p are time means over the window [t0, t1] (5-10 ms).
 
     python analyse.py [tensile.dat] [dump.tensile_cube] [--window 0.005 0.010] [--plot t.png]

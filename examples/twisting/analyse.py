@@ -1,5 +1,5 @@
 """Key figures of a twisting-column run (in.twisting): reads the history file (fix ave/time) and,
-if present, the dump for the pressure-smoothness indicator eta_p (formulation.md §10, §C6).
+if present, the dump for the pressure-smoothness indicator eta_p (docs/theory.md (66)-(69), §13).
 
     python analyse.py [twist.dat] [dump.twisting] [--plot twist.png]
 

@@ -1,5 +1,5 @@
 """Helpers shared by the example analysis scripts (examples/*/analyse.py): history files,
-dumps, energy figures and the pressure-smoothness indicator eta_p of formulation.md §10.
+dumps, energy figures and the pressure-smoothness indicator eta_p of docs/theory.md (66)-(69).
 
 The files are read by :mod:`pfsph.io`; ``read_history`` is that module's, kept here for the
 scripts that import it from ``pfsph.analysis``."""

@@ -9,7 +9,7 @@
 
 The source tree is found from the current directory upwards (the folder that holds
 benchmarks/sweeps.py), or from the environment variable PFSPH_ROOT.  The full sweeps are run
-by hand, not in CI (benchmarks.md "Output").
+by hand, not in CI (benchmarks/RESULTS.md, "Output").
 
 The scripts are plain files of the source tree (``.venv/bin/python benchmarks/speed.py`` works as
 well); the code they share is the installed module :mod:`pfsph.benchlib`, so none of them edits

@@ -1,4 +1,4 @@
-"""Exact solutions and error measures of the verification cases (formulation.md §9).
+"""Exact solutions and error measures of the verification cases (docs/theory.md §12).
 
 Used by the example analysis scripts, the benchmarks and the tests, so that all of them measure
 the same thing.
@@ -20,7 +20,7 @@ from .io import Frame, read_frames, read_history  # noqa: F401  (read_history: k
 
 @dataclass(frozen=True)
 class Rod:
-    """Clamped-free rod with a uniform initial velocity v0 (formulation.md §9.1)."""
+    """Clamped-free rod with a uniform initial velocity v0 (docs/theory.md (70)-(72))."""
 
     L: float = 1.0
     v0: float = 5.0
@@ -66,7 +66,7 @@ def rod_errors(t: np.ndarray, u: np.ndarray, v: np.ndarray, rod: Rod = Rod()) ->
 
 @dataclass(frozen=True)
 class LowDispersionCube:
-    """Standing wave in [0,1]^3 with symmetry at 0 and skew-symmetry at 1 (formulation.md §9.2)."""
+    """Standing wave in [0,1]^3 with symmetry at 0 and skew-symmetry at 1 (docs/theory.md (73)-(74))."""
 
     E: float = 17e6
     nu: float = 0.45
@@ -143,7 +143,7 @@ def later_frames(files: Iterable[str | Path]) -> Iterator[Frame]:
 
 def generic_phase_errors(errs: Iterable[dict]) -> dict:
     """{e_v_T8, e_P_T8, e_v_3T8, e_P_3T8}: the errors of cube_errors_from_dumps() at the generic
-    phases T/8 and 3T/8 (formulation.md §C5), those of them that were dumped."""
+    phases T/8 and 3T/8 (docs/theory.md (74)), those of them that were dumped."""
     out = {}
     for r in errs:
         for ph, tag in ((0.125, "T8"), (0.375, "3T8")):

@@ -11,7 +11,9 @@
  *   symmetric      v' = R v,  u' = R u,  P' = R P R        (normal component reflected)
  *   skew           v' = -R v, u' = -R u, P' = -R P R       (tangential components reflected)
  *   antisymmetric  v' = -v,   u' = -u,   P' = -P R         (point reflection: a clamp)
- * with R = I - 2 n n.  The skew and antisymmetric maps of P are exact for linear materials.
+ * with R = I - 2 n n.  The symmetric map of P is exact for any isotropic material, the skew map
+ * for the linear law (to first order in F - I for neo-Hookean); the antisymmetric map is not the
+ * stress of the image's deformation, even at small strain: an approximate clamp (docs/theory.md (43)).
  * The planes must be defined before the first run (the bonds are built with them) and again,
  * identically, after read_restart: pair pfsph checks this. */
 #ifdef FIX_CLASS

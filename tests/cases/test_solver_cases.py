@@ -1,4 +1,4 @@
-"""The solver against exact solutions: the 1D rod and the low-dispersion cube (benchmarks.md).
+"""The solver against exact solutions: the 1D rod and the low-dispersion cube (benchmarks/RESULTS.md).
 
 Small, fast versions of the benchmark cases, run from the example decks with -var overrides.
 """
@@ -25,7 +25,7 @@ def run_rod(tmp_path: Path, **vars) -> dict:
 
 def test_rod1d_defaults_meet_the_targets(tmp_path):
     """200 particles, 4 periods, default settings: tip-u RMS <= 1.1 % of the amplitude and the
-    period within 0.5 % (benchmarks.md rod1d); the run is stable (no growth of the tip signal)."""
+    period within 0.5 % (benchmarks/RESULTS.md, rod1d); the run is stable (no growth of the tip signal)."""
     r = run_rod(tmp_path)
     assert r["t"][-1] >= 4 * Rod().period * 0.999
     assert r["rms"] <= 0.011, r
@@ -45,7 +45,7 @@ def test_rod1d_converges_first_order(tmp_path):
 
 
 def test_rod1d_rk2_without_dissipation_blows_up(tmp_path):
-    """formulation.md §C1: TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable; the run stops with an error that
+    """docs/theory.md (54)-(55): TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable; the run stops with an error that
     names a particle and J, never a silent NaN."""
     rc, log = run_lmp(
         EXAMPLES / "rod1d" / "in.rod1d",
@@ -67,7 +67,7 @@ def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -
     )
     assert rc == 0, log[-3000:]
     errs = cube_errors_from_dumps(sorted(tmp_path.glob(f"{prefix.name}.*.dump")), n)
-    # the generic phases T/8 and 3T/8 (formulation.md §C5)
+    # the generic phases T/8 and 3T/8 (docs/theory.md (74))
     return [e for e in errs if abs(e["phase"] - 0.25) > 0.01]
 
 
@@ -77,8 +77,8 @@ def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -
 )
 def test_cube_lowdisp_second_order(tmp_path, formulation, scheme, kappa4, sizes):
     """Mirror-ghost symmetry and skew-symmetry planes: velocity and stress converge at second
-    order at T/8 and 3T/8 for both formulations (formulation.md §C4, §C5).  pF-JST with its
-    defaults is measured between 17^3 and 33^3 (benchmarks.md): at 9^3 the wave is too coarse
+    order at T/8 and 3T/8 for both formulations (docs/theory.md §6, (65), (74)).  pF-JST with its
+    defaults is measured between 17^3 and 33^3 (benchmarks/RESULTS.md): at 9^3 the wave is too coarse
     for the pressure sensor, which then switches some D2 on."""
     coarse = cube_errors(tmp_path, sizes[0], formulation, scheme, kappa4)
     fine = cube_errors(tmp_path, sizes[1], formulation, scheme, kappa4)

@@ -1,6 +1,6 @@
 """The LAMMPS-free core (kernel.h, material.h) through its C API pfsphcore.so (ctypes).
 
-Kernel (formulation.md §2.1): the Wendland C2 kernel integrates to one in 1D/2D/3D, vanishes
+Kernel (docs/theory.md (7)-(9)): the Wendland C2 kernel integrates to one in 1D/2D/3D, vanishes
 at and beyond its support 2h, and its (1/r) dW/dr and Laplacian agree with finite differences
 of W taken in Cartesian coordinates.
 Materials (§7): P = dpsi/dF by finite differences for the linear and the neo-Hookean model in

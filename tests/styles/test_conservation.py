@@ -1,5 +1,5 @@
 """Conservation properties of the time-discrete schemes on small free bodies
-(formulation.md §4.1, §C1, §C3; design.md §6.2).
+(docs/theory.md (20)-(21), (54)-(55), (25); docs/theory.md (27), (32), (49)).
 
 * `formulation pF` with kappa4 0 and kappa2 0 (and no projection) is the displacement scheme `formulation disp` (§C3): the same
   trajectory and the same F to round-off under rk2, rk3 and verlet;
@@ -163,7 +163,7 @@ def test_rk3_energy_drift_is_third_order(dim, n, material):
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10), (1, 50)])
 @pytest.mark.parametrize("d2,tol", [("kappa2 0", 1e-13), ("", 1e-7)], ids=["D4", "defaults"])
 def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol):
-    """design.md §6.2: the total energy never increases with the default dissipation; checked
+    """docs/theory.md (27), (32), (49): the total energy never increases with the default dissipation; checked
     at every step (every thermo output of 'thermo 1').  With D4 alone (kappa2 0) this holds to
     round-off.  The default D2 acts on the velocity less its local rigid rotation, which is
     not provably dissipative: there the bound is 1e-7 of the energy per step."""
@@ -186,7 +186,7 @@ def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol
 
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
 def test_rk2_without_dissipation_gains_energy(dim, n):
-    """formulation.md §C1: TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
+    """docs/theory.md (54)-(55): TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
     kappa4 0 the energy grows; this is what the default kappa4 is there to prevent."""
     lmp = _free_body(dim, n, "kappa4 0 kappa2 0")
     try:
@@ -239,8 +239,8 @@ def test_linear_momentum_conserved_every_scheme(dim, n, formulation, scheme):
 
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
 def test_default_settings_conserve_angular_momentum_with_projection(dim, n):
-    """design.md §6.2: 'angular momentum to round-off with the projection (spinning cube)'
-    (exact for rk2, formulation.md §4.5 lever arms; pF with JST drifts by 1e-3 without it)"""
+    """docs/theory.md (27), (32), (49): 'angular momentum to round-off with the projection (spinning cube)'
+    (exact for rk2, docs/theory.md (44)-(48) lever arms; pF with JST drifts by 1e-3 without it)"""
     lmp = _free_body(dim, n, "")
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")

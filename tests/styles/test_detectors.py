@@ -1,4 +1,4 @@
-"""The failure detectors of compute pfsph/global (formulation.md §10) see what they are for."""
+"""The failure detectors of compute pfsph/global (docs/theory.md (66)-(69)) see what they are for."""
 
 from __future__ import annotations
 

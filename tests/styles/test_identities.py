@@ -1,4 +1,4 @@
-"""Discrete identities of the corrected-SPH operators (formulation.md §3, §4.1, §C2, §9.9),
+"""Discrete identities of the corrected-SPH operators (docs/theory.md §3, (20)-(21), (30)-(38), (15), (19), (26), (27), (32)),
 checked on small free lattice blocks inside an in-process LAMMPS.
 
 * the corrected gradient is exact for linear fields at every particle, corners included,
@@ -10,7 +10,7 @@ checked on small free lattice blocks inside an in-process LAMMPS.
 * the pairwise momentum flux conserves linear momentum for any F, and under formulation disp
   (P from the position-based F) it also exerts no net torque;
 * the plugin's F from positions, momentum flux (M1) and D4 agree with an independent dense NumPy
-  implementation of formulation.md §2.1, §3.2, §4.1, §4.3 and §C2 (catches wrong scalings such as
+  implementation of docs/theory.md (7)-(9), (11)-(14), (20)-(21), (17)-(18), §5 and §C2 (catches wrong scalings such as
   h in place of hmin, or c_p, which the identities above cannot see).
 """
 

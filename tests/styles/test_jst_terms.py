@@ -1,4 +1,4 @@
-"""The JST terms of fix pfsph/integrate (formulation.md §C2, §4.3): both vanish on rigid and
+"""The JST terms of fix pfsph/integrate (docs/theory.md (30)-(38), (17)-(18), §5): both vanish on rigid and
 affine motion; the angular-momentum projection holds the angular momentum; the bending column
 gives the same trajectory on 1, 2 and 4 ranks."""
 
