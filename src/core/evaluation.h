@@ -77,10 +77,16 @@ struct Evaluation {
     return nbad;
   }
 
-  // 2: the first JST pass (needs the partners' v and pressure, layout::Comm::STRESS)
+  // 2: the first JST pass (needs the partners' v and pressure, layout::Comm::STRESS); D2 says
+  // whether the sensor and grad v are wanted (jst.d2()): without them the loop carries only L v
   template <int D, bool IMG> void first_pass() const
   {
-    const bool jst4 = jst.d4(), jst2 = jst.d2();
+    if (jst.d2()) first_pass_t<D, IMG, true>();
+    else first_pass_t<D, IMG, false>();
+  }
+  template <int D, bool IMG, bool D2> void first_pass_t() const
+  {
+    const bool jst4 = jst.d4(), jst2 = D2;
     static const double ones[3] = {1.0, 1.0, 1.0};
     const BondStreams &b = bonds;
     PFSPH_PARALLEL_FOR
@@ -128,8 +134,15 @@ struct Evaluation {
   // first pass has grad v then), C only for the bonds D2 acts on
   template <int D, bool IMG> void flux_pass() const
   {
+    if (want_dF && !jst.d2()) flux_pass_t<D, IMG, true>();
+    else flux_pass_t<D, IMG, false>();
+  }
+  // SUM_DF: dF/dt summed in this loop (formulation pF without D2); otherwise the loop carries no
+  // F-rate accumulators (with D2 the first pass has grad v)
+  template <int D, bool IMG, bool SUM_DF> void flux_pass_t() const
+  {
     const bool jst4 = jst.d4(), jst2 = jst.d2();
-    const bool sum_dF = want_dF && !jst2;
+    const bool sum_dF = SUM_DF;
     static const double ones[3] = {1.0, 1.0, 1.0};
     const BondStreams &b = bonds;
     PFSPH_PARALLEL_FOR
