@@ -419,15 +419,34 @@ void FixPfsphState::set_arrays(int i)
 }
 
 /* ----------------------------------------------------------------------
-   exchange record: X0 vol F vn Fn, then the bonds
+   what exchange and restart records both carry first: X0 vol F
 ------------------------------------------------------------------------- */
 
-int FixPfsphState::pack_exchange(int i, double *buf)
+int FixPfsphState::pack_reference(int i, double *buf) const
 {
   int m = 0;
   for (int a = 0; a < 3; a++) buf[m++] = X0[i][a];
   buf[m++] = vol[i];
   for (int a = 0; a < 9; a++) buf[m++] = F[i][a];
+  return m;
+}
+
+int FixPfsphState::unpack_reference(int i, const double *buf)
+{
+  int m = 0;
+  for (int a = 0; a < 3; a++) X0[i][a] = buf[m++];
+  vol[i] = buf[m++];
+  for (int a = 0; a < 9; a++) F[i][a] = buf[m++];
+  return m;
+}
+
+/* ----------------------------------------------------------------------
+   exchange record: X0 vol F vn Fn, then the bonds
+------------------------------------------------------------------------- */
+
+int FixPfsphState::pack_exchange(int i, double *buf)
+{
+  int m = pack_reference(i, buf);
   for (int a = 0; a < 3; a++) buf[m++] = vn[i][a];
   for (int a = 0; a < 9; a++) buf[m++] = Fn[i][a];
   return m + pack_bonds(i, &buf[m]);
@@ -435,10 +454,7 @@ int FixPfsphState::pack_exchange(int i, double *buf)
 
 int FixPfsphState::unpack_exchange(int nlocal, double *buf)
 {
-  int m = 0;
-  for (int a = 0; a < 3; a++) X0[nlocal][a] = buf[m++];
-  vol[nlocal] = buf[m++];
-  for (int a = 0; a < 9; a++) F[nlocal][a] = buf[m++];
+  int m = unpack_reference(nlocal, buf);
   for (int a = 0; a < 3; a++) vn[nlocal][a] = buf[m++];
   for (int a = 0; a < 9; a++) Fn[nlocal][a] = buf[m++];
   m += unpack_bonds(nlocal, &buf[m]);
@@ -454,9 +470,7 @@ int FixPfsphState::unpack_exchange(int nlocal, double *buf)
 int FixPfsphState::pack_restart(int i, double *buf)
 {
   int m = 1;
-  for (int a = 0; a < 3; a++) buf[m++] = X0[i][a];
-  buf[m++] = vol[i];
-  for (int a = 0; a < 9; a++) buf[m++] = F[i][a];
+  m += pack_reference(i, &buf[m]);
   m += pack_bonds(i, &buf[m]);
   // other fixes skip this record by its leading count
   buf[0] = m;
@@ -472,9 +486,7 @@ void FixPfsphState::unpack_restart(int nlocal, int nth)
   const int start = m;
   m++;
   const double *buf = extra[nlocal];
-  for (int a = 0; a < 3; a++) X0[nlocal][a] = buf[m++];
-  vol[nlocal] = buf[m++];
-  for (int a = 0; a < 9; a++) F[nlocal][a] = buf[m++];
+  m += unpack_reference(nlocal, &buf[m]);
   m += unpack_bonds(nlocal, &buf[m]);
   if (m - start != count)
     error->one(FLERR, "fix PFSPH_STATE: corrupt restart record of particle {} ({} values, expected {})",

@@ -125,6 +125,8 @@ class FixPfsphState : public Fix {
   void update_maxexchange();
   void allocate_bonds(int maxpartner_new, int dim_new);
   void map_partners();
+  int pack_reference(int i, double *buf) const;
+  int unpack_reference(int i, const double *buf);
   int pack_bonds(int i, double *buf) const;
   int unpack_bonds(int i, const double *buf);
   void get_bond(int i, int k, double *canonical) const;
