@@ -77,7 +77,9 @@ add_library(pfsphplugin MODULE
   src/lammps/fix_pfsph_state.cpp
   src/lammps/fix_pfsph_state_build.cpp
   src/lammps/pair_pfsph.cpp
+  src/lammps/pair_pfsph_diagnostics.cpp
   src/lammps/fix_pfsph_integrate.cpp
+  src/lammps/fix_pfsph_integrate_balance.cpp
   src/lammps/fix_pfsph_velocity.cpp
   src/lammps/fix_pfsph_symmetry.cpp
   src/lammps/compute_pfsph_global.cpp

@@ -26,12 +26,14 @@ from pfsph.benchlib import Bench
 B = Bench.of(__file__)
 
 
-def count(plugin: Path, n: int, steps: int, top: int) -> None:
+def count(plugin: Path, n: int, steps: int, top: int, extra: list) -> None:
     work = Path(tempfile.mkdtemp(prefix="pfsph_cg_"))
     pin = _run.pin_plugin(work / "plugin", plugin, potentials=B.root / "potentials")
     out = work / "callgrind.out"
     cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", pin.lmp]
     cmd += ["-in", str(B.decks / "bending_pfsph.in"), "-var", "n", str(n), "-var", "nsteps", str(steps)]
+    for name, value in extra:
+        cmd += ["-var", name, value]
     cmd += ["-log", "none", "-screen", "none"]
     res = subprocess.run(cmd, cwd=work, env=dict(os.environ, **pin.env), capture_output=True, text=True)
     total = re.search(r"I\s+refs:\s+([\d,]+)", res.stderr)
@@ -52,11 +54,19 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=9)
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--top", type=int, default=6)
+    ap.add_argument(
+        "--var",
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("NAME", "VALUE"),
+        help="more -var settings of the deck, e.g. --var scheme verlet",
+    )
     a = ap.parse_args(argv)
     if not shutil.which("valgrind"):
         raise SystemExit("count_instructions: valgrind is not installed (apt install valgrind)")
     for p in a.plugins:
-        count(p, a.n, a.steps, a.top)
+        count(p, a.n, a.steps, a.top, a.var)
     return 0
 
 

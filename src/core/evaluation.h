@@ -47,6 +47,7 @@ struct Evaluation {
   double *pv = nullptr, *pw = nullptr, *wf = nullptr, *gvo = nullptr;
   jst::Coefficients jst;
   const double *body = nullptr;    // body force per unit mass (3)
+  double *power = nullptr;         // if given: per owned particle the power v . f of D4 and of D2 (2)
   bool want_dF = true;             // formulation pF: dF/dt is part of the state's rate
 
   // 1: stress and pressure of the owned particles into pw / pv, with eng[i] = V psi(F) when
@@ -79,12 +80,15 @@ struct Evaluation {
 
   // 2: the first JST pass (needs the partners' v and pressure, layout::Comm::STRESS); D2 says
   // whether the sensor and grad v are wanted (jst.d2()): without them the loop carries only L v
-  template <int D, bool IMG> void first_pass() const
+  // With gradient, grad v goes to gvo also without D2 (the leapfrog's F rate).
+  template <int D, bool IMG> void first_pass(bool gradient = false) const
   {
-    if (jst.d2()) first_pass_t<D, IMG, true>();
-    else first_pass_t<D, IMG, false>();
+    if (!jst.d2())
+      gradient ? first_pass_t<D, IMG, false, jst::PEAK, true>() : first_pass_t<D, IMG, false, jst::PEAK, false>();
+    else if (jst.form == jst::DIFFERENCE) first_pass_t<D, IMG, true, jst::DIFFERENCE, true>();
+    else first_pass_t<D, IMG, true, jst::PEAK, true>();
   }
-  template <int D, bool IMG, bool D2> void first_pass_t() const
+  template <int D, bool IMG, bool D2, int FORM, bool GV> void first_pass_t() const
   {
     const bool jst4 = jst.d4(), jst2 = D2;
     static const double ones[3] = {1.0, 1.0, 1.0};
@@ -94,7 +98,8 @@ struct Evaluation {
       const double *pvi = pv + layout::kStrideV * i;
       double vi[D], lv[D] = {}, gva[D * D] = {};
       for (int a = 0; a < D; a++) vi[a] = pvi[a];
-      double num = 0.0, den = 0.0;
+      double num = 0.0, den = 0.0, loc = 0.0;
+      const double pi_i = pvi[layout::kSlotPressure];
       const double *ba = b.A[i];
       const int *pj = b.plocal[i], *pc = b.pcode[i];
       const int np = b.npartner[i];
@@ -108,11 +113,12 @@ struct Evaluation {
         double dv[D];
         for (int a = 0; a < D; a++) dv[a] = image_value<IMG>(s, a, pvj[a]) - vi[a];
         if (jst4) jst::laplacian_bond<D>(lv, lab, dv);
+        if (GV) gradient_bond<D>(gva, dv, ba);
         if (jst2) {
-          gradient_bond<D>(gva, dv, ba);
           const double pi_j =
               IMG ? images->pressure_sign(pc[k]) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
-          jst::sensor_bond(num, den, lab, pi_j);
+          if (FORM == jst::DIFFERENCE) jst::sensor_bond_difference(num, den, loc, lab, pi_j, pi_i);
+          else jst::sensor_bond(num, den, lab, pi_j);
         }
       }
       const double r0 = mat[type[i]].rho0();
@@ -120,12 +126,48 @@ struct Evaluation {
       for (int a = 0; a < D; a++) pwi[layout::kSlotW + a] = r0 * lv[a];
       if (jst2) {
         const double *sums = bsum + (size_t) layout::kSumStride * i;
-        pwi[layout::kSlotSwitch] =
-            jst::sensor_switch(num, den, pvi[layout::kSlotPressure], sums, mat[type[i]].kappa(), jst);
         const Mat<D> gv = Eigen::Map<const RowMat<D>>(gva);
-        jst::store_rigid_rotation<D>(wf + layout::kStrideF * i, gv, load_F<D>(F[i]));
-        Eigen::Map<RowMat<D>>(gvo + layout::kStrideF * i) = gv;
+        if (FORM == jst::DIFFERENCE) {
+          const Mat<D> Fi = load_F<D>(F[i]);
+          const Mat<D> l = gv * Fi.inverse();
+          jst::store_rigid_rotation_of<D>(wf + layout::kStrideF * i, l, Fi);
+          const double theta = jst::sensor_theta_difference(num, den, loc, pi_i, sums, mat[type[i]].kappa());
+          const double phi = jst::compression_share<D>(l);
+          pwi[layout::kSlotTheta] = theta;
+          pwi[layout::kSlotCompression] = phi;
+          pwi[layout::kSlotSwitch] = jst::switch_difference(theta, phi, sums, jst);
+        } else {
+          pwi[layout::kSlotSwitch] = jst::sensor_switch(num, den, pi_i, sums, mat[type[i]].kappa(), jst);
+          jst::store_rigid_rotation<D>(wf + layout::kStrideF * i, gv, load_F<D>(F[i]));
+        }
       }
+      if (GV) Eigen::Map<RowMat<D>>(gvo + layout::kStrideF * i) = Eigen::Map<const RowMat<D>>(gva);
+    }
+  }
+
+  // the hydrostatic pressure of the owned particles from their current F, and their velocity,
+  // into pv (the leapfrog's first pass reads them before the stress pass)
+  template <int D> void pressure_and_velocity() const
+  {
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+    for (int i = 0; i < nlocal; i++) {
+      double *pvi = pv + layout::kStrideV * i;
+      for (int a = 0; a < 3; a++) pvi[a] = v[i][a];
+      const Mat<D> Fi = load_F<D>(F[i]);
+      const double J = Fi.determinant();
+      pvi[layout::kSlotPressure] = (J > 0.0 && std::isfinite(J)) ? mat[type[i]].pressure<D>(Fi) : 0.0;
+    }
+  }
+
+  // the leapfrog drift of F with the rate of the drifted velocities of the first pass:
+  // dF/dt = grad v, F += dt dF/dt (owned)
+  template <int D> void drift_F(double dt) const
+  {
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+    for (int i = 0; i < nlocal; i++) {
+      for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
+      store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
+      for (int a = 0; a < 9; a++) F[i][a] += dt * dF[i][a];
     }
   }
 
@@ -184,9 +226,22 @@ struct Evaluation {
         wi[a] = jst4 ? pwi[layout::kSlotW + a] : 0.0;
       }
       flux::add_self_flux<D>(Rv, pwi, sigma);
-      if (jst4) jst::add_d4<D>(Rv, jst, d4, sums[layout::kSumLap], wi);
-      if (jst2) jst::add_d2<D>(Rv, jst, d2, wf + layout::kStrideF * i, wdx);
       const double Vi = vol[i];
+      double p4 = 0.0, p2 = 0.0;    // the power v . f of D4 and D2 (docs/theory.md (32), (38))
+      if (jst4) {
+        const Vec<D> r4 = jst::d4_of<D>(jst, d4, sums[layout::kSumLap], wi);
+        Rv -= r4;
+        for (int a = 0; a < D; a++) p4 -= vi[a] * r4[a];
+      }
+      if (jst2) {
+        const Vec<D> r2 = jst::d2_of<D>(jst, d2, wf + layout::kStrideF * i, wdx);
+        Rv += r2;
+        for (int a = 0; a < D; a++) p2 += vi[a] * r2[a];
+      }
+      if (power) {
+        power[2 * i] = Vi * p4;
+        power[2 * i + 1] = Vi * p2;
+      }
       for (int a = 0; a < D; a++) f[i][a] = Vi * (Rv[a] + rho_i * body[a]);
       for (int a = D; a < 3; a++) f[i][a] = 0.0;
       if (want_dF) {

@@ -23,24 +23,48 @@
 namespace pfsph {
 namespace jst {
 
-  // defaults of formulation pF: kappa4 above the TVD-RK2 minimum (alpha h/dx)^3/8 = 1/135 at
-  // cfl 0.3, hratio 1.3 (docs/theory.md (54)-(55)); a sensor-switched kappa2, so smooth fields see none
-  constexpr double kKappa4Default = 1.0 / 8.0;
-  constexpr double kKappa2Default = 1.0;
-  // D2 switch eps = min(1, (theta / sensor)^2); kappa2 and sensor were chosen on the rod
-  // (overshoot <= 15 % at tip-u RMS <= 1.1 %) and the low-dispersion cube (second order kept)
+  // the 'peak' sensor's scale: D2 switch eps = min(1, (theta / sensor)^2) (the defaults of the
+  // coefficients per scheme are in defaults.h)
   constexpr double kSensorDefault = 0.015;
   // pressure differences below this fraction of the bulk modulus do not trigger the sensor
   constexpr double kSensorFloor = 1.0e-12;
-  // largest dt times the D2 rate (Gershgorin bound) a particle may see: RK2 and leapfrog are
-  // stable on the negative real axis up to 2, and D2 adds to the hyperbolic part's spectrum
+  // largest dt times the D2 rate (Gershgorin bound) a particle may see, unless the integrator's
+  // stability margin (fix pfsph/integrate, schemes.h) is smaller
   constexpr double kD2MaxStep = 0.75;
-  // D2 switches below this value are set to 0 (the term is skipped for the bond)
+  // D2 switches below this value are set to 0 (the term is skipped for the bond; 'peak' form)
   constexpr double kSwitchMin = 1.0e-2;
+
+  /* The two forms of the pressure sensor (docs/theory.md (33)-(35)):
+   *   peak        theta = |L pi| / sum |Lambda| (|pi_b'| + |pi_a| + pi_peak): the pressure level of
+   *               the whole run as the scale; eps = (theta / sensor)^2, cut to 0 below kSwitchMin
+   *   difference  theta = |L pi| / (sum |Lambda| |pi_b' - pi_a| + kLocalScale pi_loc sum |Lambda|),
+   *               pi_loc = the largest |pi| of the particle and its partners: a normalised second
+   *               difference, O(h/l) on a field smooth over a length l, O(1) at a jump; the switch
+   *               rises continuously from 0 at theta = sensor to 1 at 2 sensor (smoothstep) */
+  enum SensorForm { PEAK = 0, DIFFERENCE = 1 };
+  constexpr const char *kSensorFormNames[] = {"peak", "difference"};
+  constexpr double kSensorDifferenceDefault = 0.1;
+  // the share of the local pressure level in the denominator of the 'difference' sensor: it keeps
+  // smooth extrema (where the first differences vanish) below the threshold
+  constexpr double kLocalScale = 0.05;
+  inline double sensor_default(int form)
+  {
+    return form == PEAK ? kSensorDefault : kSensorDifferenceDefault;
+  }
+
+  // the dissipation settings fix pfsph/integrate gives pair_style pfsph
+  struct Settings {
+    double kappa4 = 0.0, kappa2 = 0.0;
+    int form = PEAK;
+    double sensor = kSensorDefault;
+    double d2_cap = kD2MaxStep;    // the largest dt times the D2 rate bound of a particle
+  };
 
   // the coefficients of one evaluation
   struct Coefficients {
     double kappa4 = 0.0, kappa2 = 0.0, sensor = kSensorDefault;
+    int form = PEAK;
+    double d2_cap = kD2MaxStep;
     double c4 = 0.0;                // kappa4 c_p hmin^3
     double c2 = 0.0;                // kappa2 c_p hmin
     double z2 = 0.0;                // dt kappa2 c_p hmin 2: the D2 rate bound per unit sum V 2|W'|/r
@@ -48,13 +72,15 @@ namespace jst {
     bool d4() const { return kappa4 > 0.0; }
     bool d2() const { return kappa2 > 0.0; }
   };
-  inline Coefficients coefficients(double kappa4, double kappa2, double sensor, double cmax, double hmin, double dt,
-                                   double pressure_scale)
+  inline Coefficients coefficients(const Settings &s, double cmax, double hmin, double dt, double pressure_scale)
   {
     Coefficients c;
+    const double kappa4 = s.kappa4, kappa2 = s.kappa2;
     c.kappa4 = kappa4;
     c.kappa2 = kappa2;
-    c.sensor = sensor;
+    c.sensor = s.sensor;
+    c.form = s.form;
+    c.d2_cap = s.d2_cap;
     c.c4 = kappa4 * cmax * hmin * hmin * hmin;
     c.c2 = kappa2 * cmax * hmin;
     c.z2 = dt * kappa2 * cmax * hmin * 2.0;
@@ -91,14 +117,58 @@ namespace jst {
     // never let D2 alone leave the real-axis stability interval of the explicit scheme:
     // dt * kappa2 c hmin eps 2 sum_b V_b w_ab (its Gershgorin bound) stays <= kD2MaxStep
     const double zmax = c.z2 * sums[layout::kSumD2];
-    const double cap = zmax > kD2MaxStep ? kD2MaxStep / zmax : 1.0;
+    const double cap = zmax > c.d2_cap ? c.d2_cap / zmax : 1.0;
     // below kSwitchMin the term would be negligible: skip its cost entirely
     const double sw = std::min(cap, q * q);
     return sw >= kSwitchMin ? sw : 0.0;
   }
 
+  // one bond's share of the 'difference' sensor sums: num += V_b Lambda_ab pi_b',
+  // den += V_b |Lambda_ab| |pi_b' - pi_a|, loc = max(loc, |pi_b'|)
+  inline void sensor_bond_difference(double &num, double &den, double &loc, double lab, double pi_j, double pi_i)
+  {
+    num += lab * pi_j;
+    den += std::fabs(lab) * std::fabs(pi_j - pi_i);
+    loc = std::max(loc, std::fabs(pi_j));
+  }
+
+  // the sensor value theta of the 'difference' form
+  inline double sensor_theta_difference(double num, double den, double loc, double pi_i, const double *sums,
+                                        double kappa_bulk)
+  {
+    num -= pi_i * sums[layout::kSumLap];
+    loc = std::max(loc, std::fabs(pi_i));
+    const double floor = kSensorFloor * kappa_bulk * sums[layout::kSumAbsLap];
+    return std::fabs(num) / (den + kLocalScale * loc * sums[layout::kSumAbsLap] + floor);
+  }
+
+  // the share of compression in the spatial velocity gradient l (Ducros): (div v)^2 /
+  // ((div v)^2 + |curl v|^2), 1 for a compression wave, near 0 for shear, bending and rotation
+  template <int D> inline double compression_share(const Mat<D> &l)
+  {
+    const double div = l.trace();
+    const double curl2 = 0.5 * (l - l.transpose()).squaredNorm();
+    const double d2 = div * div;
+    return d2 > 0.0 ? d2 / (d2 + curl2) : 0.0;
+  }
+
+  // the D2 switch of the 'difference' form from xi = theta times the compression share: 0 up to
+  // xi = sensor, then a smoothstep to 1 at 2 sensor, capped as the peak form's
+  inline double switch_difference(double theta, double phi, const double *sums, const Coefficients &c)
+  {
+    const double t = std::min(1.0, std::max(0.0, theta * phi / c.sensor - 1.0));
+    const double zmax = c.z2 * sums[layout::kSumD2];
+    const double cap = zmax > c.d2_cap ? c.d2_cap / zmax : 1.0;
+    return std::min(cap, t * t * (3.0 - 2.0 * t));
+  }
+
   // W F with W = skew(grad v F^-1), the spin of the spatial velocity gradient mapped back to the
   // reference configuration: the rigid-rotation part of the motion that D2 leaves alone
+  template <int D> inline void store_rigid_rotation_of(double *wf, const Mat<D> &l, const Mat<D> &F)
+  {
+    Eigen::Map<RowMat<D>> out(wf);
+    out = 0.5 * (l - l.transpose()) * F;
+  }
   template <int D> inline void store_rigid_rotation(double *wf, const Mat<D> &gv, const Mat<D> &F)
   {
     const Mat<D> l = gv * F.inverse();
@@ -126,16 +196,16 @@ namespace jst {
     }
   }
 
-  // the JST terms of particle a after its bond loop: R -= c4 (d4 - s_a w_a); R += c2 (d2 - (W F)_a wdx / 2)
-  template <int D> inline void add_d4(Vec<D> &R, const Coefficients &c, const double *d4, double s_a, const Vec<D> &wi)
+  // the JST terms of particle a after its bond loop: D4_a = -c4 (d4 - s_a w_a) (the vector returned
+  // is c4 (d4 - s_a w_a), subtracted from R); D2_a = c2 (d2 - (W F)_a wdx / 2)
+  template <int D> inline Vec<D> d4_of(const Coefficients &c, const double *d4, double s_a, const Vec<D> &wi)
   {
-    R -= c.c4 * (Eigen::Map<const Vec<D>>(d4) - s_a * wi);
+    return c.c4 * (Eigen::Map<const Vec<D>>(d4) - s_a * wi);
   }
-  template <int D>
-  inline void add_d2(Vec<D> &R, const Coefficients &c, const double *d2, const double *wf_i, const double *wdx)
+  template <int D> inline Vec<D> d2_of(const Coefficients &c, const double *d2, const double *wf_i, const double *wdx)
   {
-    R +=
-        c.c2 * (Eigen::Map<const Vec<D>>(d2) - 0.5 * Eigen::Map<const RowMat<D>>(wf_i) * Eigen::Map<const Vec<D>>(wdx));
+    return c.c2 *
+           (Eigen::Map<const Vec<D>>(d2) - 0.5 * Eigen::Map<const RowMat<D>>(wf_i) * Eigen::Map<const Vec<D>>(wdx));
   }
 
   // Gershgorin bounds of the adjoint Laplacian pair over particle i's bonds: (row, column) of

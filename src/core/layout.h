@@ -61,13 +61,16 @@ namespace layout {
   /* ---- per-particle fields of an evaluation (owned + ghosts), flat, laid out for the pass that
    * reads them from the partners:
    *   pv[kStrideV i]: v (3), hydrostatic pressure                              (first pass)
-   *   pw[kStrideW i]: P (D x D row-major), w = rho0 L v at kSlotW, the D2 switch at kSlotSwitch
+   *   pw[kStrideW i]: P (D x D row-major), w = rho0 L v at kSlotW, the D2 switch at kSlotSwitch,
+   *                   the sensor value at kSlotTheta
    *   wf[kStrideF i]: W F, the rigid-rotation part of grad v (D2);  gvo: grad v (owned)       */
   constexpr int kStrideV = 4;
   constexpr int kSlotPressure = 3;
   constexpr int kStrideW = 16;
   constexpr int kSlotW = 9;
   constexpr int kSlotSwitch = 12;
+  constexpr int kSlotTheta = 13;          // the 'difference' sensor's theta (a diagnostic, owned only)
+  constexpr int kSlotCompression = 14;    // its compression share (a diagnostic, owned only)
   constexpr int kStrideF = 9;
 
   /* ---- per-particle sums of reference constants over the bonds (bsum, kSumStride each):
@@ -89,12 +92,14 @@ namespace layout {
   /* ---- forward communications: what each one sends per ghost ------------------------------ */
   enum class Comm {
     NONE,
-    CORRECTION,              // L, gamma, S, beta, gamma_L of the correction         (bond build)
-    STRESS,                  // P, v (+ pressure with D2)                             (evaluation)
-    LAPLACIAN,               // w = rho0 L v (+ switch and W F with D2)               (evaluation)
-    DISPLACEMENT,            // u = x - X0                                            (disp F)
-    VELOCITY,                // v                                                     (leapfrog F)
-    DISPLACEMENT_PRESSURE    // u and pressure                                        (detectors)
+    CORRECTION,               // L, gamma, S, beta, gamma_L of the correction         (bond build)
+    STRESS,                   // P, v (+ pressure with D2)                             (evaluation)
+    LAPLACIAN,                // w = rho0 L v (+ switch and W F with D2)               (evaluation)
+    DISPLACEMENT,             // u = x - X0                                            (disp F)
+    VELOCITY,                 // v                                                     (leapfrog F)
+    DISPLACEMENT_PRESSURE,    // u and pressure                                        (detectors)
+    VELOCITY_PRESSURE,        // v (+ pressure with D2)                          (leapfrog, first pass)
+    STRESS_ONLY               // P                                               (leapfrog, flux pass)
   };
   constexpr int correction_size(int D)
   {
@@ -109,6 +114,8 @@ namespace layout {
       case Comm::DISPLACEMENT: return D;
       case Comm::VELOCITY: return D;
       case Comm::DISPLACEMENT_PRESSURE: return D + 1;
+      case Comm::VELOCITY_PRESSURE: return D + (d2 ? 1 : 0);
+      case Comm::STRESS_ONLY: return D * D;
       default: return 0;
     }
   }

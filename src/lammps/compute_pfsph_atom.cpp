@@ -31,6 +31,8 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
     else if (k == "vol") cols.push_back({VOL, 0});
     else if (k == "npartner") cols.push_back({NPARTNER, 0});
     else if (k == "sensor") cols.push_back({SENSOR, 0});
+    else if (k == "theta") cols.push_back({THETA, 0});
+    else if (k == "compression") cols.push_back({COMPRESSION, 0});
     else if (k == "hourglass") cols.push_back({HOURGLASS, 0});
     else if (k == "psmooth") cols.push_back({PSMOOTH, 0});
     else if (k == "bondhash") cols.push_back({BONDHASH, 0});
@@ -120,6 +122,8 @@ double ComputePfsphAtom::value(const Column &col, int i, const Stress &st) const
     case HOURGLASS: return det[i][1];
     case PSMOOTH: return det[i][0];
     case SENSOR: return pair->switch_of(i);
+    case THETA: return pair->theta_of(i);
+    case COMPRESSION: return pair->theta_of(i, pfsph::layout::kSlotCompression);
     case BONDHASH: {
       // order-sensitive hash of the (partner tag, image code) list, exact in a double
       uint64_t hsh = 1469598103934665603ULL;

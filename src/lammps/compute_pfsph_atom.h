@@ -1,7 +1,7 @@
 /* pfsph -- compute pfsph/atom: per-particle diagnostics.
  *
  *   compute ID group pfsph/atom keyword ...
- *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0 npartner bondhash sensor
+ *   keywords: pressure J vonmises energy vol dx dy dz x0 y0 z0 npartner bondhash sensor theta
  *             hourglass psmooth
  *             Fxx Fxy Fxz Fyx Fyy Fyz Fzx Fzy Fzz  Pxx Pxy ... Pzz
  *
@@ -11,6 +11,7 @@
  * Piola-Kirchhoff stress components, npartner = number of reference bonds, bondhash = an
  * order-sensitive hash of the bond list (partner tags and mirror codes) for invariance tests,
  * sensor = the D2 switch eps_a of the last evaluation (0 where D2 is off, kappa2 = 0 gives 0),
+ * theta = the value of the 'difference' pressure sensor (0 with the 'peak' form or without D2),
  * hourglass = mean over bonds of |F_a X_ab - x_ab| / |X_ab|, psmooth = the Shepard average
  * of the pressure sum_b V_b p_b W_ab / sum_b V_b W_ab (docs/theory.md (66)-(69)).  One keyword gives a per-atom vector,
  * several an array. */
@@ -49,6 +50,8 @@ class ComputePfsphAtom : public Compute {
     NPARTNER,
     BONDHASH,
     SENSOR,
+    THETA,
+    COMPRESSION,
     HOURGLASS,
     PSMOOTH
   };

@@ -1,6 +1,7 @@
 /* pfsph -- compute pfsph/global, see compute_pfsph_global.h */
 #include "compute_pfsph_global.h"
 
+#include "fix_pfsph_integrate.h"
 #include "fix_pfsph_state.h"
 #include "pair_pfsph.h"
 
@@ -23,7 +24,7 @@ ComputePfsphGlobal::ComputePfsphGlobal(LAMMPS *lmp, int narg, char **arg) : Comp
 {
   if (narg != 3) error->all(FLERR, "compute pfsph/global: unknown keyword {}", arg[3]);
   vector_flag = 1;
-  size_vector = 14;
+  size_vector = 19;
   extvector = 0;
   vector = new double[size_vector];
 }
@@ -39,6 +40,8 @@ void ComputePfsphGlobal::init()
   pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
   if (!pair) error->all(FLERR, "compute pfsph/global needs pair_style pfsph");
   state = pair->state();
+  auto fixes = modify->get_fix_by_style("^pfsph/integrate$");
+  integrate = fixes.empty() ? nullptr : dynamic_cast<FixPfsphIntegrate *>(fixes[0]);
 }
 
 /* ----------------------------------------------------------------------
@@ -129,4 +132,13 @@ void ComputePfsphGlobal::compute_vector()
   double a2[4];
   MPI_Allreduce(s.second, a2, 4, MPI_DOUBLE, MPI_SUM, world);
   dt::finish(a1, pmaxall, a2, vector + 10);
+
+  // the energy balance of the whole body since the first run (fix pfsph/integrate)
+  double b[6] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2]};
+  if (integrate) integrate->balance(b);
+  vector[14] = b[0] + b[1];                      // W_ext: work of the body force and the prescribed velocities
+  vector[15] = b[3];                             // energy removed by D4
+  vector[16] = b[4];                             // energy removed by D2
+  vector[17] = b[2];                             // work of the angular-momentum projection
+  vector[18] = vector[2] - b[5] - vector[14];    // E - E0 - W_ext: < 0 removed, > 0 created
 }

@@ -11,7 +11,11 @@
  * [12] c_N = |sum V (p - pbar) s| / sum V |p - pbar|, s = (-1)^(i+j+k) of the reference lattice
  *      index counted from the body's lowest reference coordinate
  *      (the chequerboard fraction), [13] the mean hourglass error |F X_ab - x_ab| / |X_ab|,
- * [14] |p - S(p)|_V / max |p|, the roughness with a fixed normaliser. */
+ * [14] |p - S(p)|_V / max |p|, the roughness with a fixed normaliser;
+ * the energy balance of the whole body since the first run (docs/theory.md (27)):
+ * [15] W_ext, the work of the body force and the prescribed velocities, [16] the energy removed
+ * by D4, [17] by D2, [18] the work of the angular-momentum projection, [19] E - E0 - W_ext: the
+ * energy the numerics removed (< 0) or created (> 0). */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_GLOBAL_H
@@ -31,6 +35,7 @@ class ComputePfsphGlobal : public Compute {
  private:
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;
+  class FixPfsphIntegrate *integrate = nullptr;
   double **det = nullptr;
   int nmax = 0;
   void totals(double *sum, double &minJ);

@@ -22,9 +22,11 @@ using namespace FixConst;
 namespace scheme = pfsph::scheme;
 
 namespace {
-// D4 rate bounds (Gershgorin, dt |D4|): above kD4WarnBound a warning, kD4SafeBound suggested
-constexpr double kD4WarnBound = 6.0;
-constexpr double kD4SafeBound = 4.0;
+// the power iterations' Rayleigh quotient approaches the fastest frequency from below
+constexpr double kOmegaMargin = 1.03;
+// the limit of the stability model times this is the largest cfl allowed (the model was
+// calibrated on the 3D bending column; on the 1D rod it is 5 % optimistic)
+constexpr double kStabilitySafety = 0.95;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -37,9 +39,10 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
                "(hold particles with fix pfsph/velocity)",
                arg[1]);
   time_integrate = 1;
+  restart_global = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 4;
+  size_vector = 5;
   extscalar = 0;
   extvector = 0;
   Settings &s = settings_;
@@ -49,14 +52,19 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
     if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate " + key, error);
     const std::string val = arg[iarg + 1];
     if (key == "scheme") {
-      if (val == "rk2") s.scheme = scheme::RK2;
+      if (val == "default") s.scheme = -1;
+      else if (val == "rk2") s.scheme = scheme::RK2;
       else if (val == "rk3") s.scheme = scheme::RK3;
       else if (val == "verlet") s.scheme = scheme::VERLET;
-      else error->all(FLERR, "fix pfsph/integrate: scheme must be rk2, rk3 or verlet, got {}", val);
+      else error->all(FLERR, "fix pfsph/integrate: scheme must be rk2, rk3, verlet or default, got {}", val);
     } else if (key == "cfl") {
-      s.cfl = utils::numeric(FLERR, val, false, lmp);
-      if (!(s.cfl > 0.0)) error->all(FLERR, "fix pfsph/integrate: cfl must be > 0, got {}", val);
-      s.cfl_set = true;
+      if (val == "default") {
+        s.cfl_set = false;
+      } else {
+        s.cfl = utils::numeric(FLERR, val, false, lmp);
+        if (!(s.cfl > 0.0)) error->all(FLERR, "fix pfsph/integrate: cfl must be > 0, got {}", val);
+        s.cfl_set = true;
+      }
     } else if (key == "kappa4") {
       if (val == "default") s.kappa4_set = false;
       else parse_coefficient(key, val, s.kappa4, s.kappa4_set);
@@ -65,12 +73,17 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       else parse_coefficient(key, val, s.kappa2, s.kappa2_set);
     } else if (key == "sensor") {
       if (val == "default") {
-        s.sensor = pfsph::jst::kSensorDefault;
+        s.sensor = 0.0;
       } else {
         s.sensor = utils::numeric(FLERR, val, false, lmp);
         if (!(s.sensor > 0.0 && s.sensor <= 1.0))
           error->all(FLERR, "fix pfsph/integrate: sensor must be in (0, 1], got {}", val);
       }
+    } else if (key == "sensor_form") {
+      if (val == "default") s.sensor_form = -1;
+      else if (val == "peak") s.sensor_form = pfsph::jst::PEAK;
+      else if (val == "difference") s.sensor_form = pfsph::jst::DIFFERENCE;
+      else error->all(FLERR, "fix pfsph/integrate: sensor_form must be peak, difference or default, got {}", val);
     } else if (key == "angmom") {
       if (val == "yes") s.angmom = 1;
       else if (val == "no") s.angmom = 0;
@@ -85,9 +98,8 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
     }
     iarg += 2;
   }
-  if (s.cfl_set && s.cfl > scheme::kMaxCfl[s.scheme])
-    error->all(FLERR, "fix pfsph/integrate: cfl {} is above the stability limit {} of scheme {}", s.cfl,
-               scheme::kMaxCfl[s.scheme], scheme::kNames[s.scheme]);
+  if (s.cfl_set && s.cfl > 4.0)
+    error->all(FLERR, "fix pfsph/integrate: cfl {} is above 4, beyond every scheme's stability", s.cfl);
 }
 
 // a dissipation coefficient: a number >= 0
@@ -131,12 +143,15 @@ void FixPfsphIntegrate::init()
   const Settings &s = settings_;
 
   const bool pF = (pair->formulation() == PairPfsph::PF);
-  kappa4_ = s.kappa4_set ? s.kappa4 : (pF ? pfsph::jst::kKappa4Default : 0.0);
-  kappa2_ = s.kappa2_set ? s.kappa2 : (pF ? pfsph::jst::kKappa2Default : 0.0);
-  pair->set_dissipation(kappa2_, kappa4_, s.sensor);
-  if (s.scheme == scheme::RK2 && kappa4_ == 0.0 && kappa2_ == 0.0 && comm->me == 0)
-    error->warning(FLERR, "fix pfsph/integrate: scheme rk2 without dissipation (kappa4 0, kappa2 0) "
-                          "is weakly unstable (docs/theory.md (54)-(55)); use scheme verlet or rk3, or kappa4 > 0");
+  scheme_ = s.scheme >= 0 ? s.scheme : pfsph::default_scheme(pF);
+  const pfsph::Defaults d = pfsph::defaults(pF, scheme_);
+  cfl_ = s.cfl_set ? s.cfl : d.cfl;
+  jst_.kappa4 = s.kappa4_set ? s.kappa4 : d.kappa4;
+  jst_.kappa2 = s.kappa2_set ? s.kappa2 : d.kappa2;
+  jst_.form = s.sensor_form >= 0 ? s.sensor_form : d.sensor_form;
+  jst_.sensor = s.sensor > 0.0 ? s.sensor : (s.sensor_form >= 0 ? pfsph::jst::sensor_default(jst_.form) : d.sensor);
+  jst_.d2_cap = pfsph::jst::kD2MaxStep;
+  pair->set_dissipation(jst_);
 
   // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
   // docs/theory.md (44)-(47)); mirror planes exert reactions on the body, so there it is not defined
@@ -151,43 +166,34 @@ void FixPfsphIntegrate::init()
     if (pair->material(t).model() == pfsph::Material::LINEAR) objective = false;
   angmom_ = (s.angmom >= 0) ? s.angmom : (pF && !mirrors && objective);
   pair->set_body_force(s.body);
-  pair->set_energy_in_compute(s.scheme == scheme::VERLET);
+  pair->set_energy_in_compute(scheme_ == scheme::VERLET);
   set_timestep();
   if (comm->me == 0)
     utils::logmesg(lmp,
                    "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
-                   "kappa4 = {:.6g}, kappa2 = {:.6g} (sensor {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n",
-                   scheme::kNames[s.scheme], update->dt, update->dt * pair->cmax() / pair->h(),
-                   update->dt * pair->cmax() / pair->dx(), kappa4_, kappa2_, s.sensor, angmom_ ? "yes" : "no",
-                   pair->cmax(), pair->h());
+                   "kappa4 = {:.6g}, kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n",
+                   scheme::kNames[scheme_], update->dt, update->dt * pair->cmax() / pair->h(),
+                   update->dt * pair->cmax() / pair->dx(), jst_.kappa4, jst_.kappa2,
+                   pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no", pair->cmax(),
+                   pair->h());
 }
 
 /* ----------------------------------------------------------------------
    the time step: from cfl (docs/theory.md (53)), unless the user set 'timestep' and no cfl
-   keyword; then a timestep above the scheme's limit gives a warning
+   keyword; its stability is checked at setup, when the body's spectrum is known
 ------------------------------------------------------------------------- */
 
 void FixPfsphIntegrate::set_timestep()
 {
   const Settings &s = settings_;
-  const double maxcfl = scheme::kMaxCfl[s.scheme];
-  dt_stable = s.cfl * pair->h() / pair->cmax();
+  dt_stable = cfl_ * pair->h() / pair->cmax();
   if (dt_mode_cfl < 0) dt_mode_cfl = (s.cfl_set || update->dt_default) ? 1 : 0;
-  if (dt_mode_cfl) {
-    if (update->dt != dt_stable) {
-      update->update_time();
-      update->dt = dt_stable;
-      update->dt_default = 0;
-      if (force->pair) force->pair->reset_dt();
-      for (auto f : modify->get_fix_list()) f->reset_dt();
-    }
-  } else {
-    const double alpha = update->dt * pair->cmax() / pair->h();
-    if (alpha > maxcfl && comm->me == 0)
-      error->warning(FLERR,
-                     "fix pfsph/integrate: timestep {} gives dt c_p / h = {:.3g}, above the "
-                     "stability limit {} of this scheme; the largest stable timestep is about {:.4g}",
-                     update->dt, alpha, maxcfl, maxcfl * pair->h() / pair->cmax());
+  if (dt_mode_cfl && update->dt != dt_stable) {
+    update->update_time();
+    update->dt = dt_stable;
+    update->dt_default = 0;
+    if (force->pair) force->pair->reset_dt();
+    for (auto f : modify->get_fix_list()) f->reset_dt();
   }
 }
 
@@ -231,36 +237,87 @@ pfsph::scheme::Arrays FixPfsphIntegrate::arrays()
 }
 
 /* ----------------------------------------------------------------------
-   D4 is explicit: warn when its (Gershgorin) rate bound exceeds what was found stable (the
-   default kappa4 gives 5.7 on the 3D columns at hratio 1.3; hratio 1.2 gives 8.0 and fails,
-   kappa4 1/16 there, bound 4.0, runs); the default kappa4 is lowered to the safe bound, a
-   kappa4 the user gave is kept
+   stability (docs/theory.md §8): with the body's fastest wave (omega_max) and strongest D4 damping
+   (per unit kappa4) from pair pfsph's power iterations, the largest stable cfl of the scheme
+   (schemes.h).  A default kappa4 too strong for the step is lowered to the largest stable value;
+   a default cfl above the limit is lowered to 0.9 of it; a cfl or timestep the user gave above
+   the limit is an error that names the largest stable value.  The D2 cap takes what the stability
+   margin leaves.
 ------------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::check_d4_bound()
+// the largest dt times the D2 rate bound that keeps the scheme stable at this step
+double FixPfsphIntegrate::d2_margin(double alpha, double x4) const
 {
-  if (!(kappa4_ > 0.0)) return;
-  double z4 = update->dt * kappa4_ * pair->cmax() * std::pow(pair->hmin(), 3) * pair->laplacian_bound();
-  if (!settings_.kappa4_set && z4 > kD4WarnBound) {
-    const double k4 = kappa4_ * kD4SafeBound / z4;
-    if (comm->me == 0)
-      utils::logmesg(lmp,
-                     "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g} (D4 rate "
-                     "bound dt |D4| {:.3g} -> {:.3g})\n",
-                     kappa4_, k4, z4, kD4SafeBound);
-    kappa4_ = k4;
-    z4 = kD4SafeBound;
-    pair->set_dissipation(kappa2_, kappa4_, settings_.sensor);
+  const double y = alpha * y1_;
+  double lo = 0.0, hi = pfsph::jst::kD2MaxStep;
+  if (pfsph::scheme::stable(scheme_, y, x4, hi)) return hi;
+  if (!pfsph::scheme::stable(scheme_, y, x4, 0.0)) return 0.0;
+  for (int it = 0; it < 40; it++) {
+    const double mid = 0.5 * (lo + hi);
+    if (pfsph::scheme::stable(scheme_, y, x4, mid)) lo = mid;
+    else hi = mid;
   }
-  if (comm->me == 0) {
-    utils::logmesg(lmp, "pfsph/integrate: D4 rate bound dt |D4| = {:.4g}\n", z4);
-    if (z4 > kD4WarnBound)
-      error->warning(FLERR,
-                     "fix pfsph/integrate: kappa4 {:.4g} gives a D4 rate bound dt |D4| = {:.3g} "
-                     "above {} (unstable in tests at this size); use kappa4 {:.3g} or less, a larger "
-                     "hratio, or a smaller cfl",
-                     kappa4_, z4, kD4WarnBound, kappa4_ * kD4SafeBound / z4);
+  return 0.9 * lo;
+}
+
+void FixPfsphIntegrate::check_stability()
+{
+  namespace sc = pfsph::scheme;
+  const auto sp = pair->spectrum();
+  const double hc = pair->h() / pair->cmax();
+  y1_ = kOmegaMargin * sp.omega_max * hc;    // per unit cfl
+  const double d41 = sp.d4_rate * hc;        // per unit cfl and unit kappa4
+  double &k4 = jst_.kappa4;
+  auto limit = [&](double kappa4) { return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, kappa4 * d41, 0.0); };
+  double alpha = update->dt * pair->cmax() / pair->h();
+  max_cfl_ = limit(k4);
+  if (alpha > max_cfl_ && !settings_.kappa4_set && k4 > 0.0) {
+    // the default D4 is too strong for this step: the largest stable kappa4 below it
+    double lo = 0.0, hi = k4;
+    for (int it = 0; it < 50; it++) {
+      const double mid = 0.5 * (lo + hi);
+      if (limit(mid) >= alpha) lo = mid;
+      else hi = mid;
+    }
+    if (limit(lo) >= alpha && lo > 0.0) {
+      if (comm->me == 0)
+        utils::logmesg(lmp,
+                       "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g}, the largest "
+                       "stable value at cfl {:.3g}\n",
+                       k4, 0.9 * lo, alpha);
+      k4 = 0.9 * lo;
+      max_cfl_ = limit(k4);
+    }
   }
+  if (alpha > max_cfl_) {
+    const std::string advice = max_cfl_ > 0.0 ? fmt::format("the largest stable cfl is {:.3g}", max_cfl_)
+                                              : std::string("no cfl is stable with this kappa4");
+    if (dt_mode_cfl && !settings_.cfl_set && max_cfl_ > 0.0) {
+      const double cfl = 0.9 * max_cfl_;
+      if (comm->me == 0)
+        utils::logmesg(lmp,
+                       "pfsph/integrate: the default cfl {:.3g} is above the stability limit {:.3g} of "
+                       "scheme {} for this body: dt from cfl {:.3g}\n",
+                       alpha, max_cfl_, sc::kNames[scheme_], cfl);
+      cfl_ = cfl;
+      set_timestep();
+      alpha = cfl;
+    } else {
+      error->all(FLERR,
+                 "fix pfsph/integrate: dt c_p / h = {:.4g} (cfl or timestep) is not stable with scheme {} and "
+                 "kappa4 {:.4g} for this body: {}; lower cfl, or use {}",
+                 alpha, sc::kNames[scheme_], k4, advice,
+                 scheme_ == sc::RK2 ? "a larger kappa4 (the long waves of rk2 need it), or scheme verlet or rk3"
+                                    : "scheme verlet");
+    }
+  }
+  jst_.d2_cap = d2_margin(alpha, alpha * k4 * d41);
+  pair->set_dissipation(jst_);
+  if (comm->me == 0)
+    utils::logmesg(lmp,
+                   "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl "
+                   "{:.3g}, D2 cap {:.3g}\n",
+                   alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);
 }
 
 /* ----------------------------------------------------------------------
@@ -269,11 +326,17 @@ void FixPfsphIntegrate::check_d4_bound()
 
 void FixPfsphIntegrate::setup(int /*vflag*/)
 {
-  check_d4_bound();
+  check_stability();
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
   project(false);
+  warned_ = false;
+  if (!have_e0_) {
+    E0_ = energy_now();
+    KEc0_ = prescribed_ke();
+    have_e0_ = true;
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -283,17 +346,17 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
   const double dt = update->dt;
   for (auto bc : bcs) bc->prepare();
   const scheme::Arrays a = arrays();
-  if (settings_.scheme == scheme::VERLET) {
+  if (scheme_ == scheme::VERLET) {
     scheme::kick(a, dt);
     apply_bc();
     scheme::drift(a, dt);
-    if (a.pF) {
-      pair->defgrad_rate();
-      scheme::drift_F(a, dt);
-    }
+    // F drifts with the rate of the kicked velocities inside the step's evaluation, which
+    // computes that rate in its first bond pass (pair pfsph, evaluate_leapfrog_t)
+    if (a.pF) pair->drift_F_in_next_evaluation(dt);
     return;
   }
   // rk2 and rk3 share the first stage U1 = U^n + dt R(U^n)
+  accumulate(scheme_ == scheme::RK2 ? 0.5 : 1.0 / 6.0);
   scheme::first_stage(a, dt);
   apply_bc();
 }
@@ -303,22 +366,27 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 void FixPfsphIntegrate::final_integrate()
 {
   const double dt = update->dt;
-  if (settings_.scheme == scheme::VERLET) {
+  if (scheme_ == scheme::VERLET) {
     project(false);
+    accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
     scheme::kick(arrays(), dt);
     apply_bc();
+    check_balance();
     return;
   }
-  if (settings_.scheme == scheme::RK2) {
+  if (scheme_ == scheme::RK2) {
     // the stage-2 residual takes the end-of-step lever arm x^{n+1} = x1 + dt/2 (v1 - v^n)
     project(true);
+    accumulate(0.5);
     scheme::rk2_final(arrays(), dt);
     apply_bc();
     evaluate_end_of_step();
     project(false);
+    check_balance();
     return;
   }
   project(false);
+  accumulate(1.0 / 6.0);
   if (atom->nmax > nmax_stage) {
     nmax_stage = atom->nmax;
     memory->destroy(vstage);
@@ -328,10 +396,12 @@ void FixPfsphIntegrate::final_integrate()
   apply_bc();
   pair->evaluate(false);
   project(false);
+  accumulate(2.0 / 3.0);
   scheme::rk3_final(arrays(), dt);
   apply_bc();
   evaluate_end_of_step();
   project(false);
+  check_balance();
 }
 
 /* ----------------------------------------------------------------------
@@ -343,6 +413,7 @@ void FixPfsphIntegrate::final_integrate()
 
 void FixPfsphIntegrate::project(bool end_of_step)
 {
+  proj_power_ = 0.0;
   if (!angmom_) return;
   namespace pr = pfsph::projection;
   const int nlocal = atom->nlocal;
@@ -374,8 +445,16 @@ void FixPfsphIntegrate::project(bool end_of_step)
   projection_sums.finish(limb_sums.data(), all);
   Eigen::Vector3d lam, beta;
   pr::solve(dim_, all, lam, beta);
-#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
-  for (int i = 0; i < nlocal; i++) pr::correct(dim_, vol[i], lever[i], lam, beta, f[i]);
+  // the work rate of the correction (a diagnostic of the energy balance; threads may change
+  // its last bits, never the trajectory)
+  double p = 0.0;
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : p)
+  for (int i = 0; i < nlocal; i++) {
+    const double before[3] = {f[i][0], f[i][1], f[i][2]};
+    pr::correct(dim_, vol[i], lever[i], lam, beta, f[i]);
+    for (int a = 0; a < dim_; a++) p += v[i][a] * (f[i][a] - before[a]);
+  }
+  proj_power_ = p;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -389,6 +468,7 @@ double FixPfsphIntegrate::compute_vector(int n)
 {
   if (n == 0) return update->dt;
   if (n == 1) return update->dt * pair->cmax() / pair->h();
-  if (n == 2) return kappa4_;
-  return kappa2_;
+  if (n == 2) return jst_.kappa4;
+  if (n == 3) return jst_.kappa2;
+  return max_cfl_;
 }

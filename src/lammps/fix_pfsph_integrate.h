@@ -1,7 +1,8 @@
 /* pfsph -- fix pfsph/integrate: time integration of (p, F, x) inside run_style verlet.
  *
  *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
- *                              [kappa2 X|default] [sensor X|default] [angmom yes|no]
+ *                              [kappa2 X|default] [sensor X|default] [sensor_form peak|difference]
+ *                              [angmom yes|no]
  *                              [body gx gy gz]
  * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
  *
@@ -25,6 +26,7 @@
 #include "fix.h"
 
 #include "exact_sum.h"
+#include "defaults.h"
 #include "jst.h"
 #include "projection.h"
 #include "schemes.h"
@@ -46,22 +48,34 @@ class FixPfsphIntegrate : public Fix {
   void reset_dt() override;
   double compute_scalar() override;
   double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+
+  // the energy balance since the first run (docs/theory.md (27)), global: [0] work of the body
+  // force, [1] work of the prescribed velocities, [2] work of the angular-momentum projection,
+  // [3] energy removed by D4, [4] energy removed by D2, [5] the energy E0 of the first setup
+  void balance(double *out);
 
  private:
   // the keywords and their defaults (one place; kappa4 and kappa2 'default' depend on the
   // formulation, see init())
   struct Settings {
-    int scheme = pfsph::scheme::RK2;
-    double cfl = pfsph::scheme::kDefaultCfl;
+    int scheme = -1;    // -1: the default of the formulation
+    double cfl = 0.0;
     bool cfl_set = false;
     double kappa4 = 0.0, kappa2 = 0.0;
     bool kappa4_set = false, kappa2_set = false;
-    double sensor = pfsph::jst::kSensorDefault;
-    int angmom = -1;    // -1: the default of the formulation
+    int sensor_form = -1;    // -1: the default of the scheme
+    double sensor = 0.0;     // 0: the default of the form
+    int angmom = -1;         // -1: the default of the formulation
     double body[3] = {0.0, 0.0, 0.0};
   };
   Settings settings_;
-  double kappa4_ = 0.0, kappa2_ = 0.0;    // in use
+  pfsph::jst::Settings jst_;              // in use
+  int scheme_ = pfsph::scheme::VERLET;    // in use
+  double cfl_ = 0.0;                      // in use (the default of the scheme or the keyword)
+  double max_cfl_ = 0.0;                  // the largest stable cfl of this body (setup)
+  double y1_ = 0.0;                       // dt omega_max per unit cfl
   int angmom_ = 0;
   int dim_ = 3;
   int dt_mode_cfl = -1;
@@ -78,12 +92,28 @@ class FixPfsphIntegrate : public Fix {
   pfsph::ExactSum projection_sums{pfsph::projection::kTerms};    // their exact global sums
   std::vector<int64_t> limb_sums;
 
+  // the energy bookkeeping: rank-local integrals of the powers since the first run, with the
+  // quadrature weights of the scheme's stages
+  struct Works {
+    double body = 0.0, bc = 0.0, proj = 0.0, d4 = 0.0, d2 = 0.0;
+  };
+  Works works_;
+  double proj_power_ = 0.0;    // rank-local power of the last projection's correction
+  bool have_e0_ = false;
+  double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
+  bool warned_ = false;             // the energy-creation warning of this run was given
+  void accumulate(double weight);
+  double prescribed_ke();
+  double energy_now();
+  void check_balance();
+
   void parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set);
   void apply_bc();
   void evaluate_end_of_step();
   void project(bool end_of_step);
   void set_timestep();
-  void check_d4_bound();
+  void check_stability();
+  double d2_margin(double alpha, double x4) const;
   pfsph::scheme::Arrays arrays();
 };
 

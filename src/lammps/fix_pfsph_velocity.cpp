@@ -61,3 +61,28 @@ void FixPfsphVelocity::apply(double **v, int dim)
       if (mode[a] != FREE) v[i][a] = value[a];
   }
 }
+
+double FixPfsphVelocity::reaction_power(double **v, double **f, int dim) const
+{
+  const int *mask = atom->mask;
+  double p = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int a = 0; a < dim; a++)
+      if (mode[a] != FREE) p -= v[i][a] * f[i][a];
+  }
+  return p;
+}
+
+double FixPfsphVelocity::prescribed_ke(double **v, const double *vol, const double *rho0, int dim) const
+{
+  const int *mask = atom->mask;
+  const int *type = atom->type;
+  double ke = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int a = 0; a < dim; a++)
+      if (mode[a] != FREE) ke += 0.5 * vol[i] * rho0[type[i]] * v[i][a] * v[i][a];
+  }
+  return ke;
+}

@@ -26,6 +26,10 @@ class FixPfsphVelocity : public Fix {
   void prepare();
   // overwrite the prescribed components of v for the owned particles of the group
   void apply(double **v, int dim);
+  // rank-local: the power of the constraint's reaction, -sum v . f over the prescribed
+  // components, and their kinetic energy (masses V rho0(type))
+  double reaction_power(double **v, double **f, int dim) const;
+  double prescribed_ke(double **v, const double *vol, const double *rho0, int dim) const;
 
  private:
   enum { FREE = 0, CONSTANT = 1, EQUAL = 2 };

@@ -137,6 +137,7 @@ void PairPfsph::settings(int narg, char **arg)
     iarg += 2;
   }
   settings_ = s;
+  spectrum_ready_ = false;
   dim_ = s.dim ? s.dim : domain->dimension;
   if (dim_ == 3 && domain->dimension != 3) error->all(FLERR, "pair_style pfsph: dim 3 needs 'dimension 3'");
   if (dim_ == 2 && domain->dimension != 2)
@@ -217,6 +218,7 @@ void PairPfsph::coeff(int narg, char **arg)
     if (i < jlo || i > jhi) continue;
     mat_[i] = m;
     have_mat_[i] = 1;
+    spectrum_ready_ = false;
     setflag[i][i] = 1;
     count++;
   }
@@ -300,13 +302,6 @@ double PairPfsph::init_one(int i, int j)
 
 /* ---------------------------------------------------------------------- */
 
-void PairPfsph::set_dissipation(double kappa2, double kappa4, double sensor)
-{
-  kappa2_ = kappa2;
-  kappa4_ = kappa4;
-  sensor_ = sensor;
-}
-
 void PairPfsph::set_body_force(const double *g)
 {
   for (int a = 0; a < 3; a++) body_[a] = g[a];
@@ -314,7 +309,13 @@ void PairPfsph::set_body_force(const double *g)
 
 double PairPfsph::switch_of(int i) const
 {
-  return (pw && kappa2_ > 0.0) ? pw[layout::kStrideW * i + layout::kSlotSwitch] : 0.0;
+  return (pw && dissipation_.kappa2 > 0.0) ? pw[layout::kStrideW * i + layout::kSlotSwitch] : 0.0;
+}
+
+double PairPfsph::theta_of(int i, int slot) const
+{
+  const bool have = pw && dissipation_.kappa2 > 0.0 && dissipation_.form == pfsph::jst::DIFFERENCE;
+  return have ? pw[layout::kStrideW * i + slot] : 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -362,6 +363,15 @@ void PairPfsph::evaluate(bool energy)
 {
   require_bonds("an evaluation");
   const bool img = state_->images().any();
+  const double drift = drift_dt_;
+  drift_dt_ = 0.0;
+  if (drift > 0.0) {
+    if (dim_ == 1) img ? evaluate_leapfrog_t<1, true>(energy, drift) : evaluate_leapfrog_t<1, false>(energy, drift);
+    else if (dim_ == 2)
+      img ? evaluate_leapfrog_t<2, true>(energy, drift) : evaluate_leapfrog_t<2, false>(energy, drift);
+    else img ? evaluate_leapfrog_t<3, true>(energy, drift) : evaluate_leapfrog_t<3, false>(energy, drift);
+    return;
+  }
   if (dim_ == 1) img ? evaluate_t<1, true>(energy) : evaluate_t<1, false>(energy);
   else if (dim_ == 2) img ? evaluate_t<2, true>(energy) : evaluate_t<2, false>(energy);
   else img ? evaluate_t<3, true>(energy) : evaluate_t<3, false>(energy);
@@ -392,6 +402,7 @@ pfsph::Evaluation PairPfsph::evaluation() const
   ev.gvo = gvo;
   ev.body = body_;
   ev.want_dF = (settings_.formulation == PF);
+  ev.power = power_.data();
   return ev;
 }
 
@@ -400,6 +411,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   // displacement baseline: F from the current positions
   if (settings_.formulation == DISP) defgrad_positions_t<D>();
   update_bond_sums<D>();
+  power_.assign(2 * (size_t) std::max(atom->nlocal, 1), 0.0);
   pfsph::Evaluation ev = evaluation();
 
   // stress of the owned particles; J <= 0 or a non-finite value stops the run
@@ -413,13 +425,58 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
     for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
     eng_vdwl = eng;
   }
-  ev.jst = pfsph::jst::coefficients(kappa4_, kappa2_, sensor_, cmax_, hmin_, update->dt, pressure_scale);
+  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, pressure_scale);
   forward(Comm_::STRESS);
   if (ev.jst.d4() || ev.jst.d2()) {
     ev.first_pass<D, IMG>();
     forward(Comm_::LAPLACIAN);
   }
   ev.flux_pass<D, IMG>();
+  sum_power();
+}
+
+// the rank-local powers of D4 and D2, summed in local order
+void PairPfsph::sum_power()
+{
+  last_power_[0] = last_power_[1] = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    last_power_[0] += power_[2 * i];
+    last_power_[1] += power_[2 * i + 1];
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the leapfrog's evaluation (formulation pF): the first pass runs on the drifted velocities
+   before the stress, so that the same loop gives the F rate (grad v) that drifts F, the D4
+   Laplacian and the D2 sensor (from the pressure of F before its drift: a sensor one drift
+   behind); then F += dt grad v, the stress of the new F and the flux pass.  Two bond passes
+   where a separate F-rate pass would make three (docs/theory.md (52)).
+------------------------------------------------------------------------- */
+
+template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, double dt)
+{
+  update_bond_sums<D>();
+  power_.assign(2 * (size_t) std::max(atom->nlocal, 1), 0.0);
+  pfsph::Evaluation ev = evaluation();
+  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, state_->pressure_peak());
+  ev.template pressure_and_velocity<D>();
+  forward(Comm_::VELOCITY_PRESSURE);
+  ev.template first_pass<D, IMG>(true);
+  ev.template drift_F<D>(dt);
+  if (energy) eng_scratch.assign(std::max(atom->nlocal, 1), 0.0);
+  double pmax = 0.0;
+  const int nbad = ev.template stress_pass<D>(energy ? eng_scratch.data() : nullptr, pmax);
+  check_stress<D>(nbad, pmax);
+  if (energy) {
+    double eng = 0.0;
+    for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
+    eng_vdwl = eng;
+  }
+  forward(Comm_::STRESS_ONLY);
+  if (ev.jst.d4() || ev.jst.d2()) forward(Comm_::LAPLACIAN);
+  ev.want_dF = false;
+  ev.template flux_pass<D, IMG>();
+  sum_power();
 }
 
 /* ----------------------------------------------------------------------
@@ -432,7 +489,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
 
 template <int D> double PairPfsph::check_stress(int nbad, double pmax)
 {
-  double red[2] = {(double) nbad, kappa2_ > 0.0 ? pmax : 0.0}, redall[2];
+  double red[2] = {(double) nbad, dissipation_.kappa2 > 0.0 ? pmax : 0.0}, redall[2];
   MPI_Allreduce(red, redall, 2, MPI_DOUBLE, MPI_MAX, world);
   state_->raise_pressure_peak(redall[1]);
   if (redall[0] > 0.0) {
@@ -543,56 +600,6 @@ template <int D, bool IMG> void PairPfsph::gradients(double *const *u, const Mat
 }
 
 /* ----------------------------------------------------------------------
-   dF/dt of the owned particles from the current velocities (leapfrog drift of F)
-------------------------------------------------------------------------- */
-
-void PairPfsph::defgrad_rate()
-{
-  require_bonds("dF/dt");
-  forward(Comm_::VELOCITY);
-  if (dim_ == 1) defgrad_rate_t<1>();
-  else if (dim_ == 2) defgrad_rate_t<2>();
-  else defgrad_rate_t<3>();
-}
-
-template <int D> void PairPfsph::defgrad_rate_t()
-{
-  const Mat<D> Z = Mat<D>::Zero();
-  if (state_->images().any()) gradients<D, true>(atom->v, Z, state_->defgrad_rate(), true);
-  else gradients<D, false>(atom->v, Z, state_->defgrad_rate(), true);
-}
-
-/* ----------------------------------------------------------------------
-   detectors (docs/theory.md (66)-(69)) of the owned particles, from the current state:
-   out[i] = {Shepard average of the pressure, hourglass error, pressure}
-------------------------------------------------------------------------- */
-
-void PairPfsph::detectors(double **out)
-{
-  require_bonds("the detectors");
-  if (dim_ == 1) detectors_t<1>(out);
-  else if (dim_ == 2) detectors_t<2>(out);
-  else detectors_t<3>(out);
-}
-
-template <int D> void PairPfsph::detectors_t(double **out)
-{
-  const int nlocal = atom->nlocal;
-  double **x = atom->x;
-  double **X0 = state_->x0();
-  double **F = state_->defgrad();
-  const int nth = nthreads_;
-  PFSPH_PARALLEL_FOR
-  for (int i = 0; i < nlocal; i++) {
-    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
-    pv[layout::kStrideV * i + layout::kSlotPressure] = mat_[atom->type[i]].pressure<D>(pfsph::load_F<D>(F[i]));
-  }
-  forward(Comm_::DISPLACEMENT_PRESSURE);
-  pfsph::detectors::per_particle<D>(nlocal, pfsph::WendlandC2(D, h_), state_->bonds(), state_->images(),
-                                    state_->volume(), F, uvec, pv, out, nthreads_);
-}
-
-/* ----------------------------------------------------------------------
    forward communication of the partners' fields: each mode's values per ghost, in the order
    and number of layout::comm_size
 ------------------------------------------------------------------------- */
@@ -612,6 +619,8 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
     case Comm_::DISPLACEMENT: return {{{uvec[0], 3, D}}, 1};
     case Comm_::VELOCITY: return {{{v[0], 3, D}}, 1};
     case Comm_::DISPLACEMENT_PRESSURE: return {{{uvec[0], 3, D}, {pv + layout::kSlotPressure, sv, 1}}, 2};
+    case Comm_::VELOCITY_PRESSURE: return {{{pv, sv, D}, {pv + layout::kSlotPressure, sv, 1}}, d2 ? 2 : 1};
+    case Comm_::STRESS_ONLY: return {{{pw, sw, D * D}}, 1};
     default: return {{}, 0};
   }
 }
@@ -620,12 +629,12 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
 void PairPfsph::forward(Comm_ mode)
 {
   comm_mode = mode;
-  comm->forward_comm(this, layout::comm_size(mode, dim_, kappa2_ > 0.0));
+  comm->forward_comm(this, layout::comm_size(mode, dim_, dissipation_.kappa2 > 0.0));
 }
 
 int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
-  const Segments segs = segments(comm_mode, dim_, kappa2_ > 0.0, pv, pw, wf, uvec, atom->v);
+  const Segments segs = segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, pv, pw, wf, uvec, atom->v);
   int m = 0;
   for (int ii = 0; ii < n; ii++) {
     const int j = list_[ii];
@@ -637,7 +646,7 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
 
 void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
 {
-  const Segments segs = segments(comm_mode, dim_, kappa2_ > 0.0, pv, pw, wf, uvec, atom->v);
+  const Segments segs = segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, pv, pw, wf, uvec, atom->v);
   int m = 0;
   for (int i = first; i < first + n; i++)
     for (int k = 0; k < segs.n; k++)

@@ -56,14 +56,20 @@ class PairPfsph : public Pair {
   void evaluate(bool energy = false);
   // F from the current positions (the disp formulation's F; pfsph/set F positions)
   void defgrad_from_positions();
-  // dF/dt from the current velocities only (the leapfrog drift of F)
-  void defgrad_rate();
   // Gershgorin bound of the D4 operator L* L (per unit kappa4 c_p hmin^3)
   double laplacian_bound();
   // per-particle detectors: out[i] = {smoothed pressure, hourglass error, pressure}
   void detectors(double **out);
-  // the D2 switch of owned particle i at the last evaluation
+  // the largest angular frequency of the linearised undamped elastic operator and the largest
+  // damping rate of D4 per unit kappa4 (power iterations; docs/theory.md §8)
+  struct Spectrum {
+    double omega_max = 0.0;
+    double d4_rate = 0.0;
+  };
+  Spectrum spectrum();
+  // the D2 switch and the sensor value of owned particle i at the last evaluation
   double switch_of(int i) const;
+  double theta_of(int i, int slot = pfsph::layout::kSlotTheta) const;
 
   // what the other styles read
   int dim() const { return dim_; }
@@ -78,11 +84,16 @@ class PairPfsph : public Pair {
   const std::vector<double> &rho0_by_type() const { return rho0_; }
   FixPfsphState *state() const { return state_; }
 
+  // the rank-local power v . f of D4 ([0]) and D2 ([1]) at the last evaluation
+  const double *dissipation_power() const { return last_power_; }
+
   // what fix pfsph/integrate sets: the JST coefficients, the body force per unit mass, and
   // whether the state verlet's force call sees is the end-of-step state (leapfrog)
-  void set_dissipation(double kappa2, double kappa4, double sensor);
+  void set_dissipation(const pfsph::jst::Settings &s) { dissipation_ = s; }
   void set_body_force(const double *g);
   void set_energy_in_compute(bool yes) { energy_in_compute_ = yes; }
+  // the next evaluation drifts F by dt with the rate of the current velocities first (leapfrog)
+  void drift_F_in_next_evaluation(double dt) { drift_dt_ = dt; }
 
  private:
   // the keywords of pair_style pfsph and their defaults (one place)
@@ -102,9 +113,10 @@ class PairPfsph : public Pair {
   double dx_ = 0.0;      // particle spacing: max V^(1/dim)
   double hmin_ = 0.0;    // min V^(1/dim), the JST length scale
   double cmax_ = 0.0;    // largest p-wave speed of the materials in use
-  double kappa4_ = 0.0, kappa2_ = 0.0, sensor_ = pfsph::jst::kSensorDefault;
+  pfsph::jst::Settings dissipation_;
   double body_[3] = {0.0, 0.0, 0.0};
   bool energy_in_compute_ = true;
+  double drift_dt_ = 0.0;
   std::vector<pfsph::Material> mat_;
   std::vector<int> have_mat_;
   std::vector<double> rho0_;
@@ -114,8 +126,10 @@ class PairPfsph : public Pair {
   double *pv = nullptr, *pw = nullptr, *wf = nullptr, *gvo = nullptr;
   double **uvec = nullptr;    // displacement x - X0, owned + ghosts
   int nmax_scratch = 0;
-  std::vector<double> eng_scratch;    // per-particle strain energy (summed in local order)
-  std::vector<double> bsum;           // layout::kSumStride reference sums per owned particle
+  std::vector<double> eng_scratch;       // per-particle strain energy (summed in local order)
+  mutable std::vector<double> power_;    // per owned particle the power of D4 and D2 (2)
+  double last_power_[2] = {0.0, 0.0};    // their rank-local sums at the last evaluation
+  std::vector<double> bsum;              // layout::kSumStride reference sums per owned particle
   long sums_epoch = -1;
   int sums_nlocal = -1;
   pfsph::layout::Comm comm_mode = pfsph::layout::Comm::NONE;
@@ -124,13 +138,17 @@ class PairPfsph : public Pair {
   void require_bonds(const char *what);
   void forward(pfsph::layout::Comm mode);
   template <int D, bool IMG> void evaluate_t(bool energy);
+  template <int D, bool IMG> void evaluate_leapfrog_t(bool energy, double dt);
+  void sum_power();
   template <int D> void update_bond_sums();
   template <int D> double check_stress(int nbad, double pmax);
   pfsph::Evaluation evaluation() const;
-  template <int D> void defgrad_rate_t();
   template <int D> void defgrad_positions_t();
   template <int D, bool IMG> void gradients(double *const *u, const pfsph::Mat<D> &init, double **out, bool zero_rest);
   template <int D> void detectors_t(double **out);
+  template <int D, bool IMG> Spectrum spectrum_t();
+  Spectrum spectrum_;
+  bool spectrum_ready_ = false;
   std::vector<pfsph::Plane> symmetry_planes();
 };
 

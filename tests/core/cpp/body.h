@@ -186,10 +186,10 @@ template <int D> struct Fields {
     pfsph::bond_sums<D>(b.n, b.streams(), bsum.data(), 1);
   }
 
-  // one evaluation with the given JST coefficients (kappa4, kappa2, sensor; c_p = the material's,
-  // hmin = dx, dt for the D2 cap); returns the number of inverted particles
+  // one evaluation with the given JST coefficients (kappa4, kappa2, sensor and its form; c_p = the
+  // material's, hmin = dx, dt for the D2 cap); returns the number of inverted particles
   int evaluate(double kappa4, double kappa2 = 0.0, double sensor = pfsph::jst::kSensorDefault, double dt = 0.0,
-               bool want_dF = true)
+               bool want_dF = true, int form = pfsph::jst::PEAK)
   {
     pfsph::Evaluation ev;
     ev.nlocal = body->n;
@@ -211,7 +211,12 @@ template <int D> struct Fields {
     ev.want_dF = want_dF;
     double pmax = 0.0;
     const int nbad = ev.template stress_pass<D>(nullptr, pmax);
-    ev.jst = pfsph::jst::coefficients(kappa4, kappa2, sensor, mat[1].cp(), body->dx, dt, pmax);
+    pfsph::jst::Settings js;
+    js.kappa4 = kappa4;
+    js.kappa2 = kappa2;
+    js.sensor = sensor;
+    js.form = form;
+    ev.jst = pfsph::jst::coefficients(js, mat[1].cp(), body->dx, dt, pmax);
     const bool img = body->img.any();
     if (ev.jst.d4() || ev.jst.d2()) img ? ev.template first_pass<D, true>() : ev.template first_pass<D, false>();
     img ? ev.template flux_pass<D, true>() : ev.template flux_pass<D, false>();

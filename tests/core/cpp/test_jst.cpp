@@ -119,7 +119,10 @@ TEST(jst_d2_cap_and_coefficients)
 {
   // the switch is capped so that dt times the D2 rate bound stays at kD2MaxStep
   const double sums[pfsph::layout::kSumStride] = {0, 0, 0, 0.0, 1.0, 2.0, 0, 0};
-  auto c = pfsph::jst::coefficients(0.0, 1.0, 0.015, 100.0, 0.1, 1e-3, 0.0);
+  pfsph::jst::Settings js;
+  js.kappa2 = 1.0;
+  js.sensor = 0.015;
+  auto c = pfsph::jst::coefficients(js, 100.0, 0.1, 1e-3, 0.0);
   CHECK_NEAR(c.c2, 10.0, 1e-12);
   CHECK_NEAR(c.z2, 0.02, 1e-15);
   // theta = |num| / den = 1: the switch (1 / 0.015)^2 is capped at 1 when z2 sum = 0.04 <= 0.75

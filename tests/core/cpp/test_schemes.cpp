@@ -123,8 +123,36 @@ TEST(schemes_leapfrog_energy_bounded)
   CHECK_MSG(worst < 0.01, "largest energy error " << worst);
 }
 
-TEST(schemes_limits)
+TEST(schemes_stability_regions)
 {
-  CHECK(sc::kMaxCfl[sc::RK2] == 0.6 && sc::kMaxCfl[sc::RK3] == 1.0 && sc::kMaxCfl[sc::VERLET] == 1.0);
-  CHECK(sc::kDefaultCfl <= sc::kMaxCfl[sc::RK2]);
+  // the undamped limits on the imaginary axis: leapfrog 2, SSP-RK3 sqrt(3), TVD-RK2 none
+  CHECK(sc::stable(sc::VERLET, 1.999, 0.0, 0.0) && !sc::stable(sc::VERLET, 2.001, 0.0, 0.0));
+  CHECK(sc::stable(sc::RK3, 1.731, 0.0, 0.0) && !sc::stable(sc::RK3, 1.733, 0.0, 0.0));
+  CHECK(!sc::stable(sc::RK2, 0.1, 0.0, 0.0));
+  // the damping limits on the real axis: 2 for TVD-RK2 and the leapfrog, 2.51 for SSP-RK3
+  CHECK(sc::stable(sc::RK2, 0.0, 1.999, 0.0) && !sc::stable(sc::RK2, 0.0, 2.001, 0.0));
+  CHECK(sc::stable(sc::RK3, 0.0, 2.5, 0.0) && !sc::stable(sc::RK3, 0.0, 2.52, 0.0));
+  CHECK(sc::stable(sc::VERLET, 0.0, 1.0, 0.99) && !sc::stable(sc::VERLET, 0.0, 1.0, 1.01));
+  // the fastest waves feel a share of the strongest D4: it shifts the leapfrog's wave limit a little
+  CHECK(sc::stable(sc::VERLET, 1.9, 0.1, 0.0) && !sc::stable(sc::VERLET, 1.99, 1.0, 0.0));
+  // TVD-RK2's waves need D4: |A|^2 = 1 + y^4/4 - 2 x, and the fastest waves feel kTopCoupling of x4
+  const double y = 0.6, need = std::pow(y, 4) / (8.0 * sc::kTopCoupling);
+  CHECK(sc::stable(sc::RK2, y, 1.5 * need, 0.0));
+  CHECK(!sc::stable(sc::RK2, y, 0.5 * need, 0.0));
+  // the largest stable cfl for a fastest wave y1 per unit cfl: 2 / y1 for the leapfrog
+  CHECK_NEAR(sc::max_stable_cfl(sc::VERLET, 2.31, 0.0, 0.0), 2.0 / 2.31, 1e-9);
+  CHECK(sc::max_stable_cfl(sc::VERLET, 2.31, 1.0, 0.0) < 2.0 / 2.31);
+  CHECK_NEAR(sc::max_stable_cfl(sc::RK3, 2.31, 0.0, 0.0), std::sqrt(3.0) / 2.31, 1e-9);
+  // TVD-RK2 without D4 is stable at no cfl; with D4 at some, and not beyond the real-axis limit
+  CHECK(sc::max_stable_cfl(sc::RK2, 2.31, 0.0, 0.0) == 0.0);
+  const double a = sc::max_stable_cfl(sc::RK2, 2.31, 5.0, 0.0);
+  CHECK(a > 0.2 && a * 5.0 <= 2.0 + 1e-9 && sc::stable(sc::RK2, a * 2.31, a * 5.0, 0.0));
+  // the measured limits of the bending column (y1 = 2.38, D4 rate per unit kappa4 40.5)
+  const double verlet = sc::max_stable_cfl(sc::VERLET, 2.38, 40.5 / 32, 0.0);
+  const double rk3 = sc::max_stable_cfl(sc::RK3, 2.38, 40.5 / 32, 0.0);
+  const double rk2 = sc::max_stable_cfl(sc::RK2, 2.38, 40.5 / 8, 0.0);
+  CHECK_MSG(verlet > 0.78 && verlet < 0.82, verlet);
+  CHECK_MSG(rk3 > 0.83 && rk3 < 0.9, rk3);
+  CHECK_MSG(rk2 > 0.37 && rk2 < 0.40, rk2);
+  CHECK(sc::kDefaultCfl[sc::VERLET] < 2.0 / 2.31);
 }

@@ -1,0 +1,190 @@
+/* pfsph -- pair_style pfsph: the per-particle detectors (docs/theory.md (66)-(69)) and the
+ * spectral estimates behind the stability limits of fix pfsph/integrate (docs/theory.md §8). */
+#include "pair_pfsph.h"
+
+#include "fix_pfsph_state.h"
+
+#include "detectors.h"
+#include "evaluation.h"
+#include "exact_sum.h"
+#include "kernel.h"
+#include "operators.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstdint>
+
+using namespace LAMMPS_NS;
+using pfsph::Mat;
+namespace layout = pfsph::layout;
+using Comm_ = pfsph::layout::Comm;
+
+/* ----------------------------------------------------------------------
+   detectors (docs/theory.md (66)-(69)) of the owned particles, from the current state:
+   out[i] = {Shepard average of the pressure, hourglass error, pressure}
+------------------------------------------------------------------------- */
+
+void PairPfsph::detectors(double **out)
+{
+  require_bonds("the detectors");
+  if (dim_ == 1) detectors_t<1>(out);
+  else if (dim_ == 2) detectors_t<2>(out);
+  else detectors_t<3>(out);
+}
+
+template <int D> void PairPfsph::detectors_t(double **out)
+{
+  const int nlocal = atom->nlocal;
+  double **x = atom->x;
+  double **X0 = state_->x0();
+  double **F = state_->defgrad();
+  const int nth = nthreads_;
+  PFSPH_PARALLEL_FOR
+  for (int i = 0; i < nlocal; i++) {
+    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
+    pv[layout::kStrideV * i + layout::kSlotPressure] = mat_[atom->type[i]].pressure<D>(pfsph::load_F<D>(F[i]));
+  }
+  forward(Comm_::DISPLACEMENT_PRESSURE);
+  pfsph::detectors::per_particle<D>(nlocal, pfsph::WendlandC2(D, h_), state_->bonds(), state_->images(),
+                                    state_->volume(), F, uvec, pv, out, nthreads_);
+}
+
+/* ----------------------------------------------------------------------
+   spectral estimates behind the stability limits (docs/theory.md §8): the largest angular
+   frequency of the undamped elastic operator linearised about the reference configuration, and
+   the largest damping rate of D4 per unit kappa4.  Power iterations with the mass-weighted
+   Rayleigh quotient from a start vector fixed by the atom IDs; the global sums are exact, so the
+   numbers are the same on any number of ranks.  Computed once (the reference operators are
+   fixed) and again only after the materials change.
+------------------------------------------------------------------------- */
+
+namespace {
+constexpr int kPowerIterations = 40;
+// the strain amplitude of the probe deformation: small enough for the linear response
+constexpr double kProbeStrain = 1.0e-6;
+
+// a deterministic start value in [-1, 1] from an atom ID and a component
+double start_value(tagint tag, int a)
+{
+  uint64_t x = (uint64_t) tag * 0x9E3779B97F4A7C15ULL + (uint64_t) (a + 1) * 0xBF58476D1CE4E5B9ULL;
+  x ^= x >> 31;
+  x *= 0x94D049BB133111EBULL;
+  x ^= x >> 29;
+  return (double) (x >> 11) / (double) (1ULL << 52) - 1.0;
+}
+}    // namespace
+
+PairPfsph::Spectrum PairPfsph::spectrum()
+{
+  require_bonds("the stability estimate");
+  if (!spectrum_ready_) {
+    const bool img = state_->images().any();
+    if (dim_ == 1) spectrum_ = img ? spectrum_t<1, true>() : spectrum_t<1, false>();
+    else if (dim_ == 2) spectrum_ = img ? spectrum_t<2, true>() : spectrum_t<2, false>();
+    else spectrum_ = img ? spectrum_t<3, true>() : spectrum_t<3, false>();
+    spectrum_ready_ = true;
+  }
+  return spectrum_;
+}
+
+template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
+{
+  const int nlocal = atom->nlocal;
+  double **F = state_->defgrad();
+  double **f = atom->f;
+  const double *vol = state_->volume();
+  const std::vector<double> keepF(F[0], F[0] + 9 * (size_t) nlocal), keepf(f[0], f[0] + 3 * (size_t) nlocal);
+  std::vector<double> u(3 * (size_t) std::max(nlocal, 1), 0.0), ku(u.size(), 0.0);
+  auto mass = [&](int i) { return vol[i] * mat_[atom->type[i]].rho0(); };
+  pfsph::ExactSum sums(2);
+  std::vector<double> terms(2 * (size_t) std::max(nlocal, 1));
+  // <u, u>_M and <u, Ku>_M over the body
+  auto rayleigh = [&](double &uu, double &uku) {
+    for (int i = 0; i < nlocal; i++) {
+      double a = 0.0, b = 0.0;
+      for (int c = 0; c < D; c++) {
+        a += mass(i) * u[3 * i + c] * u[3 * i + c];
+        b += mass(i) * u[3 * i + c] * ku[3 * i + c];
+      }
+      terms[2 * i] = a;
+      terms[2 * i + 1] = b;
+    }
+    sums.add_all(terms.data(), nlocal, 1);
+    const int64_t *l = sums.limbs();
+    std::vector<int64_t> all(sums.size());
+    MPI_Allreduce(l, all.data(), (int) all.size(), MPI_INT64_T, MPI_SUM, world);
+    double out[2];
+    sums.finish(all.data(), out);
+    uu = out[0];
+    uku = out[1];
+  };
+  pfsph::Evaluation ev = evaluation();
+  const double zero[3] = {0.0, 0.0, 0.0};
+  ev.body = zero;
+  ev.power = nullptr;
+  ev.want_dF = false;
+  // the body's mass, for a probe displacement of kProbeStrain dx rms
+  for (int i = 0; i < nlocal; i++) {
+    for (int c = 0; c < D; c++) u[3 * i + c] = 1.0;
+  }
+  double mtot, unused;
+  rayleigh(mtot, unused);
+  mtot /= D;
+  Spectrum sp;
+  for (int op = 0; op < 2; op++) {
+    for (int i = 0; i < nlocal; i++)
+      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(atom->tag[i], c);
+    double lambda = 0.0;
+    for (int it = 0; it < kPowerIterations; it++) {
+      double uu, uku;
+      ku.assign(ku.size(), 0.0);
+      rayleigh(uu, uku);
+      const double scale = 1.0 / std::sqrt(uu);    // normalise: <u, u>_M = 1
+      for (auto &x : u) x *= scale;
+      if (op == 0) {
+        // K u = -f / (m eps) for the deformation x = X + eps dx u
+        const double eps = kProbeStrain * dx_ * std::sqrt(mtot);
+        for (int i = 0; i < nlocal; i++)
+          for (int c = 0; c < 3; c++) uvec[i][c] = c < D ? eps * u[3 * i + c] : 0.0;
+        forward(Comm_::DISPLACEMENT);
+        const pfsph::BondStreams b = state_->bonds();
+        for (int i = 0; i < nlocal; i++)
+          pfsph::store_F<D>(F[i], pfsph::gradient<D, IMG>(i, uvec, b, state_->images(), Mat<D>::Identity()));
+        double pmax;
+        ev.jst = pfsph::jst::coefficients(pfsph::jst::Settings{}, cmax_, hmin_, update->dt, 0.0);
+        ev.template stress_pass<D>(nullptr, pmax);
+        forward(Comm_::STRESS_ONLY);
+        ev.template flux_pass<D, IMG>();
+        for (int i = 0; i < nlocal; i++)
+          for (int c = 0; c < D; c++) ku[3 * i + c] = -f[i][c] / (mass(i) * eps);
+      } else {
+        // the D4 rate per unit kappa4: -f / m for the velocity u and no stress
+        pfsph::jst::Settings d4;
+        d4.kappa4 = 1.0;
+        ev.jst = pfsph::jst::coefficients(d4, cmax_, hmin_, update->dt, 0.0);
+        for (int i = 0; i < nlocal; i++) {
+          for (int c = 0; c < 3; c++) pv[layout::kStrideV * i + c] = c < D ? u[3 * i + c] : 0.0;
+          for (int c = 0; c < 9; c++) pw[layout::kStrideW * i + c] = 0.0;
+        }
+        forward(Comm_::VELOCITY_PRESSURE);
+        forward(Comm_::STRESS_ONLY);
+        ev.template first_pass<D, IMG>();
+        forward(Comm_::LAPLACIAN);
+        ev.template flux_pass<D, IMG>();
+        for (int i = 0; i < nlocal; i++)
+          for (int c = 0; c < D; c++) ku[3 * i + c] = -f[i][c] / mass(i);
+      }
+      rayleigh(uu, uku);
+      lambda = uku;
+      u.swap(ku);
+    }
+    if (op == 0) sp.omega_max = std::sqrt(std::max(lambda, 0.0));
+    else sp.d4_rate = std::max(lambda, 0.0);
+  }
+  std::copy(keepF.begin(), keepF.end(), F[0]);
+  std::copy(keepf.begin(), keepf.end(), f[0]);
+  return sp;
+}
