@@ -28,6 +28,9 @@ namespace pfsph {
 
 // software prefetch distance in the bond streams (doubles ahead of the record being read)
 constexpr int kPrefetch = 64;
+// the difference sensor is evaluated where the compression share is at least this fraction of the
+// threshold (below it theta phi < sensor since theta <= 1: the switch is 0)
+constexpr double kPhiMargin = 0.99;
 
 struct Evaluation {
   // the owned particles and their per-atom arrays (rows of 3 / row-major 3x3 F)
@@ -90,7 +93,12 @@ struct Evaluation {
   }
   template <int D, bool IMG, bool D2, int FORM, bool GV> void first_pass_t() const
   {
-    const bool jst4 = jst.d4(), jst2 = D2;
+    const bool jst4 = jst.d4();
+    // the 'difference' sensor sums run in a second loop over the bonds, only where the
+    // compression share can switch D2 on (theta <= 1, so theta phi <= sensor where phi is below
+    // it: the switch is exactly 0 there, docs/theory.md (35b))
+    constexpr bool SENSOR_IN_LOOP = D2 && FORM != jst::DIFFERENCE;
+    const double phi_min = kPhiMargin * jst.sensor;
     static const double ones[3] = {1.0, 1.0, 1.0};
     const BondStreams &b = bonds;
     PFSPH_PARALLEL_FOR
@@ -98,7 +106,7 @@ struct Evaluation {
       const double *pvi = pv + layout::kStrideV * i;
       double vi[D], lv[D] = {}, gva[D * D] = {};
       for (int a = 0; a < D; a++) vi[a] = pvi[a];
-      double num = 0.0, den = 0.0, loc = 0.0;
+      double num = 0.0, den = 0.0;
       const double pi_i = pvi[layout::kSlotPressure];
       const double *ba = b.A[i];
       const int *pj = b.plocal[i], *pc = b.pcode[i];
@@ -114,28 +122,34 @@ struct Evaluation {
         for (int a = 0; a < D; a++) dv[a] = image_value<IMG>(s, a, pvj[a]) - vi[a];
         if (jst4) jst::laplacian_bond<D>(lv, lab, dv);
         if (GV) gradient_bond<D>(gva, dv, ba);
-        if (jst2) {
-          const double pi_j =
-              IMG ? images->pressure_sign(pc[k]) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
-          if (FORM == jst::DIFFERENCE) jst::sensor_bond_difference(num, den, loc, lab, pi_j, pi_i);
-          else jst::sensor_bond(num, den, lab, pi_j);
-        }
+        if (SENSOR_IN_LOOP) jst::sensor_bond(num, den, lab, partner_pressure<IMG>(pvj, pc[k]));
       }
       const double r0 = mat[type[i]].rho0();
       double *pwi = pw + layout::kStrideW * i;
       for (int a = 0; a < D; a++) pwi[layout::kSlotW + a] = r0 * lv[a];
-      if (jst2) {
+      if (D2) {
         const double *sums = bsum + (size_t) layout::kSumStride * i;
         const Mat<D> gv = Eigen::Map<const RowMat<D>>(gva);
         if (FORM == jst::DIFFERENCE) {
           const Mat<D> Fi = load_F<D>(F[i]);
           const Mat<D> l = gv * Fi.inverse();
           jst::store_rigid_rotation_of<D>(wf + layout::kStrideF * i, l, Fi);
-          const double theta = jst::sensor_theta_difference(num, den, loc, pi_i, sums, mat[type[i]].kappa());
           const double phi = jst::compression_share<D>(l);
+          double theta = 0.0, eps = 0.0;
+          if (phi >= phi_min) {
+            double loc = 0.0;
+            const int *pj2 = b.plocal[i], *pc2 = b.pcode[i];
+            const double *ba2 = b.A[i];
+            for (int k = 0; k < np; k++, ba2 += b.na) {
+              const double *pvj = pv + layout::kStrideV * pj2[k];
+              jst::sensor_bond_difference(num, den, loc, ba2[D], partner_pressure<IMG>(pvj, pc2[k]), pi_i);
+            }
+            theta = jst::sensor_theta_difference(num, den, loc, pi_i, sums, mat[type[i]].kappa());
+            eps = jst::switch_difference(theta, phi, sums, jst);
+          }
           pwi[layout::kSlotTheta] = theta;
           pwi[layout::kSlotCompression] = phi;
-          pwi[layout::kSlotSwitch] = jst::switch_difference(theta, phi, sums, jst);
+          pwi[layout::kSlotSwitch] = eps;
         } else {
           pwi[layout::kSlotSwitch] = jst::sensor_switch(num, den, pi_i, sums, mat[type[i]].kappa(), jst);
           jst::store_rigid_rotation<D>(wf + layout::kStrideF * i, gv, load_F<D>(F[i]));
@@ -143,6 +157,11 @@ struct Evaluation {
       }
       if (GV) Eigen::Map<RowMat<D>>(gvo + layout::kStrideF * i) = Eigen::Map<const RowMat<D>>(gva);
     }
+  }
+  // a partner's pressure as particle a sees it (the image's sign for mirror images)
+  template <bool IMG> double partner_pressure(const double *pvj, int code) const
+  {
+    return IMG ? images->pressure_sign(code) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
   }
 
   // the hydrostatic pressure of the owned particles from their current F, and their velocity,
@@ -183,12 +202,31 @@ struct Evaluation {
   // F-rate accumulators (with D2 the first pass has grad v)
   template <int D, bool IMG, bool SUM_DF> void flux_pass_t() const
   {
-    const bool jst4 = jst.d4(), jst2 = jst.d2();
+    const bool jst2 = jst.d2();
+    PFSPH_PARALLEL_FOR
+    for (int i = 0; i < nlocal; i++) {
+      // D2 acts on a bond when either end has a switch; a particle with none on any of its
+      // bonds takes the loop without the D2 terms (which would add exact zeros)
+      if (jst2 && d2_acts_at(i)) flux_particle<D, IMG, SUM_DF, true>(i);
+      else flux_particle<D, IMG, SUM_DF, false>(i);
+    }
+  }
+  bool d2_acts_at(int i) const
+  {
+    if (pw[layout::kStrideW * i + layout::kSlotSwitch] > 0.0) return true;
+    const int *pj = bonds.plocal[i];
+    const int np = bonds.npartner[i];
+    for (int k = 0; k < np; k++)
+      if (pw[layout::kStrideW * pj[k] + layout::kSlotSwitch] > 0.0) return true;
+    return false;
+  }
+  template <int D, bool IMG, bool SUM_DF, bool D2> void flux_particle(int i) const
+  {
+    const bool jst4 = jst.d4(), jst2 = D2;
     const bool sum_dF = SUM_DF;
     static const double ones[3] = {1.0, 1.0, 1.0};
     const BondStreams &b = bonds;
-    PFSPH_PARALLEL_FOR
-    for (int i = 0; i < nlocal; i++) {
+    {
       const double *pvi = pv + layout::kStrideV * i, *pwi = pw + layout::kStrideW * i;
       const double *sums = bsum + (size_t) layout::kSumStride * i;
       double vi[D], R[D] = {}, d4[D] = {}, d2[D] = {}, dFa[D * D] = {};
@@ -246,7 +284,7 @@ struct Evaluation {
       for (int a = D; a < 3; a++) f[i][a] = 0.0;
       if (want_dF) {
         for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
-        if (jst2) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
+        if (jst.d2()) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
         else store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(dFa)));
       }
     }
