@@ -49,7 +49,7 @@ def build(lmp, n, nu=0.45, v0=10.0, hratio=1.3, E=17e6, rho=1100.0, L=6.0):
         thermo          0
     """)
     cp = math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)) / rho)
-    return 0.3 * hratio * dx / cp  # the integrator's default cfl 0.3 step (estimate)
+    return 0.75 * hratio * dx / cp  # the default scheme's (verlet) cfl 0.75 step (estimate)
 
 
 def state(lmp):

@@ -119,12 +119,16 @@ class LowDispersionCube:
         return n8, (self.period / 8) / n8
 
     def errors(self, X: np.ndarray, V: np.ndarray, v: np.ndarray, P: np.ndarray, t: float) -> tuple[float, float]:
-        """Relative L2 errors of velocity and stress: sqrt(sum V |e|^2 / sum V) / max |exact|."""
+        """Relative L2 errors of velocity and stress: sqrt(sum V |e|^2 / sum V) / amplitude, the
+        amplitude being the largest exact |v| (Frobenius |P|) over the particles and over time.
+        The exact v is sin(wt) and P is cos(wt) times a fixed field, so the amplitudes are the
+        exact fields at t = T/4 and t = 0; dividing by the value at t instead would blow up where
+        it vanishes (P at T/4, v at T/2)."""
         ve, Pe = self.exact(X, t)
-        ev = math.sqrt(np.sum(V * np.sum((v - ve) ** 2, axis=1)) / V.sum()) / np.max(np.linalg.norm(ve, axis=1))
-        eP = math.sqrt(np.sum(V * np.sum((P - Pe) ** 2, axis=(1, 2))) / V.sum()) / np.max(
-            np.linalg.norm(Pe, axis=(1, 2))
-        )
+        v_amp = np.max(np.linalg.norm(self.exact(X, 0.25 * self.period)[0], axis=1))
+        P_amp = np.max(np.linalg.norm(self.exact(X, 0.0)[1], axis=(1, 2)))
+        ev = math.sqrt(np.sum(V * np.sum((v - ve) ** 2, axis=1)) / V.sum()) / v_amp
+        eP = math.sqrt(np.sum(V * np.sum((P - Pe) ** 2, axis=(1, 2))) / V.sum()) / P_amp
         return ev, eP
 
 

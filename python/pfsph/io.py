@@ -206,23 +206,28 @@ def parse_log(path: PathLike) -> dict:
     mem = re.findall(r"Per MPI rank memory allocation \(min/avg/max\) = " + _F + r" \| " + _F + r" \| " + _F, text)
     if mem:
         out["memory_mb"] = [float(v) for v in mem[-1]]
-    m = re.search(
-        r"pfsph/integrate: scheme (\w+), dt = "
-        + _F
-        + r" \(dt c_p/h = "
-        + _F
-        + r", dt c_p/dx = "
-        + _F
-        + r"\), kappa4 = "
-        + _F
-        + r", kappa2 = "
-        + _F
-        + r" \(sensor "
-        + _F
-        + r"\), angmom (\w+)",
-        text,
+    # the integrator's settings line (printed at set-up and again when the settings change: the
+    # last one is in force at the end) and its stability line
+    ms = list(
+        re.finditer(
+            r"pfsph/integrate: scheme (\w+), dt = "
+            + _F
+            + r" \(dt c_p/h = "
+            + _F
+            + r", dt c_p/dx = "
+            + _F
+            + r"\), kappa4 = "
+            + _F
+            + r", kappa2 = "
+            + _F
+            + r" \(sensor (?:([a-z]+) )?"
+            + _F
+            + r"\), angmom (\w+)",
+            text,
+        )
     )
-    if m:
+    if ms:
+        m = ms[-1]
         out["pfsph"] = {
             "scheme": m.group(1),
             "dt": float(m.group(2)),
@@ -230,9 +235,31 @@ def parse_log(path: PathLike) -> dict:
             "dt_cp_dx": float(m.group(4)),
             "kappa4": float(m.group(5)),
             "kappa2": float(m.group(6)),
-            "sensor": float(m.group(7)),
-            "angmom": m.group(8),
+            "sensor_form": m.group(7) or "peak",
+            "sensor": float(m.group(8)),
+            "angmom": m.group(9),
         }
+    ms = list(
+        re.finditer(
+            r"pfsph/integrate: stability: dt omega_max = "
+            + _F
+            + r", dt D4 rate = "
+            + _F
+            + r", largest stable cfl "
+            + _F
+            + r", D2 cap "
+            + _F,
+            text,
+        )
+    )
+    if ms and "pfsph" in out:
+        m = ms[-1]
+        out["pfsph"].update(
+            dt_omega_max=float(m.group(1)),
+            dt_d4_rate=float(m.group(2)),
+            max_stable_cfl=float(m.group(3)),
+            d2_cap=float(m.group(4)),
+        )
     m = re.search(r"average # of neighbors/particle in group tlsph = " + _F, text)
     if m:
         out["machdyn_neighbours"] = float(m.group(1))

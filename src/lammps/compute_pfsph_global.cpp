@@ -134,11 +134,11 @@ void ComputePfsphGlobal::compute_vector()
   dt::finish(a1, pmaxall, a2, vector + 10);
 
   // the energy balance of the whole body since the first run (fix pfsph/integrate)
-  double b[6] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2]};
+  double b[8] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2], 0.0, 0.0};
   if (integrate) integrate->balance(b);
-  vector[14] = b[0] + b[1];                      // W_ext: work of the body force and the prescribed velocities
-  vector[15] = b[3];                             // energy removed by D4
-  vector[16] = b[4];                             // energy removed by D2
-  vector[17] = b[2];                             // work of the angular-momentum projection
-  vector[18] = vector[2] - b[5] - vector[14];    // E - E0 - W_ext: < 0 removed, > 0 created
+  vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, energy put in between runs
+  vector[15] = b[3];                  // energy removed by D4
+  vector[16] = b[4];                  // energy removed by D2
+  vector[17] = b[2];                  // work of the angular-momentum projection
+  vector[18] = vector[2] + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
 }

@@ -45,6 +45,10 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
   size_vector = 5;
   extscalar = 0;
   extvector = 0;
+  restart_peratom = 1;
+  atom->add_callback(Atom::GROW);
+  atom->add_callback(Atom::RESTART);
+  FixPfsphIntegrate::grow_arrays(atom->nmax);
   Settings &s = settings_;
   int iarg = 3;
   while (iarg < narg) {
@@ -112,13 +116,16 @@ void FixPfsphIntegrate::parse_coefficient(const std::string &key, const std::str
 
 FixPfsphIntegrate::~FixPfsphIntegrate()
 {
+  atom->delete_callback(id, Atom::GROW);
+  atom->delete_callback(id, Atom::RESTART);
   memory->destroy(vstage);
   memory->destroy(lever);
+  memory->destroy(fkeep);
 }
 
 int FixPfsphIntegrate::setmask()
 {
-  return INITIAL_INTEGRATE | FINAL_INTEGRATE;
+  return INITIAL_INTEGRATE | FINAL_INTEGRATE | POST_RUN;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -168,14 +175,6 @@ void FixPfsphIntegrate::init()
   pair->set_body_force(s.body);
   pair->set_energy_in_compute(scheme_ == scheme::VERLET);
   set_timestep();
-  if (comm->me == 0)
-    utils::logmesg(lmp,
-                   "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), "
-                   "kappa4 = {:.6g}, kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n",
-                   scheme::kNames[scheme_], update->dt, update->dt * pair->cmax() / pair->h(),
-                   update->dt * pair->cmax() / pair->dx(), jst_.kappa4, jst_.kappa2,
-                   pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no", pair->cmax(),
-                   pair->h());
 }
 
 /* ----------------------------------------------------------------------
@@ -270,6 +269,7 @@ void FixPfsphIntegrate::check_stability()
   double &k4 = jst_.kappa4;
   auto limit = [&](double kappa4) { return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, kappa4 * d41, 0.0); };
   double alpha = update->dt * pair->cmax() / pair->h();
+  std::string notes;    // what the check changed, printed with the settings
   max_cfl_ = limit(k4);
   if (alpha > max_cfl_ && !settings_.kappa4_set && k4 > 0.0) {
     // the default D4 is too strong for this step: the largest stable kappa4 below it
@@ -280,44 +280,57 @@ void FixPfsphIntegrate::check_stability()
       else hi = mid;
     }
     if (limit(lo) >= alpha && lo > 0.0) {
-      if (comm->me == 0)
-        utils::logmesg(lmp,
-                       "pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g}, the largest "
-                       "stable value at cfl {:.3g}\n",
-                       k4, 0.9 * lo, alpha);
+      notes += fmt::format("pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g}, the largest "
+                           "stable value at cfl {:.3g}\n",
+                           k4, 0.9 * lo, alpha);
       k4 = 0.9 * lo;
       max_cfl_ = limit(k4);
     }
   }
   if (alpha > max_cfl_) {
-    const std::string advice = max_cfl_ > 0.0 ? fmt::format("the largest stable cfl is {:.3g}", max_cfl_)
-                                              : std::string("no cfl is stable with this kappa4");
     if (dt_mode_cfl && !settings_.cfl_set && max_cfl_ > 0.0) {
       const double cfl = 0.9 * max_cfl_;
-      if (comm->me == 0)
-        utils::logmesg(lmp,
-                       "pfsph/integrate: the default cfl {:.3g} is above the stability limit {:.3g} of "
-                       "scheme {} for this body: dt from cfl {:.3g}\n",
-                       alpha, max_cfl_, sc::kNames[scheme_], cfl);
+      notes += fmt::format("pfsph/integrate: the default cfl {:.3g} is above the stability limit {:.3g} of "
+                           "scheme {} for this body: dt from cfl {:.3g}\n",
+                           alpha, max_cfl_, sc::kNames[scheme_], cfl);
       cfl_ = cfl;
       set_timestep();
       alpha = cfl;
+    } else if (max_cfl_ == 0.0) {
+      // no step is stable with this kappa4 (TVD-RK2 with too little D4): weakly unstable, allowed
+      // for experiments such as the undamped scheme; the energy balance catches a blow-up
+      if (comm->me == 0 && last_summary_.empty())
+        error->warning(FLERR,
+                       "fix pfsph/integrate: scheme {} with kappa4 {:.4g} is weakly unstable at every cfl "
+                       "(docs/theory.md (55)); use a larger kappa4, or scheme verlet or rk3",
+                       sc::kNames[scheme_], k4);
     } else {
+      const std::string what = dt_mode_cfl ? fmt::format("cfl {:.4g}", alpha)
+                                           : fmt::format("timestep {:.4g} (dt c_p / h = {:.4g})", update->dt, alpha);
+      const std::string fix = dt_mode_cfl ? fmt::format("the largest stable cfl is {:.3g}", max_cfl_)
+                                          : fmt::format("the largest stable timestep is {:.4g} (cfl {:.3g})",
+                                                        update->dt * max_cfl_ / alpha, max_cfl_);
       error->all(FLERR,
-                 "fix pfsph/integrate: dt c_p / h = {:.4g} (cfl or timestep) is not stable with scheme {} and "
-                 "kappa4 {:.4g} for this body: {}; lower cfl, or use {}",
-                 alpha, sc::kNames[scheme_], k4, advice,
-                 scheme_ == sc::RK2 ? "a larger kappa4 (the long waves of rk2 need it), or scheme verlet or rk3"
-                                    : "scheme verlet");
+                 "fix pfsph/integrate: {} is not stable with scheme {} and kappa4 {:.4g} for this body: {}; "
+                 "lower it, or use {} (docs/choosing_settings.md)",
+                 what, sc::kNames[scheme_], k4, fix, scheme_ == sc::VERLET ? "scheme rk3" : "scheme verlet");
     }
   }
   jst_.d2_cap = d2_margin(alpha, alpha * k4 * d41);
   pair->set_dissipation(jst_);
-  if (comm->me == 0)
-    utils::logmesg(lmp,
-                   "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl "
-                   "{:.3g}, D2 cap {:.3g}\n",
-                   alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);
+  // the settings in force (and what the check changed), printed at the first set-up and whenever
+  // they change
+  const std::string summary =
+      notes +
+      fmt::format("pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}, "
+                  "kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n"
+                  "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl {:.3g}, "
+                  "D2 cap {:.3g}\n",
+                  sc::kNames[scheme_], update->dt, alpha, update->dt * pair->cmax() / pair->dx(), k4, jst_.kappa2,
+                  pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no", pair->cmax(), pair->h(),
+                  alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);
+  if (comm->me == 0 && summary != last_summary_) utils::logmesg(lmp, summary);
+  last_summary_ = summary;
 }
 
 /* ----------------------------------------------------------------------
@@ -331,9 +344,11 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
   apply_bc();
   pair->evaluate(true);
   project(false);
+  restore_kept_force();
   warned_ = false;
+  count_input_between_runs();
   if (!have_e0_) {
-    E0_ = energy_now();
+    E0_ = E_last_;
     KEc0_ = prescribed_ke();
     have_e0_ = true;
   }

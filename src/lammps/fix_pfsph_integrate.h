@@ -50,11 +50,24 @@ class FixPfsphIntegrate : public Fix {
   double compute_vector(int) override;
   void write_restart(FILE *) override;
   void restart(char *) override;
+  void post_run() override;
+  // the leapfrog's force of the last step, kept across runs and in restart files (per atom)
+  void grow_arrays(int) override;
+  void copy_arrays(int, int, int) override;
+  int pack_exchange(int, double *) override;
+  int unpack_exchange(int, double *) override;
+  int pack_restart(int, double *) override;
+  void unpack_restart(int, int) override;
+  int size_restart(int) override;
+  int maxsize_restart() override;
 
   // the energy balance since the first run (docs/theory.md (27)), global: [0] work of the body
   // force, [1] work of the prescribed velocities, [2] work of the angular-momentum projection,
-  // [3] energy removed by D4, [4] energy removed by D2, [5] the energy E0 of the first setup
+  // [3] energy removed by D4, [4] energy removed by D2, [5] the energy E0 of the first setup,
+  // [6] the leapfrog's shadow correction of the current kinetic energy (0 for rk2, rk3),
+  // [7] the energy put in between runs
   void balance(double *out);
+  double shadow_correction();
 
  private:
   // the keywords and their defaults (one place; kappa4 and kappa2 'default' depend on the
@@ -96,12 +109,25 @@ class FixPfsphIntegrate : public Fix {
   // quadrature weights of the scheme's stages
   struct Works {
     double body = 0.0, bc = 0.0, proj = 0.0, d4 = 0.0, d2 = 0.0;
+    double input = 0.0;    // energy put in between runs (velocity, set, displace_atoms, Python)
   };
   Works works_;
   double proj_power_ = 0.0;    // rank-local power of the last projection's correction
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
   bool warned_ = false;             // the energy-creation warning of this run was given
+  double E_last_ = 0.0;             // global energy at the step step_last_ (an energy step or a setup)
+  bigint step_last_ = -1;
+  void count_input_between_runs();
+  // the leapfrog's end-of-step force f^n is a function of v^(n-1/2) (D4, D2, the F drift), not of
+  // the state at step n: a run that continues (run after run, read_restart) takes it back
+  // instead of re-evaluating, so that it continues the trajectory bit for bit
+  double **fkeep = nullptr;
+  bigint fkeep_step_ = -1;     // the step of the kept forces (-1: none)
+  uint64_t fkeep_hash_ = 0;    // state_hash() when they were kept
+  uint64_t state_hash();
+  bool restore_kept_force();
+  std::string last_summary_;    // the settings line last printed
   void accumulate(double weight);
   double prescribed_ke();
   double energy_now();

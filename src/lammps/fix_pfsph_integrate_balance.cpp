@@ -14,9 +14,14 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "memory.h"
 #include "update.h"
+#include "utils.h"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <utility>
 
 using namespace LAMMPS_NS;
 
@@ -25,7 +30,9 @@ namespace {
 // warning (energy created beyond the bounded error of the schemes), above kBalanceError an error
 constexpr double kBalanceWarn = 1.0e-3;
 constexpr double kBalanceError = 0.25;
-constexpr int kRestartValues = 8;
+constexpr int kRestartValues = 14;
+// a particle's record in restart files: [count] fx fy fz
+constexpr int kAtomRestart = 4;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -61,7 +68,7 @@ double FixPfsphIntegrate::prescribed_ke()
 }
 
 // kinetic plus strain energy of the whole body (global), with the strain energy of the last
-// evaluation that computed it (the current state on energy steps)
+// evaluation that computed it (the current state on energy steps), plus shadow_correction()
 double FixPfsphIntegrate::energy_now()
 {
   double **v = atom->v;
@@ -73,6 +80,26 @@ double FixPfsphIntegrate::energy_now()
   }
   double all = 0.0;
   MPI_Allreduce(&e, &all, 1, MPI_DOUBLE, MPI_SUM, world);
+  return all + shadow_correction();
+}
+
+// the leapfrog conserves (exactly, for linear undamped motion) the energy with the kinetic part
+// 1/2 m v^{n+1/2} . v^{n-1/2} = 1/2 m (|v^n|^2 - dt^2/4 |f^n/m|^2), not 1/2 m |v^n|^2: the
+// difference (global; 0 for the Runge-Kutta schemes), so that the balance does not read the
+// leapfrog's bounded energy oscillation as energy created
+double FixPfsphIntegrate::shadow_correction()
+{
+  if (scheme_ != pfsph::scheme::VERLET) return 0.0;
+  double **f = atom->f;
+  const double *vol = state->volume();
+  const double dt = update->dt;
+  double c = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double m = vol[i] * pair->rho0(atom->type[i]);
+    for (int a = 0; a < dim_; a++) c -= 0.125 * dt * dt * f[i][a] * f[i][a] / m;
+  }
+  double all = 0.0;
+  MPI_Allreduce(&c, &all, 1, MPI_DOUBLE, MPI_SUM, world);
   return all;
 }
 
@@ -82,6 +109,35 @@ void FixPfsphIntegrate::balance(double *out)
   MPI_Allreduce(loc, out, 5, MPI_DOUBLE, MPI_SUM, world);
   out[1] += prescribed_ke() - KEc0_;
   out[5] = E0_;
+  out[6] = shadow_correction();
+  double input = 0.0;
+  MPI_Allreduce(&works_.input, &input, 1, MPI_DOUBLE, MPI_SUM, world);
+  out[7] = input;
+}
+
+/* ----------------------------------------------------------------------
+   at a setup after the first: a change of the energy since the end of the previous run (at the
+   same step: the velocity or set command, displace_atoms, a Python loop writing v) is work done
+   on the body from outside the runs, and W_ext counts it (kept on rank 0).  The previous run
+   ended on an energy step whenever thermo printed an energy there, which it does by default; if
+   it did not, the change is unknown and not counted.
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::count_input_between_runs()
+{
+  const double e = energy_now();
+  if (have_e0_ && step_last_ == update->ntimestep) {
+    const double jump = e - E_last_;
+    if (std::fabs(jump) > 1.0e-12 * (std::fabs(E_last_) + std::fabs(e))) {
+      if (comm->me == 0) {
+        works_.input += jump;
+        utils::logmesg(lmp, "pfsph/integrate: the energy changed by {:.6g} between runs; counted as external work\n",
+                       jump);
+      }
+    }
+  }
+  E_last_ = e;
+  step_last_ = update->ntimestep;
 }
 
 /* ----------------------------------------------------------------------
@@ -92,10 +148,13 @@ void FixPfsphIntegrate::balance(double *out)
 void FixPfsphIntegrate::check_balance()
 {
   if (update->eflag_global != update->ntimestep) return;
-  double b[6];
+  double b[8];
   balance(b);
-  const double wext = b[0] + b[1];
-  const double created = energy_now() - E0_ - wext;
+  const double wext = b[0] + b[1] + b[7];
+  const double e = energy_now();
+  E_last_ = e;
+  step_last_ = update->ntimestep;
+  const double created = e - E0_ - wext;
   const double scale = std::fabs(E0_) + std::fabs(wext);
   if (!(scale > 0.0)) return;
   if (created > kBalanceError * scale)
@@ -119,9 +178,24 @@ void FixPfsphIntegrate::check_balance()
 
 void FixPfsphIntegrate::write_restart(FILE *fp)
 {
-  double loc[5] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2}, all[5];
-  MPI_Allreduce(loc, all, 5, MPI_DOUBLE, MPI_SUM, world);
-  const double list[kRestartValues] = {all[0], all[1], all[2], all[3], all[4], E0_, KEc0_, (double) have_e0_};
+  double loc[6] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2, works_.input}, all[6];
+  MPI_Allreduce(loc, all, 6, MPI_DOUBLE, MPI_SUM, world);
+  // the state the per-atom forces of this file belong to (atom->f now)
+  const uint64_t restart_hash = state_hash();
+  const double list[kRestartValues] = {all[0],
+                                       all[1],
+                                       all[2],
+                                       all[3],
+                                       all[4],
+                                       E0_,
+                                       KEc0_,
+                                       (double) have_e0_,
+                                       all[5],
+                                       E_last_,
+                                       (double) step_last_,
+                                       (double) update->ntimestep,
+                                       (double) (restart_hash >> 32),
+                                       (double) (restart_hash & 0xffffffffULL)};
   if (comm->me == 0) {
     int size = kRestartValues * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -141,4 +215,110 @@ void FixPfsphIntegrate::restart(char *buf)
   E0_ = list[5];
   KEc0_ = list[6];
   have_e0_ = list[7] != 0.0;
+  works_.input = root ? list[8] : 0.0;
+  E_last_ = list[9];
+  step_last_ = (bigint) list[10];
+  fkeep_step_ = (bigint) list[11];
+  fkeep_hash_ = ((uint64_t) list[12] << 32) | (uint64_t) list[13];
+}
+
+/* ----------------------------------------------------------------------
+   the kept leapfrog force: at the end of a run (post_run) and in restart files (the force of the
+   step the file is written at, atom->f then), carried with the atoms when they migrate
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::post_run()
+{
+  double **f = atom->f;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int a = 0; a < 3; a++) fkeep[i][a] = f[i][a];
+  fkeep_step_ = update->ntimestep;
+  fkeep_hash_ = state_hash();
+}
+
+// a hash of the bits of (tag, x, v, F) of every particle, independent of their order and of the
+// ranks that own them: equal when nothing changed the state between two runs
+uint64_t FixPfsphIntegrate::state_hash()
+{
+  auto mix = [](uint64_t z) {
+    z += 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  };
+  auto bits = [](double d) {
+    uint64_t u;
+    std::memcpy(&u, &d, sizeof u);
+    return u;
+  };
+  double **x = atom->x, **v = atom->v, **F = state->defgrad();
+  uint64_t sum = 0, all = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    uint64_t h = mix((uint64_t) atom->tag[i]);
+    for (int a = 0; a < 3; a++) h = mix(h ^ bits(x[i][a]));
+    for (int a = 0; a < 3; a++) h = mix(h ^ bits(v[i][a]));
+    for (int a = 0; a < 9; a++) h = mix(h ^ bits(F[i][a]));
+    sum += h;
+  }
+  MPI_Allreduce(&sum, &all, 1, MPI_UINT64_T, MPI_SUM, world);
+  return all;
+}
+
+// at a setup: the kept force replaces the re-evaluated one when it belongs to this step and the
+// state is the one it was kept with (no velocity, set, displace_atoms or Python change since)
+bool FixPfsphIntegrate::restore_kept_force()
+{
+  if (scheme_ != pfsph::scheme::VERLET || fkeep_step_ != update->ntimestep) return false;
+  if (state_hash() != fkeep_hash_) return false;
+  double **f = atom->f;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int a = 0; a < 3; a++) f[i][a] = fkeep[i][a];
+  return true;
+}
+
+void FixPfsphIntegrate::grow_arrays(int nmax)
+{
+  memory->grow(fkeep, nmax, 3, "pfsph/integrate:fkeep");
+}
+
+void FixPfsphIntegrate::copy_arrays(int i, int j, int /*delflag*/)
+{
+  for (int a = 0; a < 3; a++) fkeep[j][a] = fkeep[i][a];
+}
+
+int FixPfsphIntegrate::pack_exchange(int i, double *buf)
+{
+  for (int a = 0; a < 3; a++) buf[a] = fkeep[i][a];
+  return 3;
+}
+
+int FixPfsphIntegrate::unpack_exchange(int nlocal, double *buf)
+{
+  for (int a = 0; a < 3; a++) fkeep[nlocal][a] = buf[a];
+  return 3;
+}
+
+int FixPfsphIntegrate::pack_restart(int i, double *buf)
+{
+  buf[0] = kAtomRestart;
+  for (int a = 0; a < 3; a++) buf[1 + a] = atom->f[i][a];
+  return kAtomRestart;
+}
+
+void FixPfsphIntegrate::unpack_restart(int nlocal, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int i = 0; i < nth; i++) m += static_cast<int>(extra[nlocal][m]);
+  for (int a = 0; a < 3; a++) fkeep[nlocal][a] = extra[nlocal][m + 1 + a];
+}
+
+int FixPfsphIntegrate::size_restart(int /*i*/)
+{
+  return kAtomRestart;
+}
+
+int FixPfsphIntegrate::maxsize_restart()
+{
+  return kAtomRestart;
 }

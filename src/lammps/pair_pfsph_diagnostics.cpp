@@ -16,6 +16,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 using namespace LAMMPS_NS;
 using pfsph::Mat;
@@ -56,8 +57,9 @@ template <int D> void PairPfsph::detectors_t(double **out)
    spectral estimates behind the stability limits (docs/theory.md §8): the largest angular
    frequency of the undamped elastic operator linearised about the reference configuration, and
    the largest damping rate of D4 per unit kappa4.  Power iterations with the mass-weighted
-   Rayleigh quotient from a start vector fixed by the atom IDs; the global sums are exact, so the
-   numbers are the same on any number of ranks.  Computed once (the reference operators are
+   Rayleigh quotient from a start vector fixed by the reference positions (not the atom IDs, which
+   create_atoms numbers by the decomposition); the global sums are exact, so the numbers are the
+   same on any number of ranks.  Computed once (the reference operators are
    fixed) and again only after the materials change.
 ------------------------------------------------------------------------- */
 
@@ -66,10 +68,16 @@ constexpr int kPowerIterations = 40;
 // the strain amplitude of the probe deformation: small enough for the linear response
 constexpr double kProbeStrain = 1.0e-6;
 
-// a deterministic start value in [-1, 1] from an atom ID and a component
-double start_value(tagint tag, int a)
+// a deterministic start value in [-1, 1] from the bits of a reference position and a component
+double start_value(const double *X0, int a)
 {
-  uint64_t x = (uint64_t) tag * 0x9E3779B97F4A7C15ULL + (uint64_t) (a + 1) * 0xBF58476D1CE4E5B9ULL;
+  uint64_t x = (uint64_t) (a + 1) * 0xBF58476D1CE4E5B9ULL;
+  for (int c = 0; c < 3; c++) {
+    uint64_t bits;
+    std::memcpy(&bits, &X0[c], sizeof(bits));
+    x = (x ^ bits) * 0x9E3779B97F4A7C15ULL;
+    x ^= x >> 32;
+  }
   x ^= x >> 31;
   x *= 0x94D049BB133111EBULL;
   x ^= x >> 29;
@@ -136,7 +144,7 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
   Spectrum sp;
   for (int op = 0; op < 2; op++) {
     for (int i = 0; i < nlocal; i++)
-      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(atom->tag[i], c);
+      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(state_->x0()[i], c);
     double lambda = 0.0;
     for (int it = 0; it < kPowerIterations; it++) {
       double uu, uku;

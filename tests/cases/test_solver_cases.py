@@ -45,16 +45,19 @@ def test_rod1d_converges_first_order(tmp_path):
 
 
 def test_rod1d_rk2_without_dissipation_blows_up(tmp_path):
-    """docs/theory.md (54)-(55): TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable; the run stops with an error that
-    names a particle and J, never a silent NaN."""
+    """docs/theory.md (54)-(55): TVD-RK2 without dissipation (kappa4 = kappa2 = 0) is unstable: a warning at setup, and
+    the run stops with an error (energy created, or a particle and its J), never a silent NaN."""
     rc, log = run_lmp(
         EXAMPLES / "rod1d" / "in.rod1d",
-        vars={"kappa4": 0, "kappa2": 0, "periods": 4, "out": "tip.dat"},
+        vars={"scheme": "rk2", "kappa4": 0, "kappa2": 0, "periods": 4, "out": "tip.dat"},
         cwd=tmp_path,
         timeout=300,
     )
     assert rc != 0
-    assert any("has J = det F" in ln for ln in log.splitlines() if ln.startswith("ERROR")), log[-2000:]
+    assert any("weakly unstable at every cfl" in ln for ln in log.splitlines() if ln.startswith("WARNING")), log[-2000:]
+    # the energy check or the inversion check stops it, whichever sees it first
+    errors = [ln for ln in log.splitlines() if ln.startswith("ERROR")]
+    assert any("has J = det F" in ln or "the energy grew by" in ln for ln in errors), log[-2000:]
 
 
 def cube_errors(tmp_path: Path, n: int, formulation: str, scheme: str, kappa4) -> list[dict]:

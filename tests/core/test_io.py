@@ -42,6 +42,8 @@ ITEM: ATOMS id x y z
 LOG = """\
 LAMMPS (22 Jul 2025 - Update 4)
 pfsph/integrate: scheme rk2, dt = 0.0001 (dt c_p/h = 0.3, dt c_p/dx = 0.39), kappa4 = 0.0625, kappa2 = 0.5 (sensor 0.01), angmom yes
+pfsph/integrate: scheme verlet, dt = 0.0002 (dt c_p/h = 0.6, dt c_p/dx = 0.78), kappa4 = 0.03125, kappa2 = 0.3 (sensor difference 0.1), angmom yes, c_p = 36.7, h = 0.13
+pfsph/integrate: stability: dt omega_max = 1.42, dt D4 rate = 0.73, largest stable cfl 0.854, D2 cap 0.54
 Per MPI rank memory allocation (min/avg/max) = 4.5 | 4.75 | 5 Mbytes
    Step          Time          c_e[3]
          0   0              1.5
@@ -121,16 +123,24 @@ def test_thermo_and_log(tmp_path):
     assert (rec["loop_time"], rec["nprocs"], rec["steps"], rec["atoms"]) == (0.25, 2, 5, 125)
     assert rec["cpu_use"] == 0.995 and rec["loop_cpu"] == 0.25 * 0.995
     assert rec["memory_mb"] == [4.5, 4.75, 5.0]
+    # the last settings line is the one in force (an older log without the sensor form reads as peak)
     assert rec["pfsph"] == {
-        "scheme": "rk2",
-        "dt": 1e-4,
-        "dt_cp_h": 0.3,
-        "dt_cp_dx": 0.39,
-        "kappa4": 0.0625,
-        "kappa2": 0.5,
-        "sensor": 0.01,
+        "scheme": "verlet",
+        "dt": 2e-4,
+        "dt_cp_h": 0.6,
+        "dt_cp_dx": 0.78,
+        "kappa4": 0.03125,
+        "kappa2": 0.3,
+        "sensor_form": "difference",
+        "sensor": 0.1,
         "angmom": "yes",
+        "dt_omega_max": 1.42,
+        "dt_d4_rate": 0.73,
+        "max_stable_cfl": 0.854,
+        "d2_cap": 0.54,
     }
+    log.write_text(LOG.split("pfsph/integrate: scheme verlet")[0])
+    assert io.parse_log(log)["pfsph"]["sensor_form"] == "peak"
     assert rec["error"].startswith("ERROR: something")
 
 

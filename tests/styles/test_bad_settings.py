@@ -324,13 +324,23 @@ CASES = [
     ),
     (
         "cfl-rk2-0.7",
-        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 0.7"),
-        [r"cfl 0\.7", r"stability limit 0\.6", r"rk2"],
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme rk2 cfl 0.7"),
+        [r"cfl 0\.7 is not stable", r"scheme rk2", r"largest stable cfl is 0\.[1-6]", r"scheme verlet"],
+    ),
+    (
+        "cfl-verlet-1.2",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 1.2"),
+        [r"cfl 1\.2 is not stable", r"scheme verlet", r"largest stable cfl is 0\.\d+", r"scheme rk3"],
     ),
     (
         "cfl-rk3-1.2",
         edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme rk3 cfl 1.2"),
-        [r"cfl 1\.2", r"stability limit 1\b", r"rk3"],
+        [r"cfl 1\.2 is not stable", r"scheme rk3", r"largest stable cfl is 0\.\d+"],
+    ),
+    (
+        "timestep-above-limit",
+        edit(BASE, "fix             step", "timestep 0.01\nfix             step all pfsph/integrate"),
+        [r"timestep 0\.01 \(dt c_p / h = \d", r"not stable", r"largest stable timestep is 0\.00\d+"],
     ),
     ("hratio-5", edit(BASE, "pair_style", "pair_style      pfsph hratio 5"), [r"hratio", r"\(1, 4\]", r"got 5"]),
     ("dim-4", edit(BASE, "pair_style", "pair_style      pfsph dim 4"), [r"\bdim\b", r"got 4"]),

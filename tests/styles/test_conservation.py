@@ -5,7 +5,10 @@
   trajectory and the same F to round-off under rk2, rk3 and verlet;
 * energy: the semi-discrete energy is conserved exactly without JST, so under `scheme rk3`
   the total-energy drift over a fixed physical time is the time-integration error, O(dt^3);
-* with the default settings (rk2 and the default kappa4) the total energy never increases;
+* with the default dissipation the total energy never increases under rk2 and rk3; under the
+  leapfrog (`scheme verlet`, the default) the conserved quantity is the shadow energy with the
+  kinetic part 1/2 m v^{n+1/2} . v^{n-1/2} (docs/theory.md (27a)): exactly conserved for a linear
+  material without dissipation, and it does not grow with the defaults;
 * linear momentum is conserved to round-off by every scheme; under `formulation disp` with
   leapfrog (`scheme verlet`) angular momentum is conserved to round-off as well.
 """
@@ -84,7 +87,10 @@ def _energy_history(lmp, nsteps, every=1):
 def _trajectory(formulation, scheme, dim, n, nsteps, corr):
     # the regression identity of §C3 holds for p-F without JST and without the projection
     lmp = _free_body(
-        dim, n, f"scheme {scheme} kappa4 0 kappa2 0 angmom no", pair_opts=f"formulation {formulation} correction {corr}"
+        dim,
+        n,
+        f"scheme {scheme} cfl 0.3 kappa4 0 kappa2 0 angmom no",
+        pair_opts=f"formulation {formulation} correction {corr}",
     )
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")
@@ -158,47 +164,126 @@ def test_rk3_energy_drift_is_third_order(dim, n, material):
     assert 2.9 <= last <= 3.1, f"energy drift order {last:.3f} between cfl 0.1 and 0.05"
 
 
+def _balance_history(lmp, nsteps):
+    """per step of the next run: total energy E (c_e[3]) and the balance E (+ shadow) - E0 - W_ext
+    (c_e[19]), the D4 and D2 energy removed and the projection work (c_e[16], c_e[17], c_e[18])"""
+    lmp.command("fix ev all vector 1 c_e[3] c_e[19] c_e[16] c_e[17] c_e[18]")
+    lmp.command(f"run {nsteps}")
+    hist = np.array([[lmp.extract_fix("ev", LMP_STYLE_GLOBAL, 2, i, j) for j in range(5)] for i in range(nsteps + 1)])
+    lmp.command("unfix ev")
+    return hist
+
+
+@pytest.mark.parametrize("kind", ["vibrate", "spin+vibrate"])
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10), (1, 50)])
+def test_leapfrog_shadow_energy_is_exact_for_a_linear_material(dim, n, kind):
+    """docs/theory.md (27a): for a linear material without dissipation the leapfrog conserves
+    1/2 v^{n+1/2} . M v^{n-1/2} + 1/2 x^n . K x^n exactly, so the balance c_e[19] (which adds the
+    shadow correction to E) stays at round-off while E itself oscillates.  The velocities are set
+    between runs (after 'run 0' at rest): the balance counts that as external work."""
+    lmp = _free_body(dim, n, "scheme verlet kappa4 0 kappa2 0 angmom no", material=LINEAR)
+    try:
+        _set_velocity(lmp, dim, n, kind)
+        e0 = global_vector(lmp, "e", 19)
+        assert e0[14] == pytest.approx(e0[2], rel=1e-12)  # W_ext = the kinetic energy put in
+        hist = _balance_history(lmp, 300)
+        E, bal = hist[:, 0], hist[:, 1]
+        assert np.ptp(E) > 1e-4 * E[0]  # the plain energy oscillates measurably
+        assert np.abs(bal).max() <= 1e-12 * E[0], f"shadow balance drifted by {np.abs(bal).max() / E[0]:.2e}"
+    finally:
+        lmp.close()
+
+
+# rk2 at its former defaults (kappa4 1/8, cfl 0.3), rk3 and verlet at theirs
+SCHEMES = {"rk2": "scheme rk2 cfl 0.3 kappa4 0.125", "rk3": "scheme rk3", "verlet": "scheme verlet"}
+
+
 @pytest.mark.parametrize("kind", ["vibrate", "spin+vibrate"])
 @pytest.mark.parametrize("material", ["neohookean", "linear"])
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10), (1, 50)])
-@pytest.mark.parametrize("d2,tol", [("kappa2 0", 1e-13), ("", 1e-7)], ids=["D4", "defaults"])
-def test_default_settings_energy_never_increases(dim, n, material, kind, d2, tol):
-    """docs/theory.md (27), (32), (49): the total energy never increases with the default dissipation; checked
-    at every step (every thermo output of 'thermo 1').  With D4 alone (kappa2 0) this holds to
-    round-off.  The default D2 acts on the velocity less its local rigid rotation, which is
-    not provably dissipative: there the bound is 1e-7 of the energy per step."""
+@pytest.mark.parametrize("d2", ["kappa2 0", ""], ids=["D4", "defaults"])
+@pytest.mark.parametrize("scheme", ["rk2", "rk3", "verlet"])
+def test_default_settings_energy_never_increases(scheme, dim, n, material, kind, d2):
+    """docs/theory.md (27), (32), (49): with the dissipation on, energy is only removed.  Under rk2
+    and rk3 the total energy never increases from one step to the next (to round-off with D4
+    alone; the default D2 acts on the velocity less its local rigid rotation, which is not
+    provably dissipative, so there 1e-7 of the energy per step).  Under the leapfrog the energy
+    oscillates by O(dt^2) (docs/theory.md (27a)); its shadow energy E0 + c_e[19] never rises
+    above its start by more than that oscillation, and ends below it."""
     mat = NEOHOOKEAN if material == "neohookean" else LINEAR
-    lmp = _free_body(dim, n, d2, material=mat)  # rk2, cfl 0.3, default kappa4
+    lmp = _free_body(dim, n, f"{SCHEMES[scheme]} {d2}", material=mat)
     try:
         _set_velocity(lmp, dim, n, kind)
-        e0 = global_vector(lmp, "e", 10)
-        hist = _energy_history(lmp, 300, every=1)
-        assert hist[0] == pytest.approx(e0[2], rel=1e-14)
-        inc = np.diff(hist)
-        worst = int(np.argmax(inc))
-        assert inc.max() <= tol * hist[0], (
-            f"total energy rose by {inc.max():.3e} (relative {inc.max() / hist[0]:.3e}) at step {worst + 1}"
-        )
-        assert hist[-1] < hist[0]
+        hist = _balance_history(lmp, 300)
+        E = hist[:, 0]
+        if scheme == "verlet":
+            shadow = E[0] + hist[:, 1] - hist[0, 1]
+            rise = (shadow - shadow[0]).max()
+            assert rise <= 2e-3 * E[0], f"shadow energy rose by {rise / E[0]:.3e} of E0"
+            assert shadow[-1] < shadow[0]
+        else:
+            tol = 1e-13 if d2 else 1e-7
+            inc = np.diff(E)
+            worst = int(np.argmax(inc))
+            assert inc.max() <= tol * E[0], (
+                f"total energy rose by {inc.max():.3e} (relative {inc.max() / E[0]:.3e}) at step {worst + 1}"
+            )
+        assert E[-1] < E[0]
     finally:
         lmp.close()
+
+
+def _balance_residual(dim, n, fix, nsteps):
+    """(E - E0 - W_ext) + removed - projection work after nsteps, and the energy removed"""
+    lmp = _free_body(dim, n, fix)
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")
+        hist = _balance_history(lmp, nsteps)
+        bal, d4, d2, proj = hist[-1, 1:]
+        assert d4 + d2 > 0.02 * hist[0, 0] and bal < 0.0
+        return bal + d4 + d2 - proj, d4 + d2
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("scheme", ["rk2", "verlet"])
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
+def test_energy_balance_closes(scheme, dim, n):
+    """docs/theory.md (27): E - E0 - W_ext (c_e[19]) is the energy the run removed; the D4 and D2
+    columns and the projection work account for it to within the time-integration error of the
+    power quadrature (under 1 per cent for rk2 and 4 per cent for the leapfrog on these coarse,
+    strongly damped blocks, 300 steps)."""
+    resid, removed = _balance_residual(dim, n, SCHEMES[scheme], 300)
+    assert abs(resid) <= 0.05 * removed, (resid, removed)
+
+
+@pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
+def test_rk3_removes_energy_of_its_own_at_third_order(dim, n):
+    """SSP-RK3 damps the fast modes by itself (|G(iy)|^2 = 1 - y^4/12 + y^6/36): the part of the
+    balance the D4 and D2 columns do not explain is negative and shrinks as dt^3 (a factor near
+    8 per halving of cfl over the same time)."""
+    res = [_balance_residual(dim, n, f"scheme rk3 cfl {c}", k)[0] for c, k in [(0.5, 300), (0.25, 600), (0.125, 1200)]]
+    assert all(r < 0.0 for r in res), res
+    ratios = [res[0] / res[1], res[1] / res[2]]
+    assert all(5.0 < q < 11.0 for q in ratios), ratios
 
 
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
 def test_rk2_without_dissipation_gains_energy(dim, n):
     """docs/theory.md (54)-(55): TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
-    kappa4 0 the energy grows; this is what the default kappa4 is there to prevent."""
-    lmp = _free_body(dim, n, "kappa4 0 kappa2 0")
+    kappa4 0 the energy grows (a warning says so at set-up; this is why rk2 needs kappa4), until
+    the run stops with an ERROR: the energy balance (on thermo steps, once a quarter of the
+    energy is created) or the inverted-particle check, whichever comes first."""
+    lmp = _free_body(dim, n, "scheme rk2 cfl 0.3 kappa4 0 kappa2 0")
     try:
         _set_velocity(lmp, dim, n, "vibrate")
-        hist = _energy_history(lmp, 300, every=1)
-        assert hist[-1] > 1.2 * hist[0]
-        assert np.diff(hist).max() > 0.0
+        hist = _energy_history(lmp, 60, every=1)
+        assert hist[-1] > 1.005 * hist[0]
+        assert np.diff(hist).min() > -1e-12 * hist[0]  # every step gains
+        with pytest.raises(Exception, match=r"energy grew by .* unstable|has J = det F = -"):
+            lmp.command("run 3000")
     finally:
         lmp.close()
-
-
-# ---------------------------------------------------------------- momentum
 
 
 @pytest.mark.parametrize("corr", ["mixed", "gradient"])
@@ -224,7 +309,8 @@ def test_disp_verlet_conserves_linear_and_angular_momentum(dim, n, corr):
 @pytest.mark.parametrize("formulation,scheme", [("pF", "rk2"), ("pF", "rk3"), ("disp", "rk2"), ("disp", "rk3")])
 @pytest.mark.parametrize("dim,n", BODIES)
 def test_linear_momentum_conserved_every_scheme(dim, n, formulation, scheme):
-    fix = f"scheme {scheme}" + (" kappa4 0.05" if formulation == "pF" else "")
+    # disp under rk2 is weakly unstable (no D4): a small cfl keeps the growth small over the run
+    fix = f"scheme {scheme}" + (" kappa4 0.05" if formulation == "pF" else " cfl 0.1" if scheme == "rk2" else "")
     lmp = _free_body(dim, n, fix, pair_opts=f"formulation {formulation}")
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")
@@ -251,3 +337,47 @@ def test_default_settings_conserve_angular_momentum_with_projection(dim, n):
         assert dA <= 1e-12, f"angular momentum drift {dA:.3e}"
     finally:
         lmp.close()
+
+
+@pytest.mark.parametrize("scheme", ["verlet", "rk2"])
+def test_run_after_run_continues_the_trajectory_bit_for_bit(scheme):
+    """Two runs of 40 steps give exactly the state of one run of 80 steps. The leapfrog's force of
+    the last step depends on the half-step velocity (D4, D2, the F drift), so the integrator keeps
+    it across runs instead of re-evaluating it at the set-up; rk2's is a function of the state."""
+    finals = []
+    for split in (False, True):
+        lmp = _free_body(3, 6, f"scheme {scheme} kappa2 1 sensor_form peak")
+        _set_velocity(lmp, 3, 6, "spin+vibrate")
+        if split:
+            lmp.command("run 40")
+            lmp.command("run 40")
+        else:
+            lmp.command("run 80")
+        o = order_by_tag(lmp)
+        finals.append((np.array(atom_view(lmp, "x"))[o], np.array(atom_view(lmp, "v"))[o], np.array(F_view(lmp))[o]))
+        lmp.close()
+    for a, b in zip(finals[0], finals[1]):
+        assert np.array_equal(a, b), np.abs(np.asarray(a) - np.asarray(b)).max()
+
+
+def test_velocity_between_runs_is_not_undone_by_the_kept_force():
+    """The leapfrog keeps its last force across runs only while the state is unchanged: after a
+    change of v between runs it re-evaluates the force (the kept one belongs to the old
+    velocities), and W_ext counts the energy put in."""
+    lmp = _free_body(3, 6, "")
+    _set_velocity(lmp, 3, 6, "vibrate")
+    lmp.command("run 20")
+    o = order_by_tag(lmp)
+    f_end = np.array(atom_view(lmp, "f"))[o]
+    lmp.command("run 0")
+    assert np.array_equal(np.array(atom_view(lmp, "f"))[o], f_end)  # unchanged state: kept
+    before = global_vector(lmp, "e", 19)
+    v = atom_view(lmp, "v")
+    v[:, :] *= 2.0
+    lmp.command("run 0")
+    assert not np.allclose(np.array(atom_view(lmp, "f"))[o], f_end, rtol=1e-6, atol=0.0)  # re-evaluated
+    c = global_vector(lmp, "e", 19)
+    # the kinetic energy quadrupled; the leapfrog's shadow term of the re-evaluated force differs
+    # from that of the kept one by O(dt^2) of E
+    assert c[14] - before[14] == pytest.approx(3.0 * before[0], rel=1e-3)
+    lmp.close()

@@ -625,13 +625,14 @@ DEFAULT_CHECKS = {
     ("fix pfsph/integrate", "kappa4"): ("integrate", "kappa4", float),
     ("fix pfsph/integrate", "kappa2"): ("integrate", "kappa2", float),
     ("fix pfsph/integrate", "sensor"): ("integrate", "sensor", float),
+    ("fix pfsph/integrate", "sensor_form"): ("integrate", "sensor_form", str),
     ("fix pfsph/integrate", "angmom"): ("integrate", "angmom", str),
     ("pair_style pfsph", "hratio"): ("bonds", "hratio", float),
     ("pair_style pfsph", "correction"): ("bonds", "correction", str),
 }
 INTEGRATE_LOG = re.compile(
     r"pfsph/integrate: scheme (?P<scheme>\w+), dt = \S+ \(dt c_p/h = (?P<cfl>[^,]+), .*?"
-    r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor>[^)]+)\), "
+    r"kappa4 = (?P<kappa4>\S+), kappa2 = (?P<kappa2>\S+) \(sensor (?P<sensor_form>\w+) (?P<sensor>[^)]+)\), "
     r"angmom (?P<angmom>\w+)"
 )
 BONDS_LOG = re.compile(r"reference bonds built: dim \d, h = (?P<h>\S+) .* (?P<correction>\w+) correction")

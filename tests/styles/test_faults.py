@@ -59,37 +59,45 @@ def test_j_negative_compressed_block(tmp_path):
 
 
 def test_j_negative_rk2_without_dissipation(tmp_path):
-    """rk2 with kappa4 = kappa2 = 0 near the cfl limit is weakly unstable: a warning at set-up,
-    then the J error (well before the 3000 requested steps)."""
+    """rk2 with kappa4 = kappa2 = 0 is weakly unstable at every cfl: a warning at set-up, then the
+    J error (well before the 3000 requested steps)."""
     deck = BASE.replace(
         "fix             step all pfsph/integrate",
-        "fix             step all pfsph/integrate kappa4 0 kappa2 0 cfl 0.59",
+        "fix             step all pfsph/integrate scheme rk2 kappa4 0 kappa2 0 cfl 0.59",
     )
     deck = deck.replace("run             5", "thermo          500\nrun             3000")
     rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
     _clean_failure(rc, out)
-    assert re.search(r"WARNING: .*rk2 without dissipation .*weakly unstable", out), out[-3000:]
+    assert re.search(r"WARNING: .*scheme rk2 with kappa4 0 is weakly unstable at every cfl", out), out[-3000:]
     pid, J, step = _j_error(out)
     assert 5 < step < 3000
 
 
 @pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
-def test_timestep_above_limit_warns_then_fails(tmp_path, np_):
-    """`timestep 0.01` is 4.7 times the stability limit: a WARNING that names the limit (0.6 for
-    rk2) and the largest stable step, then the J error, on 1 and 2 ranks alike."""
+def test_timestep_above_limit_is_an_error_naming_the_stable_step(tmp_path, np_):
+    """`timestep 0.01` is far above the stability limit of the default scheme for this block
+    (docs/theory.md (56a)-(56c)): an ERROR at set-up that names the largest stable timestep, the
+    same on 1 and 2 ranks; that timestep then runs cleanly."""
     deck = BASE.replace("run             5", "timestep        0.01\nrun             50")
     rc, out = run_lmp(deck, np=np_, cwd=tmp_path, timeout=60)
+    errs = _clean_failure(rc, out)
     m = re.search(
-        r"WARNING: fix pfsph/integrate: timestep 0\.01 gives dt c_p / h = ([\d.]+), above the "
-        r"stability limit 0\.6 of this scheme; the largest stable timestep is about ([\d.e+-]+)",
-        out,
+        r"timestep 0\.01 \(dt c_p / h = ([\d.]+)\) is not stable with scheme verlet .* the largest stable "
+        r"timestep is ([\d.e+-]+) \(cfl ([\d.]+)\)",
+        "\n".join(errs),
     )
     assert m, out[-3000:]
-    courant, dtmax = float(m.group(1)), float(m.group(2))
-    assert courant > 0.6
-    assert dtmax == pytest.approx(0.01 * 0.6 / courant, rel=1e-3)
-    _clean_failure(rc, out)
-    _j_error(out)
+    courant, dtmax, cflmax = (float(g) for g in m.groups())
+    assert courant > 2.0 and 0.5 < cflmax < 1.2
+    assert dtmax == pytest.approx(0.01 * cflmax / courant, rel=2e-3)
+    # the named step (rounded down a little) is stable: 400 steps, no error, J stays near 1
+    deck = BASE.replace(
+        "run             5", f"timestep        {0.99 * dtmax:.6g}\nthermo          100\nrun             400"
+    )
+    rc, out = run_lmp(deck, np=np_, cwd=tmp_path / "ok", timeout=120)
+    assert rc == 0 and not error_lines(out), out[-3000:]
+    minj = read_thermo(out)[-1]["c_e[10]"]
+    assert minj.min() > 0.9
 
 
 def test_timestep_below_limit_is_used_without_warning(tmp_path):
@@ -123,7 +131,7 @@ group           l region l
 group           r region r
 fix             a l pfsph/velocity -200 0 0
 fix             b r pfsph/velocity 200 0 0
-fix             step all pfsph/integrate
+fix             step all pfsph/integrate cfl 0.3
 compute         e all pfsph/global
 thermo_style    custom step c_e[3] c_e[10]
 thermo          1

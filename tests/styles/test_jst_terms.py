@@ -4,10 +4,13 @@ gives the same trajectory on 1, 2 and 4 ranks."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from conftest import EXAMPLES, run_lmp
+from pfsph.io import error_lines, read_thermo
 
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
@@ -145,22 +148,149 @@ def test_projection_holds_angular_momentum(lmp, proj, bound):
 
 
 @pytest.mark.parametrize(
-    "hratio,kappa4,warned,lowered",
-    [(1.2, "0.125", True, False), (1.3, "default", False, False), (1.2, "default", False, True)],
+    "hratio,scheme,cfl,kappa4,outcome",
+    [
+        (1.2, "rk2", 0.3, "0.125", "error"),
+        (1.3, "rk2", 0.3, "0.125", "runs"),
+        (1.2, "verlet", 0.75, "default", "lowered"),
+        (1.3, "verlet", "default", "default", "runs"),
+    ],
 )
-def test_d4_rate_bound(tmp_path, hratio, kappa4, warned, lowered):
-    """kappa4 = 1/8 is stable on the columns at hratio 1.3 (D4 rate bound 5.7) but not at 1.2
-    (bound 8.0, J < 0 after 56 steps): a kappa4 the user gives is kept with a warning naming a
-    safe value; the default is lowered to the safe bound, and the column then runs."""
+def test_d4_stability_on_the_column(tmp_path, hratio, scheme, cfl, kappa4, outcome):
+    """docs/theory.md (56a)-(56c): the D4 damping rate grows as h shrinks (hratio 1.2 against
+    1.3), and too much of it is unstable for an explicit step.  A kappa4 the user gives that is
+    not stable at the step is an ERROR naming the largest stable cfl; a default kappa4 too strong
+    for the user's cfl is lowered to the largest stable value; either way what runs, runs cleanly."""
     rc, out = run_lmp(
         EXAMPLES / "bending" / "in.bending",
-        vars={"hratio": hratio, "kappa4": kappa4, "tend": 0.002 if warned else 0.03, "dumpfile": "d.dump"},
+        vars={
+            "n": 5,
+            "hratio": hratio,
+            "scheme": scheme,
+            "cfl": cfl,
+            "kappa4": kappa4,
+            "tend": 0.05,
+            "dumpfile": "d.dump",
+        },
         cwd=tmp_path,
         timeout=300,
     )
-    assert rc == 0, out[-2000:]
-    lines = [ln for ln in out.splitlines() if ln.startswith("WARNING") and "D4 rate bound" in ln]
-    assert bool(lines) == warned, out[-2000:]
-    if warned:
-        assert "use kappa4 0.06" in lines[0]
-    assert ("default kappa4 lowered" in out) == lowered
+    if outcome == "error":
+        errs = error_lines(out)
+        assert rc != 0 and errs, out[-2000:]
+        assert re.search(r"cfl 0\.3 is not stable with scheme rk2 and kappa4 0\.125 .* largest stable cfl is", errs[0])
+        return
+    assert rc == 0 and not error_lines(out), out[-2000:]
+    assert ("default kappa4 lowered" in out) == (outcome == "lowered")
+    m = re.search(r"stability: dt omega_max = ([\d.]+), dt D4 rate = ([\d.]+), largest stable cfl ([\d.]+)", out)
+    assert m, out[-2000:]
+    th = read_thermo(out)[-1]
+    assert np.all(th["c_e[10]"] > 0.8)  # min J: nothing inverted
+
+
+COLUMN = """
+units si
+boundary s s s
+atom_modify map array
+lattice sc 0.25 origin 0 0 0
+region column block -0.625 0.625 -0.625 0.625 -0.125 6.125 units box
+create_box 1 column
+create_atoms 1 region column
+mass 1 $(1100*0.25^3)
+pair_style pfsph hratio 1.3
+pair_coeff * * neohookean rho 1100 E 17e6 nu 0.45
+neighbor 0.25 bin
+region base block INF INF INF INF INF 0.125 units box
+group base region base
+velocity all set 10 0 0 units box
+fix clamp base pfsph/velocity 0 0 0
+compute e all pfsph/global
+thermo_style custom step c_e[3] c_e[19]
+"""
+
+
+@pytest.mark.parametrize("scheme", ["rk2", "rk3", "verlet"])
+def test_each_scheme_is_stable_at_its_largest_stable_cfl(scheme):
+    """docs/theory.md (56a)-(56c): at the largest stable cfl the integrator reports (f_ID[5],
+    with each scheme's default dissipation) the small bending column runs 0.2 s with its energy
+    balance E (+ the leapfrog's shadow term) - E0 - W_ext never increasing."""
+    from lammps import lammps
+
+    def column(cfl):
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        lmp.commands_string(COLUMN)
+        lmp.command(f"fix step all pfsph/integrate scheme {scheme}" + (f" cfl {cfl!r}" if cfl else ""))
+        lmp.command("run 0 post no")
+        return lmp
+
+    lmp = column(None)
+    largest = lmp.extract_fix("step", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 4)
+    lmp.close()
+    assert 0.2 < largest < 1.2, largest
+    lmp = column(largest)
+    assert lmp.extract_fix("step", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 1) == pytest.approx(largest, rel=1e-12)
+    every = 5
+    nsteps = every * int(round(0.2 / lmp.extract_global("dt") / every))
+    lmp.command(f"fix hist all vector {every} c_e[3] c_e[19]")
+    lmp.command(f"run {nsteps}")
+    rows = [
+        [lmp.extract_fix("hist", LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, i, j) for j in range(2)]
+        for i in range(nsteps // every + 1)
+    ]
+    lmp.close()
+    E, balance = np.array(rows).T
+    assert np.all(np.isfinite(E))
+    assert np.diff(balance).max() <= 1e-12 * E[0], np.diff(balance).max() / E[0]
+    assert 0.0 < 1.0 - E[-1] / E[0] < 0.3  # removes energy, and not all of it
+
+
+def _switches(lmp, what="sensor"):
+    lmp.command(f"compute sw all pfsph/atom {what} x0")
+    lmp.command("run 0 post no")
+    n = lmp.extract_global("nlocal")
+    return np.array(lmp.numpy.extract_compute("sw", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)[:n])
+
+
+def test_difference_sensor_is_off_on_the_smooth_bending_column():
+    """docs/theory.md (35a)-(35b): on the bending column at t = 0.1 s (a smooth field) the default
+    'difference' sensor switches D2 on at no more than 5 % of the particles (the paper's 'peak'
+    sensor at about half)."""
+    from lammps import lammps
+
+    counts = {}
+    for form in ("difference", "peak"):
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        lmp.commands_string(COLUMN)
+        lmp.command(f"fix step all pfsph/integrate sensor_form {form}" + (" kappa2 1" if form == "peak" else ""))
+        lmp.command("run 0 post no")
+        lmp.command(f"run {int(round(0.1 / lmp.extract_global('dt')))}")
+        sw = _switches(lmp)[:, 0]
+        lmp.close()
+        assert np.all((sw >= 0.0) & (sw <= 1.0))
+        counts[form] = np.count_nonzero(sw) / len(sw)
+    assert counts["difference"] <= 0.05, counts
+    assert counts["peak"] > 4 * counts["difference"], counts
+
+
+def test_difference_sensor_switches_on_at_the_rod_front(tmp_path, monkeypatch):
+    """The rod's velocity front (docs/theory.md (70)-(72)) at t = T/8, half-way along the rod: the
+    switch reaches its cap (the stability cap of (56c)) at the front and is 0 on the smooth
+    fields well behind it and ahead of its smeared tail; it rises continuously (smoothstep), so
+    values strictly between 0 and the cap exist."""
+    from lammps import lammps
+
+    monkeypatch.chdir(tmp_path)
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite", "-var", "periods", "0.125"])
+    lmp.file(str(EXAMPLES / "rod1d" / "in.rod1d"))
+    a = _switches(lmp)
+    lmp.close()
+    sw, X = a[:, 0], a[:, 1]
+    front = 0.5  # c T / 8 = L / 2 from the clamp at X = 0
+    near = np.abs(X - front) < 0.05
+    interior = (X > 0.05) & (X < 0.95)  # the cap is larger at the ends, which have fewer bonds
+    assert sw[near].max() == pytest.approx(sw[interior].max(), rel=1e-12) and sw[near].max() > 0.5
+    behind = (X > 0.05) & (X < front - 0.15)
+    ahead = X > front + 0.3
+    assert np.all(sw[behind] == 0.0), (X[behind][sw[behind] > 0], sw[behind][sw[behind] > 0])
+    assert np.all(sw[ahead] == 0.0), (X[ahead][sw[ahead] > 0], sw[ahead][sw[ahead] > 0])
+    assert np.any((sw > 0.0) & (sw < 0.5 * sw[interior].max()))

@@ -154,3 +154,59 @@ TEST(jst_laplacian_bound_dominates_the_d4_rate)
   CHECK(rate > 0.0);
   CHECK_MSG(rate <= c4 * r[0] * r[1], "D4 rate " << rate << " above the bound " << c4 * r[0] * r[1]);
 }
+
+TEST(jst_difference_sensor_off_on_smooth_fields_on_at_a_compression_jump)
+{
+  auto b = testbody::lattice<2>({8, 6, 1}, 0.1);
+  const int form = pfsph::jst::DIFFERENCE;
+  // a smooth pressure field (J affine and then curved) under a compression: no switch anywhere
+  testbody::Fields<2> smooth(b, testbody::neohookean(2));
+  for (int i = 0; i < b.n; i++) {
+    const double x = b.X[i][0], y = b.X[i][1];
+    smooth.F[i][0] = 1.0 + 0.01 * x - 0.02 * y + 0.005 * x * x;
+    smooth.v[i][0] = -0.3 * x;    // div v < 0: a compression, compression share 1
+  }
+  smooth.evaluate(0.0, 0.3, 0.1, 0.0, true, form);
+  for (int i = 0; i < b.n; i++) CHECK(smooth.pw[pfsph::layout::kStrideW * i + pfsph::layout::kSlotSwitch] == 0.0);
+  // a pressure jump between x = 0.3 and 0.4 with the same compression: on beside it, off far away
+  auto fl = jump(b, 0.99);
+  for (int i = 0; i < b.n; i++) fl.v[i][0] = -0.3 * b.X[i][0];
+  fl.evaluate(0.0, 0.3, 0.1, 0.0, true, form);
+  int on = 0;
+  for (int i = 0; i < b.n; i++) {
+    const double sw = fl.pw[pfsph::layout::kStrideW * i + pfsph::layout::kSlotSwitch];
+    const double x = b.X[i][0];
+    if (x > 0.25 && x < 0.45) on += sw > 0.5;
+    if (x < 0.05 || x > 0.65) CHECK_MSG(sw == 0.0, "x = " << x << ": switch " << sw);
+  }
+  CHECK(on >= 6);
+  // the same jump in a pure rotation (no compression): the Ducros share keeps D2 off
+  auto rot = jump(b, 0.99);
+  for (int i = 0; i < b.n; i++) {
+    rot.v[i][0] = -3.0 * b.X[i][1];
+    rot.v[i][1] = 3.0 * b.X[i][0];
+  }
+  rot.evaluate(0.0, 0.3, 0.1, 0.0, true, form);
+  for (int i = 0; i < b.n; i++) CHECK(rot.pw[pfsph::layout::kStrideW * i + pfsph::layout::kSlotSwitch] < 1e-12);
+}
+
+TEST(jst_difference_switch_is_continuous)
+{
+  const double sums[pfsph::layout::kSumStride] = {0, 0, 0, 0.0, 1.0, 0.0, 0, 0};
+  pfsph::jst::Settings js;
+  js.kappa2 = 1.0;
+  js.sensor = 0.1;
+  js.form = pfsph::jst::DIFFERENCE;
+  const auto c = pfsph::jst::coefficients(js, 100.0, 0.1, 0.0, 0.0);
+  double last = 0.0, worst = 0.0;
+  for (int k = 0; k <= 4000; k++) {
+    const double xi = 0.3 * k / 4000;
+    const double sw = pfsph::jst::switch_difference(xi, 1.0, sums, c);
+    CHECK(sw >= last && sw <= 1.0);
+    worst = std::max(worst, sw - last);
+    last = sw;
+    if (xi <= 0.1) CHECK(sw == 0.0);
+    if (xi >= 0.2) CHECK(sw == 1.0);
+  }
+  CHECK_MSG(worst < 2e-3, "largest step of the switch " << worst);    // no jump anywhere
+}
