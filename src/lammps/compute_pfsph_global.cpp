@@ -136,7 +136,7 @@ void ComputePfsphGlobal::compute_vector()
   // the energy balance of the whole body since the first run (fix pfsph/integrate)
   double b[8] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2], 0.0, 0.0};
   if (integrate) integrate->balance(b);
-  vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, energy put in between runs
+  vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, force fixes, input between runs
   vector[15] = b[3];                  // energy removed by D4
   vector[16] = b[4];                  // energy removed by D2
   vector[17] = b[2];                  // work of the angular-momentum projection

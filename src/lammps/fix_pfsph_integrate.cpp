@@ -381,6 +381,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 void FixPfsphIntegrate::final_integrate()
 {
   const double dt = update->dt;
+  measure_fix_power();
   if (scheme_ == scheme::VERLET) {
     project(false);
     accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})

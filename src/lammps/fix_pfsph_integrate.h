@@ -65,7 +65,7 @@ class FixPfsphIntegrate : public Fix {
   // force, [1] work of the prescribed velocities, [2] work of the angular-momentum projection,
   // [3] energy removed by D4, [4] energy removed by D2, [5] the energy E0 of the first setup,
   // [6] the leapfrog's shadow correction of the current kinetic energy (0 for rk2, rk3),
-  // [7] the energy put in between runs
+  // [7] the energy put in between runs and the work of LAMMPS's force fixes
   void balance(double *out);
   double shadow_correction();
 
@@ -110,9 +110,12 @@ class FixPfsphIntegrate : public Fix {
   struct Works {
     double body = 0.0, bc = 0.0, proj = 0.0, d4 = 0.0, d2 = 0.0;
     double input = 0.0;    // energy put in between runs (velocity, set, displace_atoms, Python)
+    double fixes = 0.0;    // work of LAMMPS's force fixes (addforce, gravity, walls, springs, ...)
   };
   Works works_;
   double proj_power_ = 0.0;    // rank-local power of the last projection's correction
+  double fix_power_ = 0.0;     // rank-local power of the force fixes at this step's LAMMPS evaluation
+  void measure_fix_power();
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
   bool warned_ = false;             // the energy-creation warning of this run was given

@@ -30,7 +30,7 @@ namespace {
 // warning (energy created beyond the bounded error of the schemes), above kBalanceError an error
 constexpr double kBalanceWarn = 1.0e-3;
 constexpr double kBalanceError = 0.25;
-constexpr int kRestartValues = 14;
+constexpr int kRestartValues = 15;
 // a particle's record in restart files: [count] fx fy fz
 constexpr int kAtomRestart = 4;
 }    // namespace
@@ -56,6 +56,23 @@ void FixPfsphIntegrate::accumulate(double weight)
   works_.proj += w * proj_power_;
   works_.d4 -= w * pd[0];
   works_.d2 -= w * pd[1];
+  works_.fixes += w * fix_power_;
+  fix_power_ = 0.0;    // the force fixes act at the one evaluation LAMMPS asks for per step
+}
+
+/* ----------------------------------------------------------------------
+   the power of the forces other fixes added after pair pfsph's compute() of this step (post_force:
+   fix addforce, gravity, walls, springs): sum v . (f - f_pair), before the projection changes f
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::measure_fix_power()
+{
+  fix_power_ = 0.0;
+  const double *fp = pair->pair_force(update->ntimestep);
+  if (!fp) return;
+  double **v = atom->v, **f = atom->f;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fp[3 * i + a]);
 }
 
 // the kinetic energy of the prescribed components (global)
@@ -110,9 +127,9 @@ void FixPfsphIntegrate::balance(double *out)
   out[1] += prescribed_ke() - KEc0_;
   out[5] = E0_;
   out[6] = shadow_correction();
-  double input = 0.0;
-  MPI_Allreduce(&works_.input, &input, 1, MPI_DOUBLE, MPI_SUM, world);
-  out[7] = input;
+  double loc2[2] = {works_.input, works_.fixes}, all2[2];
+  MPI_Allreduce(loc2, all2, 2, MPI_DOUBLE, MPI_SUM, world);
+  out[7] = all2[0] + all2[1];
 }
 
 /* ----------------------------------------------------------------------
@@ -178,8 +195,8 @@ void FixPfsphIntegrate::check_balance()
 
 void FixPfsphIntegrate::write_restart(FILE *fp)
 {
-  double loc[6] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2, works_.input}, all[6];
-  MPI_Allreduce(loc, all, 6, MPI_DOUBLE, MPI_SUM, world);
+  double loc[7] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2, works_.input, works_.fixes}, all[7];
+  MPI_Allreduce(loc, all, 7, MPI_DOUBLE, MPI_SUM, world);
   // the state the per-atom forces of this file belong to (atom->f now)
   const uint64_t restart_hash = state_hash();
   const double list[kRestartValues] = {all[0],
@@ -195,7 +212,8 @@ void FixPfsphIntegrate::write_restart(FILE *fp)
                                        (double) step_last_,
                                        (double) update->ntimestep,
                                        (double) (restart_hash >> 32),
-                                       (double) (restart_hash & 0xffffffffULL)};
+                                       (double) (restart_hash & 0xffffffffULL),
+                                       all[6]};
   if (comm->me == 0) {
     int size = kRestartValues * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -220,6 +238,7 @@ void FixPfsphIntegrate::restart(char *buf)
   step_last_ = (bigint) list[10];
   fkeep_step_ = (bigint) list[11];
   fkeep_hash_ = ((uint64_t) list[12] << 32) | (uint64_t) list[13];
+  works_.fixes = root ? list[14] : 0.0;
 }
 
 /* ----------------------------------------------------------------------

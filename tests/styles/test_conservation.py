@@ -381,3 +381,24 @@ def test_velocity_between_runs_is_not_undone_by_the_kept_force():
     # from that of the kept one by O(dt^2) of E
     assert c[14] - before[14] == pytest.approx(3.0 * before[0], rel=1e-3)
     lmp.close()
+
+
+@pytest.mark.parametrize("scheme,angmom", [("verlet", "no"), ("verlet", "yes"), ("rk2", "no"), ("rk3", "no")])
+def test_the_work_of_lammps_force_fixes_is_external_work(scheme, angmom):
+    """docs/theory.md (27a): a LAMMPS force fix (fix addforce, after pair pfsph's compute) does work
+    on the body; W_ext = c_e[15] counts it, so the balance E - E0 - W_ext (c_e[19]) stays the small
+    numerical dissipation, whichever scheme applies the force and whether or not the projection
+    then removes its net part (that removal is counted as projection work, c_e[18])."""
+    lmp = _free_body(3, 6, f"scheme {scheme} angmom {angmom}")
+    _set_velocity(lmp, 3, 6, "vibrate", amp=0.5)
+    lmp.command("fix push all addforce 0.0 0.0 20.0")
+    lmp.command("run 200")
+    c = global_vector(lmp, "e", 19)
+    lmp.close()
+    E, wext, proj, bal = c[2], c[14], c[17], c[18]
+    assert wext > 0.5 * E  # the push did most of the work
+    removed = c[15] + c[16]
+    # uncounted, the push's work would be the whole of W_ext; counted, what is left is the
+    # quadrature error of the work integrals (measured: 1e-4 of W_ext under verlet, 5e-3 under
+    # rk2, which applies the push at one of its two stages only)
+    assert abs(bal - (proj - removed)) <= 0.1 * removed + 0.01 * abs(wext), (bal, proj, removed, wext)
