@@ -172,6 +172,21 @@ void FixPfsphIntegrate::init()
   for (int t = 1; t <= atom->ntypes; t++)
     if (pair->material(t).model() == pfsph::Material::LINEAR) objective = false;
   angmom_ = (s.angmom >= 0) ? s.angmom : (pF && !mirrors && objective);
+  // LAMMPS's force fixes add their force after the evaluation; the projection then removes its
+  // net force and torque (docs/fix_pfsph_integrate.md, Restrictions)
+  if (angmom_ && !warned_force_fixes_) {
+    for (auto f : modify->get_fix_list())
+      if (f != this && (f->setmask() & FixConst::POST_FORCE)) {
+        warned_force_fixes_ = true;
+        if (comm->me == 0)
+          error->warning(FLERR,
+                         "fix pfsph/integrate: fix {} ({}) adds forces after the evaluation, and the angular-"
+                         "momentum projection removes their net force and torque; use angmom no to let them act "
+                         "(or the body keyword for a uniform body force)",
+                         f->id, f->style);
+        break;
+      }
+  }
   pair->set_body_force(s.body);
   pair->set_energy_in_compute(scheme_ == scheme::VERLET);
   set_timestep();
@@ -186,7 +201,12 @@ void FixPfsphIntegrate::set_timestep()
 {
   const Settings &s = settings_;
   dt_stable = cfl_ * pair->h() / pair->cmax();
-  if (dt_mode_cfl < 0) dt_mode_cfl = (s.cfl_set || update->dt_default) ? 1 : 0;
+  if (dt_mode_cfl < 0) {
+    dt_mode_cfl = (s.cfl_set || update->dt_default) ? 1 : 0;
+    if (s.cfl_set && !update->dt_default && update->dt != dt_stable && comm->me == 0)
+      error->warning(FLERR, "fix pfsph/integrate: cfl {} overrides the timestep {} given before: dt = {:.6g}", s.cfl,
+                     update->dt, dt_stable);
+  }
   if (dt_mode_cfl && update->dt != dt_stable) {
     update->update_time();
     update->dt = dt_stable;
@@ -199,7 +219,11 @@ void FixPfsphIntegrate::set_timestep()
 void FixPfsphIntegrate::reset_dt()
 {
   if (dt_mode_cfl == 1 && update->dt != dt_stable && comm->me == 0)
-    error->warning(FLERR, "fix pfsph/integrate: the timestep was changed to {} by another command", update->dt);
+    error->warning(FLERR,
+                   "fix pfsph/integrate: the timestep was changed to {} by another command; it is not used: the next "
+                   "run takes dt = {:.6g} from cfl again (to use your own, give it before the first run and "
+                   "leave out the cfl keyword)",
+                   update->dt, dt_stable);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -280,6 +304,11 @@ void FixPfsphIntegrate::check_stability()
       else hi = mid;
     }
     if (limit(lo) >= alpha && lo > 0.0) {
+      if (comm->me == 0 && last_summary_.empty() && (settings_.cfl_set || !dt_mode_cfl))
+        error->warning(FLERR,
+                       "fix pfsph/integrate: the default kappa4 {:.4g} is not stable at the step you gave (dt c_p / h "
+                       "= {:.3g}): lowered to {:.4g}; give kappa4, or a smaller cfl or timestep, to choose",
+                       k4, alpha, 0.9 * lo);
       notes += fmt::format("pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g}, the largest "
                            "stable value at cfl {:.3g}\n",
                            k4, 0.9 * lo, alpha);
@@ -310,10 +339,21 @@ void FixPfsphIntegrate::check_stability()
       const std::string fix = dt_mode_cfl ? fmt::format("the largest stable cfl is {:.3g}", max_cfl_)
                                           : fmt::format("the largest stable timestep is {:.4g} (cfl {:.3g})",
                                                         update->dt * max_cfl_ / alpha, max_cfl_);
+      // the other schemes, with the kappa4 they would use, where they are stable at this step
+      const bool pF = (pair->formulation() == PairPfsph::PF);
+      std::string alt;
+      for (int other : {sc::VERLET, sc::RK3, sc::RK2}) {
+        if (other == scheme_) continue;
+        const double kk = settings_.kappa4_set ? k4 : pfsph::defaults(pF, other).kappa4;
+        const double lim = kStabilitySafety * sc::max_stable_cfl(other, y1_, kk * d41, 0.0);
+        if (lim >= alpha)
+          alt += fmt::format("{}scheme {} (largest stable cfl {:.3g})", alt.empty() ? ", or use " : " or ",
+                             sc::kNames[other], lim);
+      }
       error->all(FLERR,
                  "fix pfsph/integrate: {} is not stable with scheme {} and kappa4 {:.4g} for this body: {}; "
-                 "lower it, or use {} (docs/choosing_settings.md)",
-                 what, sc::kNames[scheme_], k4, fix, scheme_ == sc::VERLET ? "scheme rk3" : "scheme verlet");
+                 "lower it{} (docs/choosing_settings.md)",
+                 what, sc::kNames[scheme_], k4, fix, alt);
     }
   }
   jst_.d2_cap = d2_margin(alpha, alpha * k4 * d41);

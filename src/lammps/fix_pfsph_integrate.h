@@ -117,9 +117,11 @@ class FixPfsphIntegrate : public Fix {
   double fix_power_ = 0.0;     // rank-local power of the force fixes at this step's LAMMPS evaluation
   void measure_fix_power();
   bool have_e0_ = false;
-  double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
-  bool warned_ = false;             // the energy-creation warning of this run was given
-  double E_last_ = 0.0;             // global energy at the step step_last_ (an energy step or a setup)
+  double E0_ = 0.0, KEc0_ = 0.0;       // global: the energy and the prescribed kinetic energy at the first setup
+  bool warned_ = false;                // the energy-creation warning of this run was given
+  bool warned_force_fixes_ = false;    // the force-fix warning was given
+  double E_last_ = 0.0;                // global energy at the step step_last_ (an energy step or a setup)
+  double shadow_last_ = 0.0;           // its shadow_correction() part
   bigint step_last_ = -1;
   void count_input_between_runs();
   // the leapfrog's end-of-step force f^n is a function of v^(n-1/2) (D4, D2, the F drift), not of
@@ -133,7 +135,7 @@ class FixPfsphIntegrate : public Fix {
   std::string last_summary_;    // the settings line last printed
   void accumulate(double weight);
   double prescribed_ke();
-  double energy_now();
+  double energy_now(double *shadow = nullptr);
   void check_balance();
 
   void parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set);

@@ -30,7 +30,7 @@ namespace {
 // warning (energy created beyond the bounded error of the schemes), above kBalanceError an error
 constexpr double kBalanceWarn = 1.0e-3;
 constexpr double kBalanceError = 0.25;
-constexpr int kRestartValues = 15;
+constexpr int kRestartValues = 16;
 // a particle's record in restart files: [count] fx fy fz
 constexpr int kAtomRestart = 4;
 }    // namespace
@@ -86,7 +86,7 @@ double FixPfsphIntegrate::prescribed_ke()
 
 // kinetic plus strain energy of the whole body (global), with the strain energy of the last
 // evaluation that computed it (the current state on energy steps), plus shadow_correction()
-double FixPfsphIntegrate::energy_now()
+double FixPfsphIntegrate::energy_now(double *shadow)
 {
   double **v = atom->v;
   const double *vol = state->volume();
@@ -97,7 +97,9 @@ double FixPfsphIntegrate::energy_now()
   }
   double all = 0.0;
   MPI_Allreduce(&e, &all, 1, MPI_DOUBLE, MPI_SUM, world);
-  return all + shadow_correction();
+  const double s = shadow_correction();
+  if (shadow) *shadow = s;
+  return all + s;
 }
 
 // the leapfrog conserves (exactly, for linear undamped motion) the energy with the kinetic part
@@ -113,7 +115,12 @@ double FixPfsphIntegrate::shadow_correction()
   double c = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     const double m = vol[i] * pair->rho0(atom->type[i]);
-    for (int a = 0; a < dim_; a++) c -= 0.125 * dt * dt * f[i][a] * f[i][a] / m;
+    for (int a = 0; a < dim_; a++) {
+      // a prescribed component is not kicked: it has no shadow term
+      bool held = false;
+      for (auto bc : bcs) held = held || bc->prescribes(i, a);
+      if (!held) c -= 0.125 * dt * dt * f[i][a] * f[i][a] / m;
+    }
   }
   double all = 0.0;
   MPI_Allreduce(&c, &all, 1, MPI_DOUBLE, MPI_SUM, world);
@@ -142,18 +149,25 @@ void FixPfsphIntegrate::balance(double *out)
 
 void FixPfsphIntegrate::count_input_between_runs()
 {
-  const double e = energy_now();
+  double s = 0.0;
+  const double e = energy_now(&s);
   if (have_e0_ && step_last_ == update->ntimestep) {
-    const double jump = e - E_last_;
-    if (std::fabs(jump) > 1.0e-12 * (std::fabs(E_last_) + std::fabs(e))) {
+    const double tol = 1.0e-12 * (std::fabs(E_last_) + std::fabs(e));
+    // the kinetic and strain energy: changed by a command or by Python, work done on the body
+    const double jump = (e - s) - (E_last_ - shadow_last_);
+    if (std::fabs(jump) > tol) {
       if (comm->me == 0) {
         works_.input += jump;
         utils::logmesg(lmp, "pfsph/integrate: the energy changed by {:.6g} between runs; counted as external work\n",
                        jump);
       }
     }
+    // the leapfrog's shadow term: changed by a new time step, scheme or force, not by any work;
+    // E0 takes it, so that the balance E + shadow - E0 - W_ext does not jump
+    if (std::fabs(s - shadow_last_) > tol) E0_ += s - shadow_last_;
   }
   E_last_ = e;
+  shadow_last_ = s;
   step_last_ = update->ntimestep;
 }
 
@@ -168,7 +182,7 @@ void FixPfsphIntegrate::check_balance()
   double b[8];
   balance(b);
   const double wext = b[0] + b[1] + b[7];
-  const double e = energy_now();
+  const double e = energy_now(&shadow_last_);
   E_last_ = e;
   step_last_ = update->ntimestep;
   const double created = e - E0_ - wext;
@@ -213,7 +227,8 @@ void FixPfsphIntegrate::write_restart(FILE *fp)
                                        (double) update->ntimestep,
                                        (double) (restart_hash >> 32),
                                        (double) (restart_hash & 0xffffffffULL),
-                                       all[6]};
+                                       all[6],
+                                       shadow_last_};
   if (comm->me == 0) {
     int size = kRestartValues * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -239,6 +254,7 @@ void FixPfsphIntegrate::restart(char *buf)
   fkeep_step_ = (bigint) list[11];
   fkeep_hash_ = ((uint64_t) list[12] << 32) | (uint64_t) list[13];
   works_.fixes = root ? list[14] : 0.0;
+  shadow_last_ = list[15];
 }
 
 /* ----------------------------------------------------------------------

@@ -86,3 +86,8 @@ double FixPfsphVelocity::prescribed_ke(double **v, const double *vol, const doub
   }
   return ke;
 }
+
+bool FixPfsphVelocity::prescribes(int i, int a) const
+{
+  return (atom->mask[i] & groupbit) && mode[a] != FREE;
+}

@@ -30,6 +30,8 @@ class FixPfsphVelocity : public Fix {
   // components, and their kinetic energy (masses V rho0(type))
   double reaction_power(double **v, double **f, int dim) const;
   double prescribed_ke(double **v, const double *vol, const double *rho0, int dim) const;
+  // whether component a of owned particle i is prescribed
+  bool prescribes(int i, int a) const;
 
  private:
   enum { FREE = 0, CONSTANT = 1, EQUAL = 2 };

@@ -325,12 +325,18 @@ CASES = [
     (
         "cfl-rk2-0.7",
         edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme rk2 cfl 0.7"),
-        [r"cfl 0\.7 is not stable", r"scheme rk2", r"largest stable cfl is 0\.[1-6]", r"scheme verlet"],
+        [
+            r"cfl 0\.7 is not stable",
+            r"scheme rk2",
+            r"largest stable cfl is 0\.[1-6]",
+            r"or use scheme verlet \(largest stable cfl 0\.[7-9]\d*\)",
+        ],
     ),
     (
         "cfl-verlet-1.2",
         edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl 1.2"),
-        [r"cfl 1\.2 is not stable", r"scheme verlet", r"largest stable cfl is 0\.\d+", r"scheme rk3"],
+        # no other scheme is stable at 1.2 either: none is suggested
+        [r"cfl 1\.2 is not stable", r"scheme verlet", r"largest stable cfl is 0\.\d+", r"lower it \(docs/choosing"],
     ),
     (
         "cfl-rk3-1.2",

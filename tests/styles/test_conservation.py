@@ -402,3 +402,28 @@ def test_the_work_of_lammps_force_fixes_is_external_work(scheme, angmom):
     # quadrature error of the work integrals (measured: 1e-4 of W_ext under verlet, 5e-3 under
     # rk2, which applies the push at one of its two stages only)
     assert abs(bal - (proj - removed)) <= 0.1 * removed + 0.01 * abs(wext), (bal, proj, removed, wext)
+
+
+def test_leapfrog_shadow_energy_is_exact_for_a_clamped_linear_block():
+    """The shadow term leaves out the prescribed components (they are not kicked): a clamped,
+    undamped linear block keeps c_e[19] at round-off too (with them it swung by 1 % of E0)."""
+    lmp = make_block(
+        3,
+        6,
+        material=LINEAR,
+        extra="region base block INF INF INF INF INF 0.05 units box\n"
+        "group base region base\n"
+        "fix clamp base pfsph/velocity 0 0 0\n"
+        "fix step all pfsph/integrate scheme verlet kappa4 0 kappa2 0 angmom no\n"
+        "compute e all pfsph/global\n"
+        "thermo_style custom step c_e[1] c_e[2] c_e[3]\n"
+        "run 0\n",
+    )
+    try:
+        _set_velocity(lmp, 3, 6, "vibrate")
+        hist = _balance_history(lmp, 300)
+        E, bal = hist[:, 0], hist[:, 1]
+        assert np.ptp(E) > 1e-4 * E[0]
+        assert np.abs(bal).max() <= 1e-12 * E[0], f"shadow balance drifted by {np.abs(bal).max() / E[0]:.2e}"
+    finally:
+        lmp.close()
