@@ -14,7 +14,7 @@ from pfsph.benchlib import Bench
 B = Bench.of(__file__)
 BENCH, RESULTS = B.bench, B.results
 
-METHODS = ("pF-JST", "disp", "machdyn")
+METHODS = ("pF-JST", "disp", "machdyn", "machdyn-rec")
 
 
 def load(name: str):
@@ -90,13 +90,38 @@ def rod_section(out: list[str]) -> dict:
     return recs
 
 
+def host_note(case: str, recs: dict, other: str, key: str | None) -> str:
+    """A comparison of records made on different hosts (lscpu model names differ): say so and, for
+    machdyn-rec, add the ratio with its Loop times divided by MACHDYN's measured slow-down on its host
+    (results/machdyn_rec_host_check.json)."""
+    pf, ot = recs["pF-JST"]["machine"], recs[other]["machine"]
+    if pf.get("cpu_model") == ot.get("cpu_model"):
+        return ""
+    out = (
+        f"; **different hosts**: pF-JST {str(pf.get('date', ''))[:10]} on '{pf.get('cpu_model')}', {other} "
+        f"{str(ot.get('date', ''))[:10]} on '{ot.get('cpu_model')}'"
+    )
+    chk = load("machdyn_rec_host_check.json")
+    if other == "machdyn-rec" and chk and case in chk.get("cases", {}):
+        from sweeps import time_ratio
+
+        fac = chk["cases"][case]["host_factor_geomean"]
+        runs = [dict(r, loop_time=r["loop_time"] / fac) for r in recs[other]["runs"] if r.get("loop_time")]
+        tr = time_ratio(recs["pF-JST"]["runs"], runs, key)
+        out += (
+            f"; host-corrected (its Loop times ÷ {fac:.2f}, machdyn's slow-down on that host, "
+            f"`results/machdyn_rec_host_check.json`): {ratio_line(tr)}"
+        )
+    return out
+
+
 def ratio_line(tr: dict) -> str:
     if not tr:
         return "–"
     if "levels" in tr and tr["levels"]:
         return f"{tr['min']:.2g} … {tr['max']:.2g} (median {tr['median']:.2g}, {len(tr['levels'])} error levels)"
     if "bound" in tr:
-        return f"< {tr['bound']:.2f} ({tr['note']})"
+        return f"< {tr['bound']:.2g} ({tr['note']})"
     return tr.get("note", "–")
 
 
@@ -140,6 +165,47 @@ def cube_section(out: list[str]) -> dict:
     return recs
 
 
+def rec_table(out: list[str], rec: dict | None, mach: dict | None = None) -> None:
+    """machdyn-rec (MACHDYN at support 2.01 dx with fix smd/adjust_dt 0.1) against pF-JST, 1 rank:
+    cost per particle-step and time to solution (Loop time per simulated second)."""
+    if not rec:
+        return
+    out += [
+        "",
+        "MACHDYN at its own recommended settings (**machdyn-rec**: support 2.01 Δx and `fix smd/adjust_dt 0.1`, "
+        "as in LAMMPS's examples/smd; `-var support 2.01 -var adjust 0.1`), 1 rank, alternating in every repeat "
+        "with pF-JST (the deck's rk2, cfl 0.3), machdyn at equal support and pF-JST with leapfrog "
+        "(`-var scheme verlet`, the integrator's default scheme and cfl). The steps differ, so besides the "
+        "cost per particle-step the **time to solution** is compared: Loop time per simulated second "
+        "(elapsed time from the final thermo row). Ratios: medians of the per-repeat ratios."
+        + (f" Measured on {str(mach.get('date', ''))[:10]} on '{mach.get('cpu_model')}'." if mach else ""),
+        "",
+        "| particles | method | µs/particle-step (median / min) | mean dt·c_p/Δx | Loop s per simulated s |",
+        "|---|---|---|---|---|",
+    ]
+    for n, row in sorted(rec.items(), key=lambda kv: int(kv[0])):
+        for m in ("pF-JST", "pF-JST-verlet", "machdyn", "machdyn-rec"):
+            r = row.get(m)
+            if r:
+                out.append(
+                    f"| {n} | {m} | {f(r['us_median'])} / {f(r['us_min'])} | {f(r.get('mean_dt_cp_dx'), '.3f')} | "
+                    f"{f(r['loop_per_simulated_s_median'])} |"
+                )
+    out += [
+        "",
+        "| particles | ratio | per particle-step | time to solution |",
+        "|---|---|---|---|",
+    ]
+    for n, row in sorted(rec.items(), key=lambda kv: int(kv[0])):
+        for k in ("pF-JST/machdyn-rec", "pF-JST/machdyn", "pF-JST-verlet/machdyn-rec", "pF-JST-verlet/pF-JST"):
+            r = row.get(k)
+            if r:
+                out.append(
+                    f"| {n} | {k} | **{f(r['per_step_ratio_median'], '.2f')}** | "
+                    f"**{f(r['time_to_solution_ratio_median'], '.2f')}** |"
+                )
+
+
 def speed_section(out: list[str]) -> dict | None:
     d = load("bending_speed.json")
     if not d:
@@ -166,6 +232,7 @@ def speed_section(out: list[str]) -> dict | None:
             f"{f(t.get('pF-JST_cpu_use_median'), '.0f', True)} / {f(t.get('machdyn_cpu_use_median'), '.0f', True)} | "
             f"{t['pF-JST_steps']} |"
         )
+    rec_table(out, d.get("machdyn_rec"), (d.get("machdyn_rec_run") or {}).get("machine") or d.get("machine"))
     out += ["", "2-rank speed-up (1-rank time / 2-rank time):", ""]
     for k, v in d["speedup_2rank"].items():
         out.append(
@@ -315,13 +382,14 @@ def main() -> int:
             f"within 0.5 % | RMS {f(a.get('rms_4T'), '.2f', True)}, overshoot {f(a.get('overshoot'), '.1f', True)}, "
             f"period {f(a.get('period_error'), '+.3f', True)} | {met(a.get('met'))} |"
         )
-        for o in ("machdyn", "disp"):
+        for o in ("machdyn", "machdyn-rec", "disp"):
             tr = e.get(f"time_ratio_vs_{o}")
             cr = e.get(f"cpu_ratio_vs_{o}")
             if tr:
                 tg.append(
                     f"| rod1d time to solution: pF-JST ≤ ½ of {o}'s wall time at equal tip-u RMS | "
-                    f"Loop-time ratio {ratio_line(tr)}; CPU-time ratio {ratio_line(cr)} | {met(tr.get('met'))} |"
+                    f"Loop-time ratio {ratio_line(tr)}; CPU-time ratio {ratio_line(cr)}"
+                    f"{host_note('rod1d', rod, o, 'rms_4T')} | {met(tr.get('met'))} |"
                 )
     if cube and "pF-JST" in cube:
         e = cube["pF-JST"]["evaluation"]
@@ -345,15 +413,15 @@ def main() -> int:
             )
             + " |"
         )
-        for oth in ("machdyn", "disp"):
+        for oth in ("machdyn", "machdyn-rec", "disp"):
             tr = e.get(f"time_ratio_vs_{oth}")
             cr = e.get(f"cpu_ratio_vs_{oth}")
             if tr:
                 for q in ("e_v", "e_P"):
                     tg.append(
                         f"| cube time to solution ({q}): pF-JST ≤ ½ of {oth}'s wall time | "
-                        f"Loop-time ratio {ratio_line(tr[q])}; CPU-time ratio {ratio_line(cr[q])} | "
-                        f"{met(tr[q].get('met'))} |"
+                        f"Loop-time ratio {ratio_line(tr[q])}; CPU-time ratio {ratio_line(cr[q])}"
+                        f"{host_note('cube', cube, oth, q)} | {met(tr[q].get('met'))} |"
                     )
     if speed:
         tab = {(t["particles"], t["ranks"]): t for t in speed["table"]}

@@ -2,7 +2,7 @@
 pF-JST against machdyn in the same script (benchmarks/RESULTS.md, "Speed").
 
     .venv/bin/python benchmarks/speed.py [--repeats 5] [--steps9 300] [--steps17 100] [--plugin SO]
-                                         [--no-hratio] [--no-ranks]
+                                         [--no-hratio] [--no-ranks] [--only-rec]
 
 Runs one simulation at a time (the machine has 2 cores; a 2-rank run takes both), alternating
 the two methods inside every repeat so that both see the same background load.  Cost =
@@ -14,7 +14,15 @@ median.  Memory: "Per MPI rank memory allocation" x ranks / particles (and, in t
 between 3969 and 28033 particles -- distorted by LAMMPS growing nmax in steps of 16384 atoms).
 Also: pair_style pfsph/omp on 1 rank x 2 threads (-sf omp -pk omp 2); pF-JST memory and cost at hratio 1.2 / 1.3 / 1.5, and the final tip displacement and energy
 on 1-4 ranks (trajectories identical to round-off across rank counts).
-Writes benchmarks/results/bending_speed.json, speed_bending.csv, speed_bending.png.
+Also machdyn-rec, MACHDYN at its own recommended settings (LAMMPS's examples/smd: support 2.01 dx,
+fix smd/adjust_dt 0.1, i.e. ~0.2 dx/c_p instead of 0.39), 1 rank, alternating with the same pF-JST
+runs, and pF-JST with leapfrog (-var scheme verlet, the integrator's default scheme, at its default
+cfl): the cost per particle-step and, since the steps differ, the time to solution = Loop time per
+simulated second (elapsed time from the final thermo row: Time, or v_t = f_dtfix for smd/adjust_dt),
+as ratios pF-JST / machdyn-rec per repeat, median ("machdyn_rec" in bending_speed.json).
+--only-rec runs only those and machdyn at equal support (pF-JST, machdyn, machdyn-rec, pF-JST
+leapfrog; 1 rank) and puts the summary into the existing bending_speed.json, the rest unchanged.
+Writes benchmarks/results/bending_speed.json, bending_<method>.json, speed_bending.csv, speed_bending.png.
 """
 
 from __future__ import annotations
@@ -29,13 +37,23 @@ from pfsph.io import last_thermo
 
 B = Bench.of(__file__)
 RESULTS = B.results
-DECK = {"pF-JST": B.decks / "bending_pfsph.in", "machdyn": B.decks / "bending_machdyn.in"}
+DECK = {
+    "pF-JST": B.decks / "bending_pfsph.in",
+    "machdyn": B.decks / "bending_machdyn.in",
+    "machdyn-rec": B.decks / "bending_machdyn.in",
+    "pF-JST-verlet": B.decks / "bending_pfsph.in",
+}
+#: the -var settings of the methods that share a deck: MACHDYN's recommended support and adaptive
+#: step (LAMMPS's examples/smd), pfsph's leapfrog (the integrator's default scheme and its cfl)
+METHOD_VARS = {"machdyn-rec": {"support": 2.01, "adjust": 0.1}, "pF-JST-verlet": {"scheme": "verlet"}}
+REC = ("machdyn-rec", "pF-JST-verlet")
 PARTICLES = {9: 3969, 17: 28033}
 MB = 1024.0 * 1024.0
 
 
 def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | None = None, threads: int = 0) -> dict:
     var = {"n": n, "nsteps": steps}
+    var.update(METHOD_VARS.get(method, {}))
     var.update(extra or {})
     wd = B.work / f"speed_{method}_{n}_{nprocs}x{max(threads, 1)}_{tag}"
     rec = B.run_lmp(DECK[method], var, wd, nprocs=nprocs, threads=threads)
@@ -47,7 +65,74 @@ def one(method: str, n: int, nprocs: int, steps: int, tag: str, extra: dict | No
     if rec.get("memory_mb"):
         rec["bytes_per_particle"] = rec["memory_mb"][1] * MB * nprocs / PARTICLES[n]
     rec["final"] = last_thermo(wd / "log.lammps") if (wd / "log.lammps").exists() else {}
+    # simulated time (smd/adjust_dt leaves LAMMPS's 'time' wrong: the decks print v_t = f_dtfix)
+    t_sim = rec["final"].get("v_t", rec["final"].get("Time"))
+    if t_sim and rec.get("loop_time") and rec.get("steps", 0) > 1:
+        rec["t_sim"] = t_sim
+        # smd/adjust_dt makes the first step 1e-16 s: a long run's cost per simulated second is that
+        # of the other steps, so the simulated time is counted as steps x their mean dt
+        t_run = t_sim * rec["steps"] / (rec["steps"] - 1) if "v_t" in rec["final"] else t_sim
+        rec["loop_per_simulated_s"] = rec["loop_time"] / t_run
     return rec
+
+
+def rec_summary(runs: list[dict]) -> dict:
+    """pF-JST against machdyn-rec (and pF-JST leapfrog against both), 1 rank, paired by repeat:
+    cost per particle-step and time to solution (Loop time per simulated second)."""
+    out = {}
+    for n in (9, 17):
+        by = {
+            m: {
+                x["tag"]: x
+                for x in runs
+                if x["kind"] == "main"
+                and x["method"] == m
+                and x["n"] == n
+                and x["ranks"] == 1
+                and x.get("loop_per_simulated_s")
+                and not x.get("error")
+            }
+            for m in ("pF-JST", "machdyn", "machdyn-rec", "pF-JST-verlet")
+        }
+        row = {}
+        for m, rs in by.items():
+            if rs:
+                row[m] = {
+                    "us_median": statistics.median(x["us_per_particle_step"] for x in rs.values()),
+                    "us_min": min(x["us_per_particle_step"] for x in rs.values()),
+                    "loop_per_simulated_s_median": statistics.median(x["loop_per_simulated_s"] for x in rs.values()),
+                    "mean_dt": statistics.median(
+                        x["loop_time"] / x["loop_per_simulated_s"] / x["steps"] for x in rs.values()
+                    ),
+                    # c_p of the decks' E = 17 MPa, nu = 0.45, rho = 1100; dx = 1/(n-1)
+                    "mean_dt_cp_dx": statistics.median(
+                        x["loop_time"] / x["loop_per_simulated_s"] / x["steps"] for x in rs.values()
+                    )
+                    * (17e6 * 0.55 / (1.45 * 0.1) / 1100) ** 0.5
+                    * (n - 1),
+                    "steps": next(iter(rs.values()))["steps"],
+                    "repeats": len(rs),
+                }
+        pairs = (
+            ("pF-JST", "machdyn-rec"),
+            ("pF-JST", "machdyn"),
+            ("pF-JST-verlet", "machdyn-rec"),
+            ("pF-JST-verlet", "pF-JST"),
+        )
+        for a_, b_ in pairs:
+            tags = sorted(set(by[a_]) & set(by[b_]))
+            if tags:
+                row[f"{a_}/{b_}"] = {
+                    "per_step_ratio_median": statistics.median(
+                        by[a_][t]["us_per_particle_step"] / by[b_][t]["us_per_particle_step"] for t in tags
+                    ),
+                    "time_to_solution_ratio_median": statistics.median(
+                        by[a_][t]["loop_per_simulated_s"] / by[b_][t]["loop_per_simulated_s"] for t in tags
+                    ),
+                    "pairs": len(tags),
+                }
+        out[PARTICLES[n]] = row
+    return out
 
 
 def main(argv=None) -> int:
@@ -58,6 +143,12 @@ def main(argv=None) -> int:
     ap.add_argument("--no-hratio", action="store_true")
     ap.add_argument("--plugin", help="pfsphplugin.so to use (default: a copy of the installed one)")
     ap.add_argument("--no-ranks", action="store_true", help="skip the 1-4 rank trajectory check")
+    ap.add_argument(
+        "--only-rec",
+        action="store_true",
+        help="only pF-JST, machdyn, machdyn-rec and pF-JST leapfrog on 1 rank; the summary goes into the existing "
+        "bending_speed.json (key machdyn_rec), the rest of it unchanged",
+    )
     a = ap.parse_args(argv)
     from tqdm import tqdm
 
@@ -73,9 +164,16 @@ def main(argv=None) -> int:
     ]
     # pair_style pfsph/omp, 1 rank x 2 threads, inside the same repeats (after the 1-rank runs)
     plan_omp = [("omp", "pF-JST", n, 1, rep) for rep in range(a.repeats) for n in (9, 17)]
+    # MACHDYN at its recommended settings and pfsph's leapfrog, 1 rank, in the same repeats
+    plan_rec = [("main", m, n, 1, rep) for rep in range(a.repeats) for n in (9, 17) for m in REC]
+    if a.only_rec:
+        plan = [p for p in plan if p[3] == 1]  # pF-JST and machdyn (equal support), 1 rank
+        plan_omp = []
+        a.no_hratio = a.no_ranks = True
     merged = []
     for rep in range(a.repeats):
-        merged += [p for p in plan if p[4] == rep] + [p for p in plan_omp if p[4] == rep]
+        merged += [p for p in plan if p[4] == rep] + [p for p in plan_rec if p[4] == rep]
+        merged += [p for p in plan_omp if p[4] == rep]
     plan = merged
     if not a.no_hratio:
         plan += [("hratio", "pF-JST", n, 1, h) for h in (1.2, 1.3, 1.5) for n in (9, 17)]
@@ -95,6 +193,10 @@ def main(argv=None) -> int:
         rec["kind"] = kind
         runs.append(rec)
     mach["installed_plugin_md5_at_end"] = B.machine()["plugin_md5"]
+    rec_sum = rec_summary(runs)
+    print("machdyn-rec", rec_sum)
+    if a.only_rec:
+        return write_rec(rec_sum, runs, mach, argv)
 
     # ---- summary
     table = []
@@ -278,10 +380,12 @@ def main(argv=None) -> int:
         "ranks": ranks,
         "ranks_max_relative_difference": ident,
         "targets": targets,
+        "machdyn_rec": rec_sum,
         "runs": runs,
         "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:]),
     }
     write_json(RESULTS / "bending_speed.json", out)
+    write_json(RESULTS / "bending_machdyn-rec.json", rec_record(rec_sum, runs, mach))
     for m in ("pF-JST", "machdyn"):
         write_json(
             RESULTS / f"bending_{m}.json",
@@ -364,6 +468,36 @@ def main(argv=None) -> int:
     print("hratio", hr)
     print("ranks identical", ident)
     print("targets", {k: (v["value"], v["met"]) for k, v in targets.items()})
+    return 0
+
+
+def rec_record(rec_sum: dict, runs: list[dict], mach: dict) -> dict:
+    return {
+        "case": "bending",
+        "method": "machdyn-rec",
+        "settings": METHOD_VARS,
+        "machine": mach,
+        "lammps_version": mach.get("lammps_version"),
+        "summary": rec_sum,
+        "runs": [x for x in runs if x["method"] in REC],
+    }
+
+
+def write_rec(rec_sum: dict, runs: list[dict], mach: dict, argv) -> int:
+    """--only-rec: the summary into the existing bending_speed.json (its other records unchanged)
+    with the pF-JST runs it was paired with, and bending_machdyn-rec.json."""
+    import json
+
+    f = RESULTS / "bending_speed.json"
+    d = json.loads(f.read_text()) if f.exists() else {"case": "bending"}
+    d["machdyn_rec"] = rec_sum
+    d["machdyn_rec_run"] = {
+        "machine": mach,
+        "reproduce": ".venv/bin/python benchmarks/speed.py " + " ".join(argv or sys.argv[1:]),
+        "paired_runs": [x for x in runs if x["method"] in ("pF-JST", "machdyn")],
+    }
+    write_json(f, d)
+    write_json(RESULTS / "bending_machdyn-rec.json", rec_record(rec_sum, runs, mach))
     return 0
 
 

@@ -1,22 +1,32 @@
-"""Resolution sweeps of rod1d and cube-lowdisp for pF-JST, disp and machdyn: error and wall time
-per run, work-precision plots (benchmarks/RESULTS.md, "Time to solution at equal accuracy").
+"""Resolution sweeps of rod1d and cube-lowdisp for pF-JST, disp, machdyn and machdyn-rec: error and
+wall time per run, work-precision plots (benchmarks/RESULTS.md, "Time to solution at equal accuracy").
 
-    .venv/bin/python benchmarks/sweeps.py [--cases rod1d cube] [--methods pF-JST disp machdyn]
+    .venv/bin/python benchmarks/sweeps.py [--cases rod1d cube] [--methods pF-JST disp machdyn machdyn-rec]
                                           [--rod-n 50 100 200 400 800] [--rod-n-machdyn 25 50 100 200 400]
                                           [--cube-n 5 9 17 33] [--plugin SO] [--tree DIR] [--reparse]
-                                          [--jobs 2]
+                                          [--jobs 2] [--no-merge]
 
 Methods:
   pF-JST   the example deck with the integrator's defaults (examples/rod1d/in.rod1d,
            examples/cube_lowdisp/in.cube_lowdisp)
   disp     the same decks with formulation disp, scheme verlet, kappa4 0
-  machdyn  benchmarks/decks/machdyn_rod.in, benchmarks/decks/machdyn_cube.in (smd/tlsph)
+  machdyn  benchmarks/decks/machdyn_rod.in, benchmarks/decks/machdyn_cube.in (smd/tlsph), support
+           2.6 dx (pfsph's neighbours) and a fixed dt c_p/dx = 0.39 (pfsph's)
+  machdyn-rec  the same decks at MACHDYN's own recommended settings (LAMMPS's examples/smd):
+           support 2.01 dx and fix smd/adjust_dt 0.1 (-var support 2.01 -var adjust 0.1); the rod
+           runs to the first step at or past 4 periods, the cube lands on T/8, 2T/8, 3T/8 with one
+           shortened step each (so its log has six runs: its Loop time and steps are the sums)
 Errors: rod -- tip-u RMS over 4 periods as a fraction of the 1 mm amplitude (pfsph.cases.rod_errors;
 also over 2 periods), overshoot, period; cube -- relative L2 e_v, e_P at T/8 and 3T/8
 (pfsph.cases.cube_errors_from_dumps; for machdyn the same norms on the octant of its full domain).
-Wall time = LAMMPS Loop time.  At most --jobs single-rank runs at once (default 2 = the cores).
+Wall time = LAMMPS Loop time (of the whole run: the sum over the log's runs).  At most --jobs
+single-rank runs at once (default 2 = the cores).
 Writes benchmarks/results/{rod1d,cube}_<method>.json, sweep_{rod1d,cube}.csv,
-workprecision_{rod1d,cube}.png, convergence_cube.png.
+workprecision_{rod1d,cube}.png, convergence_cube.png.  When only some methods are run, the
+records of the others are read from results/ (not rerun, their runs unchanged) so that the
+evaluation, the CSV and the plots still cover every method (--no-merge: only the methods run);
+with --reparse, the methods not named are merged the same way.  Cube errors on one scale: see
+cube_error_scale (the records made before commit 04c90b5 are normalised differently).
 """
 
 from __future__ import annotations
@@ -24,7 +34,9 @@ from __future__ import annotations
 import argparse
 import csv
 import glob
+import json
 import math
+import re
 import shutil
 import sys
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -34,16 +46,19 @@ import numpy as np
 
 from pfsph.benchlib import Bench, finite, us_per_particle_step, write_json
 from pfsph.cases import LowDispersionCube, Rod, cube_errors_from_dumps, generic_phase_errors, later_frames, rod_errors
-from pfsph.io import parse_log, read_history
+from pfsph.io import loops, parse_log, read_history
 
 B = Bench.of(__file__)
 DECKS, RESULTS, WORK = B.decks, B.results, B.work
 run_lmp = B.run_lmp
-METHODS = ("pF-JST", "disp", "machdyn")
+METHODS = ("pF-JST", "disp", "machdyn", "machdyn-rec")
+MACHDYN = ("machdyn", "machdyn-rec")
 ROD_DECK = B.examples / "rod1d" / "in.rod1d"
 CUBE_DECK = B.examples / "cube_lowdisp" / "in.cube_lowdisp"
 DISP_VARS = {"formulation": "disp", "scheme": "verlet", "kappa4": "0"}
-COLORS = {"pF-JST": "tab:blue", "disp": "tab:orange", "machdyn": "tab:green"}
+#: MACHDYN at its own recommended settings: the smd examples' support 2.01 dx and adaptive step
+REC_VARS = {"support": "2.01", "adjust": "0.1"}
+COLORS = {"pF-JST": "tab:blue", "disp": "tab:orange", "machdyn": "tab:green", "machdyn-rec": "tab:red"}
 
 
 # ------------------------------------------------------------------------------------- runs
@@ -80,8 +95,10 @@ def sweep_run(case: str, method: str, n: int, out: str, defaults: dict) -> tuple
     wd = WORK / f"{case}_{method}_{n}"
     shutil.rmtree(wd, ignore_errors=True)
     var = {"N": n, "out": out}
-    if method == "machdyn":
+    if method in MACHDYN:
         deck = DECKS / ("machdyn_rod.in" if case == "rod1d" else "machdyn_cube.in")
+        if method == "machdyn-rec":
+            var.update(REC_VARS)
     else:
         deck = ROD_DECK if case == "rod1d" else CUBE_DECK
         if method == "disp":
@@ -89,8 +106,31 @@ def sweep_run(case: str, method: str, n: int, out: str, defaults: dict) -> tuple
         elif case == "rod1d" and deck_default(deck, "sensor") not in (None, "default") and "sensor" in defaults:
             var["sensor"] = defaults["sensor"]  # the integrator's default, not the deck's
     rec = run_lmp(deck, var, wd)
+    if method == "machdyn-rec":
+        whole_run(rec)
     rec.update(case=case, method=method, n=n)
     return rec, wd
+
+
+_CPU = re.compile(r"([0-9.]+)% CPU use with \d+ MPI tasks")
+
+
+def whole_run(rec: dict) -> dict:
+    """Loop time, steps and loop CPU seconds of the whole log (parse_log keeps the last run only):
+    the adaptive-step decks run in segments (machdyn_cube.in with -var adjust: six runs)."""
+    log = Path(rec.get("log", ""))
+    if not log.exists():
+        return rec
+    runs = loops(log)
+    if len(runs) > 1:
+        cpu = [float(c) / 100.0 for c in _CPU.findall(log.read_text(errors="replace"))]
+        rec["runs_in_log"] = len(runs)
+        rec["loop_time"] = sum(r.time for r in runs)
+        rec["steps"] = sum(r.steps for r in runs)
+        if len(cpu) == len(runs):
+            rec["loop_cpu"] = sum(r.time * c for r, c in zip(runs, cpu))
+            rec["cpu_use"] = rec["loop_cpu"] / rec["loop_time"] if rec["loop_time"] else None
+    return rec
 
 
 def rod_task(method: str, n: int, defaults: dict) -> dict:
@@ -113,16 +153,22 @@ def rod_task(method: str, n: int, defaults: dict) -> dict:
     return rec
 
 
-def machdyn_cube_errors(files, n: int, cube=LowDispersionCube(), dtc: float = 0.39) -> list[dict]:
+def machdyn_cube_errors(
+    files, n: int, cube=LowDispersionCube(), dtc: float = 0.39, adaptive: bool = False
+) -> list[dict]:
     """Errors of a machdyn_cube.in run: octant X,Y,Z >= 0 of the full domain, Cauchy stress
-    against the linear solution, exact solution shifted by T/4 (the run starts at t = T/4)."""
+    against the linear solution, exact solution shifted by T/4 (the run starts at t = T/4).
+    adaptive: a run with -var adjust (smd/adjust_dt), whose k-th frame (in step order) is at
+    exactly k T/8 after the start; else the fixed step of dtc."""
     dx = 1.0 / (n - 1)
     n8 = math.ceil((cube.period / 8) / (dtc * dx / cube.cd))
     dt = (cube.period / 8) / n8
     out = []
     comps = [(0, 0, "Sxx"), (1, 1, "Syy"), (2, 2, "Szz"), (0, 1, "Sxy"), (0, 2, "Sxz"), (1, 2, "Syz")]
-    for fr in later_frames(files):
+    frames = sorted(later_frames(files), key=lambda fr: fr.timestep)
+    for k, fr in enumerate(frames, start=1):
         step = fr.timestep
+        t = k * cube.period / 8 if adaptive else step * dt
         X = fr.take(["X", "Y", "Z"])
         m = (X >= -1e-9 * dx).all(axis=1)
         X = X[m]
@@ -130,8 +176,8 @@ def machdyn_cube_errors(files, n: int, cube=LowDispersionCube(), dtc: float = 0.
         S = np.zeros((len(X), 3, 3))
         for a, b, k in comps:
             S[:, a, b] = S[:, b, a] = fr.col(k)[m]
-        ev, eP = cube.errors(X, np.full(len(X), dx**3), v, S, cube.period / 4 + step * dt)
-        out.append({"step": step, "phase": step * dt / cube.period, "e_v": ev, "e_P": eP})
+        ev, eP = cube.errors(X, np.full(len(X), dx**3), v, S, cube.period / 4 + t)
+        out.append({"step": step, "phase": t / cube.period, "e_v": ev, "e_P": eP})
     return sorted(out, key=lambda r: r["step"])
 
 
@@ -139,14 +185,46 @@ def cube_task(method: str, n: int, defaults: dict) -> dict:
     rec, wd = sweep_run("cube", method, n, "cube", defaults)
     files = sorted(glob.glob(str(wd / "cube.*.dump")))
     if "error" not in rec and files:
-        errs = machdyn_cube_errors(files, n) if method == "machdyn" else cube_errors_from_dumps(files, n)
+        errs = (
+            machdyn_cube_errors(files, n, adaptive=method == "machdyn-rec")
+            if method in MACHDYN
+            else cube_errors_from_dumps(files, n)
+        )
         rec.update(generic_phase_errors(errs))
-        if all(k in rec for k in ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")):
-            rec["e_v"] = 0.5 * (rec["e_v_T8"] + rec["e_v_3T8"])
-            rec["e_P"] = 0.5 * (rec["e_P_T8"] + rec["e_P_3T8"])
+        # as computed (pfsph.cases.LowDispersionCube.errors: by the amplitudes); see cube_error_scale
+        rec.update({f"{k}_amp": rec[k] for k in PHASE_KEYS if k in rec}, cube_error_norm="amplitude")
+        phase_means(rec)
         for f in files:  # the dumps are large; the errors are kept
             Path(f).unlink()
     return rec
+
+
+PHASE_KEYS = ("e_v_T8", "e_v_3T8", "e_P_T8", "e_P_3T8")
+
+
+def phase_means(rec: dict) -> None:
+    if all(rec.get(k) is not None for k in PHASE_KEYS):
+        rec["e_v"] = 0.5 * (rec["e_v_T8"] + rec["e_v_3T8"])
+        rec["e_P"] = 0.5 * (rec["e_P_T8"] + rec["e_P_3T8"])
+
+
+def cube_error_scale(recs: dict[str, list[dict]]) -> str:
+    """Put the cube errors of every record on one scale.  Since commit 04c90b5 the errors are
+    normalised by the amplitudes of the exact fields (pfsph.cases.LowDispersionCube.errors); records
+    made before carry no 'cube_error_norm' and were normalised by the largest exact |v|, |P| at the
+    time of the frame.  At the generic phases (|sin wt| = |cos wt| = 1/sqrt 2, docs/theory.md (74))
+    that is exactly sqrt 2 x the amplitude-normalised error, so when such records are merged, the
+    new runs' errors (kept as computed in e_*_amp) are written x sqrt 2 on the old scale."""
+    new = [r for rs in recs.values() for r in rs if r.get("cube_error_norm")]
+    old = any(not r.get("cube_error_norm") for rs in recs.values() for r in rs)
+    norm = "max_exact_at_t" if old else "amplitude"
+    for r in new:
+        for k in PHASE_KEYS:
+            if r.get(f"{k}_amp") is not None:
+                r[k] = r[f"{k}_amp"] * (math.sqrt(2.0) if old else 1.0)
+        r["cube_error_norm"] = norm
+        phase_means(r)
+    return norm
 
 
 # ------------------------------------------------------------------------------ evaluation
@@ -220,7 +298,7 @@ def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
             }
         for m in recs:
             ev[m]["order_rms_4T"] = orders(recs[m], "rms_4T")
-        for other in ("machdyn", "disp"):
+        for other in ("machdyn", "machdyn-rec", "disp"):
             if other in recs and pf:
                 ev["pF-JST"][f"time_ratio_vs_{other}"] = time_ratio(pf, recs[other], "rms_4T")
                 ev["pF-JST"][f"cpu_ratio_vs_{other}"] = time_ratio(pf, recs[other], "rms_4T", "loop_cpu")
@@ -252,7 +330,7 @@ def evaluate(case: str, recs: dict[str, list[dict]]) -> dict[str, dict]:
                 "target": "order >= 1.8 for velocity and stress between 17^3 and 33^3, error constant below disp's",
                 "met": (ok and below) if ok is not None and below is not None else None,
             }
-            for other in ("machdyn", "disp"):
+            for other in ("machdyn", "machdyn-rec", "disp"):
                 if other in recs:
                     ev["pF-JST"][f"time_ratio_vs_{other}"] = {k: time_ratio(pf, recs[other], k) for k in ("e_v", "e_P")}
                     ev["pF-JST"][f"cpu_ratio_vs_{other}"] = {
@@ -342,8 +420,8 @@ def main(argv=None) -> int:
         nargs="+",
         type=int,
         default=[25, 50, 100, 200, 400],
-        help="machdyn carries 4 particles per rod section and costs ~20x per particle-step: "
-        "its N = 800 run takes ~10 min on the shared machine",
+        help="machdyn (and machdyn-rec) carries 4 particles per rod section and costs ~20x per "
+        "particle-step: its N = 800 run takes ~10 min on the shared machine",
     )
     ap.add_argument("--cube-n", nargs="+", type=int, default=[5, 9, 17, 33])
     ap.add_argument("--jobs", type=int, default=2, help="single-rank runs at once (at most the 2 cores)")
@@ -354,13 +432,17 @@ def main(argv=None) -> int:
         action="store_true",
         help="do not run: re-read the logs of the runs recorded in results/ and redo the evaluation",
     )
+    ap.add_argument(
+        "--no-merge",
+        action="store_true",
+        help="evaluate, tabulate and plot only the methods run (default: also the records in results/ "
+        "of the methods not run, unchanged)",
+    )
     a = ap.parse_args(argv)
     from tqdm import tqdm
 
     results: dict[str, dict[str, list[dict]]] = {c: {m: [] for m in a.methods} for c in a.cases}
     if a.reparse:
-        import json
-
         mach, defaults = None, {}
         for c in a.cases:
             for m in a.methods:
@@ -372,6 +454,8 @@ def main(argv=None) -> int:
                 for r in d["runs"]:
                     if Path(r.get("log", "")).exists():
                         r.update(parse_log(r["log"]))
+                        if m == "machdyn-rec":
+                            whole_run(r)
                     r["us_per_particle_step"] = us_per_particle_step(r)
                     results[c][m].append(r)
     else:
@@ -383,12 +467,12 @@ def main(argv=None) -> int:
         tasks = []
         for case in a.cases:
             for m in a.methods:
-                for n in (a.rod_n_machdyn if m == "machdyn" else a.rod_n) if case == "rod1d" else a.cube_n:
+                for n in (a.rod_n_machdyn if m in MACHDYN else a.rod_n) if case == "rod1d" else a.cube_n:
                     # rough cost (particle-steps) so the longest runs start first
                     cost = (
-                        (n * (4 if m == "machdyn" else 1)) * n
+                        (n * (4 if m in MACHDYN else 1)) * n
                         if case == "rod1d"
-                        else ((2 * n - 1) ** 3 if m == "machdyn" else n**3) * n
+                        else ((2 * n - 1) ** 3 if m in MACHDYN else n**3) * n
                     )
                     tasks.append((cost, case, m, n))
         tasks.sort(reverse=True)
@@ -410,8 +494,22 @@ def main(argv=None) -> int:
         mach["installed_plugin_md5_at_end"] = B.machine()["plugin_md5"]
     for case in a.cases:
         recs = {m: sorted(v, key=lambda r: r["n"]) for m, v in results[case].items() if v}
+        # the methods not run this time: their stored records, for the evaluation, CSV and plots
+        stored = {}
+        if not a.no_merge:
+            for m in METHODS:
+                f = RESULTS / f"{case}_{m}.json"
+                if m not in recs and f.exists():
+                    stored[m] = json.loads(f.read_text())
+                    recs[m] = stored[m]["runs"]
+            recs = {m: recs[m] for m in METHODS if m in recs}
+        if case == "cube":
+            print("cube errors normalised:", cube_error_scale(recs))
         ev = evaluate(case, recs)
         for m, rs in recs.items():
+            if m in stored:  # not rerun: the same record, with the evaluation against the new runs
+                write_json(RESULTS / f"{case}_{m}.json", {**stored[m], "evaluation": ev.get(m, {})})
+                continue
             write_json(
                 RESULTS / f"{case}_{m}.json",
                 {
