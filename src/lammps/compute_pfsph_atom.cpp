@@ -44,7 +44,11 @@ ComputePfsphAtom::ComputePfsphAtom(LAMMPS *lmp, int narg, char **arg) : Compute(
              std::string(xyz).find(k[2]) != std::string::npos) {
       const int idx = 3 * (int) std::string(xyz).find(k[1]) + (int) std::string(xyz).find(k[2]);
       cols.push_back({k[0] == 'F' ? FCOMP : PCOMP, idx});
-    } else error->all(FLERR, "compute pfsph/atom: unknown keyword {}", k);
+    } else
+      error->all(FLERR,
+                 "compute pfsph/atom: unknown keyword {} (pressure J vonmises energy vol dx dy dz x0 y0 z0 Fxx ... "
+                 "Fzz Pxx ... Pzz sensor theta compression hourglass psmooth npartner bondhash)",
+                 k);
   }
   peratom_flag = 1;
   size_peratom_cols = cols.size() == 1 ? 0 : (int) cols.size();

@@ -98,7 +98,10 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       iarg += 4;
       continue;
     } else {
-      error->all(FLERR, "fix pfsph/integrate: unknown keyword {}", key);
+      error->all(FLERR,
+                 "fix pfsph/integrate: unknown keyword {} (keywords: scheme, cfl, kappa4, kappa2, sensor_form, "
+                 "sensor, angmom, body)",
+                 key);
     }
     iarg += 2;
   }
