@@ -402,9 +402,11 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
 void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 {
   const double dt = update->dt;
-  for (auto bc : bcs) bc->prepare();
   const scheme::Arrays a = arrays();
   if (scheme_ == scheme::VERLET) {
+    // the half-step velocity of a prescribed component is its value at t^(n+1/2): the drift is
+    // then the midpoint rule, second order in time (final_integrate sets the value at t^(n+1))
+    for (auto bc : bcs) bc->prepare(-0.5 * dt);
     scheme::kick(a, dt);
     apply_bc();
     scheme::drift(a, dt);
@@ -413,6 +415,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
     if (a.pF) pair->drift_F_in_next_evaluation(dt);
     return;
   }
+  for (auto bc : bcs) bc->prepare();
   // rk2 and rk3 share the first stage U1 = U^n + dt R(U^n)
   accumulate(scheme_ == scheme::RK2 ? 0.5 : 1.0 / 6.0);
   scheme::first_stage(a, dt);
@@ -428,6 +431,7 @@ void FixPfsphIntegrate::final_integrate()
   if (scheme_ == scheme::VERLET) {
     project(false);
     accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
+    for (auto bc : bcs) bc->prepare();
     scheme::kick(arrays(), dt);
     apply_bc();
     check_balance();

@@ -6,6 +6,7 @@
 #include "input.h"
 #include "modify.h"
 #include "utils.h"
+#include "update.h"
 #include "variable.h"
 
 #include <cstring>
@@ -45,10 +46,14 @@ void FixPfsphVelocity::init()
     error->all(FLERR, "fix pfsph/velocity needs fix pfsph/integrate, which applies it");
 }
 
-void FixPfsphVelocity::prepare()
+void FixPfsphVelocity::prepare(double time_shift)
 {
+  // 'time' in a variable is atime + (ntimestep - atimestep) dt: shifted for the evaluation only
+  const double atime = update->atime;
+  update->atime += time_shift;
   for (int a = 0; a < 3; a++)
     if (mode[a] == EQUAL) value[a] = input->variable->compute_equal(ivar[a]);
+  update->atime = atime;
 }
 
 void FixPfsphVelocity::apply(double **v, int dim)

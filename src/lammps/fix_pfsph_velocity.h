@@ -3,9 +3,9 @@
  *
  *   fix ID group pfsph/velocity vx vy vz
  *
- * Each component is a number, NULL (free) or v_name of an equal-style variable (evaluated once
- * per step at the end time of the step).  0 0 0 clamps the group.  The deformation gradient of a
- * prescribed particle keeps evolving (docs/theory.md (64)). */
+ * Each component is a number, NULL (free) or v_name of an equal-style variable (evaluated at the
+ * end time of the step, and at its half step for the leapfrog's half-step velocity).  0 0 0 clamps the group.  The
+ * deformation gradient of a prescribed particle keeps evolving (docs/theory.md (64)). */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_VELOCITY_H
@@ -22,8 +22,9 @@ class FixPfsphVelocity : public Fix {
   FixPfsphVelocity(class LAMMPS *, int, char **);
   int setmask() override { return 0; }
   void init() override;
-  // evaluate the prescribed values for the current step
-  void prepare();
+  // evaluate the prescribed values for the current step, at its end time plus time_shift (the
+  // leapfrog's half step: -dt/2)
+  void prepare(double time_shift = 0.0);
   // overwrite the prescribed components of v for the owned particles of the group
   void apply(double **v, int dim);
   // rank-local: the power of the constraint's reaction, -sum v . f over the prescribed

@@ -427,3 +427,40 @@ def test_leapfrog_shadow_energy_is_exact_for_a_clamped_linear_block():
         assert np.abs(bal).max() <= 1e-12 * E[0], f"shadow balance drifted by {np.abs(bal).max() / E[0]:.2e}"
     finally:
         lmp.close()
+
+
+@pytest.mark.parametrize("scheme", ["verlet", "rk2"])
+def test_a_time_dependent_prescribed_velocity_is_followed_to_second_order(scheme):
+    """fix pfsph/velocity with v_name: the driven layer's displacement follows the integral of the
+    prescribed velocity, (1 - cos wt)/w, to second order in dt (the leapfrog's half-step velocity
+    of a prescribed component is its value at t^(n+1/2); before, the drift took the value at
+    t^(n+1), first order)."""
+    errs = []
+    for cfl in (0.6, 0.3):
+        lmp = make_block(
+            3,
+            6,
+            material=LINEAR,
+            extra="region base block INF INF INF INF INF 0.05 units box\n"
+            "region top block INF INF INF INF 0.45 INF units box\n"
+            "group base region base\n"
+            "group top region top\n"
+            "variable vd equal sin(300*time)\n"
+            "fix clamp base pfsph/velocity 0 0 0\n"
+            "fix drive top pfsph/velocity v_vd NULL NULL\n"
+            f"fix step all pfsph/integrate scheme {scheme} cfl {cfl} kappa4 0 kappa2 0 angmom no\n"
+            "variable xt equal xcm(top,x)\n"
+            "run 0\n",
+        )
+        try:
+            dt = lmp.extract_global("dt")
+            steps = int(round(0.01 / dt))
+            x0 = lmp.extract_variable("xt")
+            lmp.command(f"run {steps}")
+            t = steps * dt
+            u = lmp.extract_variable("xt") - x0
+            errs.append(abs(u - (1.0 - np.cos(300.0 * t)) / 300.0))
+        finally:
+            lmp.close()
+    assert errs[0] < 0.05 * (2.0 / 300.0), errs  # the peak displacement is 2/w
+    assert errs[1] < 0.28 * errs[0], errs  # second order: a quarter per halving (first order: a half)
