@@ -226,67 +226,65 @@ struct Evaluation {
     const bool sum_dF = SUM_DF;
     static const double ones[3] = {1.0, 1.0, 1.0};
     const BondStreams &b = bonds;
-    {
-      const double *pvi = pv + layout::kStrideV * i, *pwi = pw + layout::kStrideW * i;
-      const double *sums = bsum + (size_t) layout::kSumStride * i;
-      double vi[D], R[D] = {}, d4[D] = {}, d2[D] = {}, dFa[D * D] = {};
-      double wdx[D] = {};    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
-      for (int a = 0; a < D; a++) vi[a] = pvi[a];
-      const double theta_i = jst2 ? pwi[layout::kSlotSwitch] : 0.0;
-      const double rho_i = mat[type[i]].rho0();
-      const double *ba = b.A[i], *bb = b.B[i], *bc = b.C[i];
-      const int *pj = b.plocal[i], *pc = b.pcode[i];
-      const int np = b.npartner[i];
-      for (int k = 0; k < np; k++, ba += b.na, bb += b.nb, bc += b.nc) {
-        __builtin_prefetch(bb + kPrefetch);
-        __builtin_prefetch(pj + k + kPrefetch / 2);
-        const int j = pj[k];
-        const double *s = IMG ? images->sign(pc[k]) : ones;
-        const double *pwj = pw + layout::kStrideW * j;
-        flux::stress_bond<D, IMG>(R, pwj, bb, s);
-        if (sum_dF) flux::defgrad_bond<D, IMG>(dFa, pv + layout::kStrideV * j, vi, ba, s);
-        if (jst4) jst::d4_bond<D, IMG>(d4, bb[D], pwj + layout::kSlotW, s);
-        if (jst2) {
-          // switched by the larger sensor of the pair: antisymmetric in a, b, so it conserves
-          // linear momentum
-          const double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
-          if (eps > 0.0) {
-            const double *t = IMG ? images->geom(pc[k]) : ones;
-            const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
-            jst::d2_bond<D, IMG>(d2, wdx, wgt, pv + layout::kStrideV * j, wf + layout::kStrideF * j, bc + 1, vi, s, t);
-          }
+    const double *pvi = pv + layout::kStrideV * i, *pwi = pw + layout::kStrideW * i;
+    const double *sums = bsum + (size_t) layout::kSumStride * i;
+    double vi[D], R[D] = {}, d4[D] = {}, d2[D] = {}, dFa[D * D] = {};
+    double wdx[D] = {};    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
+    for (int a = 0; a < D; a++) vi[a] = pvi[a];
+    const double theta_i = jst2 ? pwi[layout::kSlotSwitch] : 0.0;
+    const double rho_i = mat[type[i]].rho0();
+    const double *ba = b.A[i], *bb = b.B[i], *bc = b.C[i];
+    const int *pj = b.plocal[i], *pc = b.pcode[i];
+    const int np = b.npartner[i];
+    for (int k = 0; k < np; k++, ba += b.na, bb += b.nb, bc += b.nc) {
+      __builtin_prefetch(bb + kPrefetch);
+      __builtin_prefetch(pj + k + kPrefetch / 2);
+      const int j = pj[k];
+      const double *s = IMG ? images->sign(pc[k]) : ones;
+      const double *pwj = pw + layout::kStrideW * j;
+      flux::stress_bond<D, IMG>(R, pwj, bb, s);
+      if (sum_dF) flux::defgrad_bond<D, IMG>(dFa, pv + layout::kStrideV * j, vi, ba, s);
+      if (jst4) jst::d4_bond<D, IMG>(d4, bb[D], pwj + layout::kSlotW, s);
+      if (jst2) {
+        // switched by the larger sensor of the pair: antisymmetric in a, b, so it conserves
+        // linear momentum
+        const double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
+        if (eps > 0.0) {
+          const double *t = IMG ? images->geom(pc[k]) : ones;
+          const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
+          jst::d2_bond<D, IMG>(d2, wdx, wgt, pv + layout::kStrideV * j, wf + layout::kStrideF * j, bc + 1, vi, s, t);
         }
       }
-      Vec<D> Rv, sigma, wi;
-      for (int a = 0; a < D; a++) {
-        Rv[a] = R[a];
-        sigma[a] = sums[layout::kSumGrad + a];
-        wi[a] = jst4 ? pwi[layout::kSlotW + a] : 0.0;
-      }
-      flux::add_self_flux<D>(Rv, pwi, sigma);
-      const double Vi = vol[i];
-      double p4 = 0.0, p2 = 0.0;    // the power v . f of D4 and D2 (docs/theory.md (32), (38))
-      if (jst4) {
-        const Vec<D> r4 = jst::d4_of<D>(jst, d4, sums[layout::kSumLap], wi);
-        Rv -= r4;
-        for (int a = 0; a < D; a++) p4 -= vi[a] * r4[a];
-      }
-      if (jst2) {
-        const Vec<D> r2 = jst::d2_of<D>(jst, d2, wf + layout::kStrideF * i, wdx);
-        Rv += r2;
-        for (int a = 0; a < D; a++) p2 += vi[a] * r2[a];
-      }
-      if (power) {
-        power[2 * i] = Vi * p4;
-        power[2 * i + 1] = Vi * p2;
-      }
-      for (int a = 0; a < D; a++) f[i][a] = Vi * (Rv[a] + rho_i * body[a]);
-      for (int a = D; a < 3; a++) f[i][a] = 0.0;
-      if (want_dF) {
-        for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
-        if (jst.d2()) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
-        else store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(dFa)));
-      }
+    }
+    Vec<D> Rv, sigma, wi;
+    for (int a = 0; a < D; a++) {
+      Rv[a] = R[a];
+      sigma[a] = sums[layout::kSumGrad + a];
+      wi[a] = jst4 ? pwi[layout::kSlotW + a] : 0.0;
+    }
+    flux::add_self_flux<D>(Rv, pwi, sigma);
+    const double Vi = vol[i];
+    double p4 = 0.0, p2 = 0.0;    // the power v . f of D4 and D2 (docs/theory.md (32), (38))
+    if (jst4) {
+      const Vec<D> r4 = jst::d4_of<D>(jst, d4, sums[layout::kSumLap], wi);
+      Rv -= r4;
+      for (int a = 0; a < D; a++) p4 -= vi[a] * r4[a];
+    }
+    if (jst2) {
+      const Vec<D> r2 = jst::d2_of<D>(jst, d2, wf + layout::kStrideF * i, wdx);
+      Rv += r2;
+      for (int a = 0; a < D; a++) p2 += vi[a] * r2[a];
+    }
+    if (power) {
+      power[2 * i] = Vi * p4;
+      power[2 * i + 1] = Vi * p2;
+    }
+    for (int a = 0; a < D; a++) f[i][a] = Vi * (Rv[a] + rho_i * body[a]);
+    for (int a = D; a < 3; a++) f[i][a] = 0.0;
+    if (want_dF) {
+      for (int a = 0; a < 9; a++) dF[i][a] = 0.0;
+      if (jst.d2()) store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(gvo + layout::kStrideF * i)));
+      else store_F<D>(dF[i], Mat<D>(Eigen::Map<const RowMat<D>>(dFa)));
     }
   }
 };

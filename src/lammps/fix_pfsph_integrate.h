@@ -113,6 +113,8 @@ class FixPfsphIntegrate : public Fix {
     double fixes = 0.0;    // work of LAMMPS's force fixes (addforce, gravity, walls, springs, ...)
   };
   Works works_;
+  static constexpr int kWorks = 7;
+  void sum_works(double *all) const;
   double proj_power_ = 0.0;    // rank-local power of the last projection's correction
   double fix_power_ = 0.0;     // rank-local power of the force fixes at this step's LAMMPS evaluation
   void measure_fix_power();

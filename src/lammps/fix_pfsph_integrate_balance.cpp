@@ -127,16 +127,22 @@ double FixPfsphIntegrate::shadow_correction()
   return all;
 }
 
+// the global sums of the works: body, bc, proj, d4, d2, input, fixes
+void FixPfsphIntegrate::sum_works(double *all) const
+{
+  const double loc[kWorks] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2, works_.input, works_.fixes};
+  MPI_Allreduce(loc, all, kWorks, MPI_DOUBLE, MPI_SUM, world);
+}
+
 void FixPfsphIntegrate::balance(double *out)
 {
-  double loc[5] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2};
-  MPI_Allreduce(loc, out, 5, MPI_DOUBLE, MPI_SUM, world);
+  double w[kWorks];
+  sum_works(w);
+  for (int k = 0; k < 5; k++) out[k] = w[k];
   out[1] += prescribed_ke() - KEc0_;
   out[5] = E0_;
   out[6] = shadow_correction();
-  double loc2[2] = {works_.input, works_.fixes}, all2[2];
-  MPI_Allreduce(loc2, all2, 2, MPI_DOUBLE, MPI_SUM, world);
-  out[7] = all2[0] + all2[1];
+  out[7] = w[5] + w[6];
 }
 
 /* ----------------------------------------------------------------------
@@ -209,8 +215,8 @@ void FixPfsphIntegrate::check_balance()
 
 void FixPfsphIntegrate::write_restart(FILE *fp)
 {
-  double loc[7] = {works_.body, works_.bc, works_.proj, works_.d4, works_.d2, works_.input, works_.fixes}, all[7];
-  MPI_Allreduce(loc, all, 7, MPI_DOUBLE, MPI_SUM, world);
+  double all[kWorks];
+  sum_works(all);
   // the state the per-atom forces of this file belong to (atom->f now)
   const uint64_t restart_hash = state_hash();
   const double list[kRestartValues] = {all[0],

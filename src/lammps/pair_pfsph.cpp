@@ -358,6 +358,11 @@ void PairPfsph::compute(int eflag, int vflag)
   ev_init(eflag, vflag);
   evaluate(eflag_global && (update->setupflag || energy_in_compute_));
   // what fix pfsph/integrate needs to tell the work of LAMMPS's force fixes from the body's own
+  // (only when a fix adds forces after this evaluation)
+  if (modify->n_post_force_any == 0) {
+    pair_force_step_ = -1;
+    return;
+  }
   const int nlocal = atom->nlocal;
   pair_force_.resize(3 * (size_t) nlocal);
   double **f = atom->f;
