@@ -128,7 +128,7 @@ FixPfsphIntegrate::~FixPfsphIntegrate()
 
 int FixPfsphIntegrate::setmask()
 {
-  return INITIAL_INTEGRATE | FINAL_INTEGRATE | POST_RUN;
+  return INITIAL_INTEGRATE | PRE_REVERSE | FINAL_INTEGRATE | POST_RUN;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -175,21 +175,11 @@ void FixPfsphIntegrate::init()
   for (int t = 1; t <= atom->ntypes; t++)
     if (pair->material(t).model() == pfsph::Material::LINEAR) objective = false;
   angmom_ = (s.angmom >= 0) ? s.angmom : (pF && !mirrors && objective);
-  // LAMMPS's force fixes add their force after the evaluation; the projection then removes its
-  // net force and torque (docs/fix_pfsph_integrate.md, Restrictions)
-  if (angmom_ && !warned_force_fixes_) {
-    for (auto f : modify->get_fix_list())
-      if (f != this && (f->setmask() & FixConst::POST_FORCE)) {
-        warned_force_fixes_ = true;
-        if (comm->me == 0)
-          error->warning(FLERR,
-                         "fix pfsph/integrate: fix {} ({}) adds forces after the evaluation, and the angular-"
-                         "momentum projection removes their net force and torque; use angmom no to let them act "
-                         "(or the body keyword for a uniform body force)",
-                         f->id, f->style);
-        break;
-      }
-  }
+  // LAMMPS's force fixes (addforce, gravity, walls, springs, setforce, viscous, ...): they act at
+  // every evaluation of every stage, after the projection of the body's own residual
+  have_force_fixes_ = false;
+  for (auto f : modify->get_fix_list())
+    if (f != this && (f->setmask() & FixConst::POST_FORCE)) have_force_fixes_ = true;
   pair->set_body_force(s.body);
   pair->set_energy_in_compute(scheme_ == scheme::VERLET);
   set_timestep();
@@ -236,9 +226,10 @@ void FixPfsphIntegrate::apply_bc()
   for (auto bc : bcs) bc->apply(atom->v, dim_);
 }
 
-void FixPfsphIntegrate::evaluate_end_of_step()
+// the end-of-step evaluation computes the strain energy on the steps thermo prints it
+bool FixPfsphIntegrate::end_of_step_energy() const
 {
-  pair->evaluate(update->eflag_global == update->ntimestep);
+  return update->eflag_global == update->ntimestep;
 }
 
 pfsph::scheme::Arrays FixPfsphIntegrate::arrays()
@@ -380,7 +371,7 @@ void FixPfsphIntegrate::check_stability()
    prescribed velocities at t, then R(U) for the first step
 ------------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::setup(int /*vflag*/)
+void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 {
   check_stability();
   for (auto bc : bcs) bc->prepare();
@@ -388,6 +379,14 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
   pair->evaluate(true);
   project(false);
   restore_kept_force();
+  keep_internal_force();
+  // the force fixes add theirs in their own setup(), which LAMMPS calls after this
+}
+
+// the energy bookkeeping of the set-up: with the internal force only, so that it does not depend
+// on whether the force fixes' setup() ran before this one
+void FixPfsphIntegrate::setup(int /*vflag*/)
+{
   warned_ = false;
   count_input_between_runs();
   if (!have_e0_) {
@@ -395,6 +394,38 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
     KEc0_ = prescribed_ke();
     have_e0_ = true;
   }
+}
+
+/* ----------------------------------------------------------------------
+   after LAMMPS's evaluation of the step (pair->compute), before the force fixes add theirs: the
+   projection of the body's residual; rk2's LAMMPS evaluation is its second stage, whose lever
+   arm is the end-of-step position
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::pre_reverse(int /*eflag*/, int /*vflag*/)
+{
+  project(scheme_ == scheme::RK2);
+  keep_internal_force();
+}
+
+// an evaluation of the integrator's own (a stage LAMMPS does not ask for): the residual, its
+// projection, then the force fixes, as after LAMMPS's evaluation
+void FixPfsphIntegrate::evaluate_stage(bool energy)
+{
+  pair->evaluate(energy);
+  project(false);
+  keep_internal_force();
+  if (have_force_fixes_) modify->post_force(0);
+}
+
+// the body's own force (projected), kept to tell the force fixes' part from it (their work, the
+// leapfrog's kept force); only when there are force fixes
+void FixPfsphIntegrate::keep_internal_force()
+{
+  if (!have_force_fixes_) return;
+  double **f = atom->f;
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int a = 0; a < 3; a++) fkeep[i][a] = f[i][a];
 }
 
 /* ---------------------------------------------------------------------- */
@@ -417,6 +448,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
   }
   for (auto bc : bcs) bc->prepare();
   // rk2 and rk3 share the first stage U1 = U^n + dt R(U^n)
+  measure_fix_power();
   accumulate(scheme_ == scheme::RK2 ? 0.5 : 1.0 / 6.0);
   scheme::first_stage(a, dt);
   apply_bc();
@@ -429,7 +461,6 @@ void FixPfsphIntegrate::final_integrate()
   const double dt = update->dt;
   measure_fix_power();
   if (scheme_ == scheme::VERLET) {
-    project(false);
     accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
     for (auto bc : bcs) bc->prepare();
     scheme::kick(arrays(), dt);
@@ -438,17 +469,14 @@ void FixPfsphIntegrate::final_integrate()
     return;
   }
   if (scheme_ == scheme::RK2) {
-    // the stage-2 residual takes the end-of-step lever arm x^{n+1} = x1 + dt/2 (v1 - v^n)
-    project(true);
+    // the stage-2 residual was projected with the end-of-step lever arm x^{n+1} = x1 + dt/2 (v1 - v^n)
     accumulate(0.5);
     scheme::rk2_final(arrays(), dt);
     apply_bc();
-    evaluate_end_of_step();
-    project(false);
+    evaluate_stage(end_of_step_energy());
     check_balance();
     return;
   }
-  project(false);
   accumulate(1.0 / 6.0);
   if (atom->nmax > nmax_stage) {
     nmax_stage = atom->nmax;
@@ -457,13 +485,12 @@ void FixPfsphIntegrate::final_integrate()
   }
   scheme::rk3_second(arrays(), dt);
   apply_bc();
-  pair->evaluate(false);
-  project(false);
+  evaluate_stage(false);
+  measure_fix_power();
   accumulate(2.0 / 3.0);
   scheme::rk3_final(arrays(), dt);
   apply_bc();
-  evaluate_end_of_step();
-  project(false);
+  evaluate_stage(end_of_step_energy());
   check_balance();
 }
 

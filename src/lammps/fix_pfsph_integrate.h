@@ -16,8 +16,10 @@
  * (src/core/projection.h) for pF bodies of objective materials without mirror planes.
  *
  * One step of rk2: initial_integrate saves U^n and makes U1 = U^n + dt R(U^n) with the R(U^n)
- * held from the end of the previous step; verlet's pair->compute() gives R(U1); final_integrate
- * makes U^{n+1} = (U^n + U1 + dt R(U1))/2 and evaluates R(U^{n+1}) itself. */
+ * held from the end of the previous step; verlet's pair->compute() gives R(U1), pre_reverse
+ * projects it and LAMMPS's force fixes add theirs (post_force); final_integrate makes
+ * U^{n+1} = (U^n + U1 + dt R(U1))/2 and evaluates R(U^{n+1}) itself, with the projection and the
+ * force fixes in the same order: every stage of every scheme sees the force fixes. */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_INTEGRATE_H
@@ -42,7 +44,9 @@ class FixPfsphIntegrate : public Fix {
   ~FixPfsphIntegrate() override;
   int setmask() override;
   void init() override;
+  void setup_pre_reverse(int, int) override;
   void setup(int) override;
+  void pre_reverse(int, int) override;
   void initial_integrate(int) override;
   void final_integrate() override;
   void reset_dt() override;
@@ -116,19 +120,19 @@ class FixPfsphIntegrate : public Fix {
   static constexpr int kWorks = 7;
   void sum_works(double *all) const;
   double proj_power_ = 0.0;    // rank-local power of the last projection's correction
-  double fix_power_ = 0.0;     // rank-local power of the force fixes at this step's LAMMPS evaluation
+  double fix_power_ = 0.0;     // rank-local power of the force fixes at the last evaluation
   void measure_fix_power();
   bool have_e0_ = false;
-  double E0_ = 0.0, KEc0_ = 0.0;       // global: the energy and the prescribed kinetic energy at the first setup
-  bool warned_ = false;                // the energy-creation warning of this run was given
-  bool warned_force_fixes_ = false;    // the force-fix warning was given
-  double E_last_ = 0.0;                // global energy at the step step_last_ (an energy step or a setup)
-  double shadow_last_ = 0.0;           // its shadow_correction() part
+  double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
+  bool warned_ = false;             // the energy-creation warning of this run was given
+  double E_last_ = 0.0;             // global energy at the step step_last_ (an energy step or a setup)
+  double shadow_last_ = 0.0;        // its shadow_correction() part
   bigint step_last_ = -1;
   void count_input_between_runs();
   // the leapfrog's end-of-step force f^n is a function of v^(n-1/2) (D4, D2, the F drift), not of
   // the state at step n: a run that continues (run after run, read_restart) takes it back
-  // instead of re-evaluating, so that it continues the trajectory bit for bit
+  // instead of re-evaluating, so that it continues the trajectory bit for bit.  With force fixes
+  // it holds the body's own (projected) force of every evaluation, which tells their part from it.
   double **fkeep = nullptr;
   bigint fkeep_step_ = -1;     // the step of the kept forces (-1: none)
   uint64_t fkeep_hash_ = 0;    // state_hash() when they were kept
@@ -142,7 +146,10 @@ class FixPfsphIntegrate : public Fix {
 
   void parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set);
   void apply_bc();
-  void evaluate_end_of_step();
+  bool end_of_step_energy() const;
+  void evaluate_stage(bool energy);
+  bool have_force_fixes_ = false;    // LAMMPS fixes that add forces (post_force) are defined
+  void keep_internal_force();
   void project(bool end_of_step);
   void set_timestep();
   void check_stability();

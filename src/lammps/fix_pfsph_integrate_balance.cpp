@@ -57,22 +57,21 @@ void FixPfsphIntegrate::accumulate(double weight)
   works_.d4 -= w * pd[0];
   works_.d2 -= w * pd[1];
   works_.fixes += w * fix_power_;
-  fix_power_ = 0.0;    // the force fixes act at the one evaluation LAMMPS asks for per step
+  fix_power_ = 0.0;
 }
 
 /* ----------------------------------------------------------------------
-   the power of the forces other fixes added after pair pfsph's compute() of this step (post_force:
-   fix addforce, gravity, walls, springs): sum v . (f - f_pair), before the projection changes f
+   the power of the forces LAMMPS's fixes added after the last evaluation (post_force: fix addforce,
+   gravity, walls, springs): sum v . (f - f_body), with the body's own projected force kept then
 ------------------------------------------------------------------------- */
 
 void FixPfsphIntegrate::measure_fix_power()
 {
   fix_power_ = 0.0;
-  const double *fp = pair->pair_force(update->ntimestep);
-  if (!fp) return;
+  if (!have_force_fixes_) return;
   double **v = atom->v, **f = atom->f;
   for (int i = 0; i < atom->nlocal; i++)
-    for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fp[3 * i + a]);
+    for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fkeep[i][a]);
 }
 
 // the kinetic energy of the prescribed components (global)
@@ -109,7 +108,9 @@ double FixPfsphIntegrate::energy_now(double *shadow)
 double FixPfsphIntegrate::shadow_correction()
 {
   if (scheme_ != pfsph::scheme::VERLET) return 0.0;
-  double **f = atom->f;
+  // the body's own force (the force fixes' part is left out, so that the set-up's value does not
+  // depend on the order of the fixes)
+  double **f = have_force_fixes_ ? fkeep : atom->f;
   const double *vol = state->volume();
   const double dt = update->dt;
   double c = 0.0;
@@ -264,15 +265,19 @@ void FixPfsphIntegrate::restart(char *buf)
 }
 
 /* ----------------------------------------------------------------------
-   the kept leapfrog force: at the end of a run (post_run) and in restart files (the force of the
-   step the file is written at, atom->f then), carried with the atoms when they migrate
+   the kept leapfrog force, the body's own (without the force fixes' part, which their setup()
+   adds again): at the end of a run (post_run) and in restart files (the force of the step the
+   file is written at), carried with the atoms when they migrate
 ------------------------------------------------------------------------- */
 
 void FixPfsphIntegrate::post_run()
 {
-  double **f = atom->f;
-  for (int i = 0; i < atom->nlocal; i++)
-    for (int a = 0; a < 3; a++) fkeep[i][a] = f[i][a];
+  // with force fixes fkeep already holds the body's own force of the last evaluation
+  if (!have_force_fixes_) {
+    double **f = atom->f;
+    for (int i = 0; i < atom->nlocal; i++)
+      for (int a = 0; a < 3; a++) fkeep[i][a] = f[i][a];
+  }
   fkeep_step_ = update->ntimestep;
   fkeep_hash_ = state_hash();
 }
@@ -342,7 +347,8 @@ int FixPfsphIntegrate::unpack_exchange(int nlocal, double *buf)
 int FixPfsphIntegrate::pack_restart(int i, double *buf)
 {
   buf[0] = kAtomRestart;
-  for (int a = 0; a < 3; a++) buf[1 + a] = atom->f[i][a];
+  double **f = have_force_fixes_ ? fkeep : atom->f;
+  for (int a = 0; a < 3; a++) buf[1 + a] = f[i][a];
   return kAtomRestart;
 }
 

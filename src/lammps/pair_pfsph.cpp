@@ -357,18 +357,6 @@ void PairPfsph::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
   evaluate(eflag_global && (update->setupflag || energy_in_compute_));
-  // what fix pfsph/integrate needs to tell the work of LAMMPS's force fixes from the body's own
-  // (only when a fix adds forces after this evaluation)
-  if (modify->n_post_force_any == 0) {
-    pair_force_step_ = -1;
-    return;
-  }
-  const int nlocal = atom->nlocal;
-  pair_force_.resize(3 * (size_t) nlocal);
-  double **f = atom->f;
-  for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 3; a++) pair_force_[3 * i + a] = f[i][a];
-  pair_force_step_ = update->ntimestep;
 }
 
 void PairPfsph::evaluate(bool energy)

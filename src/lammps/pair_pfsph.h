@@ -86,9 +86,6 @@ class PairPfsph : public Pair {
 
   // the rank-local power v . f of D4 ([0]) and D2 ([1]) at the last evaluation
   const double *dissipation_power() const { return last_power_; }
-  // the force of the evaluation LAMMPS asked for at this step (compute()), before other fixes add
-  // theirs in post_force; nullptr if compute() has not run at this step
-  const double *pair_force(bigint step) const { return step == pair_force_step_ ? pair_force_.data() : nullptr; }
 
   // what fix pfsph/integrate sets: the JST coefficients, the body force per unit mass, and
   // whether the state verlet's force call sees is the end-of-step state (leapfrog)
@@ -131,8 +128,6 @@ class PairPfsph : public Pair {
   int nmax_scratch = 0;
   std::vector<double> eng_scratch;       // per-particle strain energy (summed in local order)
   mutable std::vector<double> power_;    // per owned particle the power of D4 and D2 (2)
-  std::vector<double> pair_force_;       // f of the owned particles after compute() (3 each)
-  bigint pair_force_step_ = -1;
   double last_power_[2] = {0.0, 0.0};    // their rank-local sums at the last evaluation
   std::vector<double> bsum;              // layout::kSumStride reference sums per owned particle
   long sums_epoch = -1;

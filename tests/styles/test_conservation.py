@@ -383,12 +383,14 @@ def test_velocity_between_runs_is_not_undone_by_the_kept_force():
     lmp.close()
 
 
-@pytest.mark.parametrize("scheme,angmom", [("verlet", "no"), ("verlet", "yes"), ("rk2", "no"), ("rk3", "no")])
+@pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
+@pytest.mark.parametrize("angmom", ["no", "yes"])
 def test_the_work_of_lammps_force_fixes_is_external_work(scheme, angmom):
-    """docs/theory.md (27a): a LAMMPS force fix (fix addforce, after pair pfsph's compute) does work
-    on the body; W_ext = c_e[15] counts it, so the balance E - E0 - W_ext (c_e[19]) stays the small
-    numerical dissipation, whichever scheme applies the force and whether or not the projection
-    then removes its net part (that removal is counted as projection work, c_e[18])."""
+    """docs/theory.md (27a): a LAMMPS force fix (fix addforce) does work on the body at every stage;
+    W_ext = c_e[15] counts it with the stages' weights, so the balance E - E0 - W_ext (c_e[19]) is
+    the numerical dissipation (c_e[16] + c_e[17]) plus the projection's work (c_e[18]), whichever
+    scheme applies the force and whether or not the projection runs (it projects the body's own
+    residual before the fix adds its force)."""
     lmp = _free_body(3, 6, f"scheme {scheme} angmom {angmom}")
     _set_velocity(lmp, 3, 6, "vibrate", amp=0.5)
     lmp.command("fix push all addforce 0.0 0.0 20.0")
@@ -399,9 +401,10 @@ def test_the_work_of_lammps_force_fixes_is_external_work(scheme, angmom):
     assert wext > 0.5 * E  # the push did most of the work
     removed = c[15] + c[16]
     # uncounted, the push's work would be the whole of W_ext; counted, what is left is the
-    # quadrature error of the work integrals (measured: 1e-4 of W_ext under verlet, 5e-3 under
-    # rk2, which applies the push at one of its two stages only)
-    assert abs(bal - (proj - removed)) <= 0.1 * removed + 0.01 * abs(wext), (bal, proj, removed, wext)
+    # quadrature error of the work integrals (measured: 1.5e-4, 1.7e-4, 2.9e-4 of W_ext under
+    # verlet, rk2, rk3, with or without the projection)
+    assert abs(bal - (proj - removed)) <= 1e-3 * abs(wext), (bal, proj, removed, wext)
+    assert abs(proj) <= 1e-2 * removed  # the push is not projected away
 
 
 def test_leapfrog_shadow_energy_is_exact_for_a_clamped_linear_block():
