@@ -325,8 +325,8 @@ void FixPfsphIntegrate::check_stability()
       if (comm->me == 0 && last_summary_.empty())
         error->warning(FLERR,
                        "fix pfsph/integrate: scheme {} with kappa4 {:.4g} is weakly unstable at every cfl "
-                       "(docs/theory.md (55)); use a larger kappa4, or scheme verlet or rk3",
-                       sc::kNames[scheme_], k4);
+                       "(docs/theory.md (55)); use a larger kappa4{}",
+                       sc::kNames[scheme_], k4, scheme_ == sc::RK2 ? ", or scheme verlet or rk3" : " or a smaller one");
     } else {
       const std::string what = dt_mode_cfl ? fmt::format("cfl {:.4g}", alpha)
                                            : fmt::format("timestep {:.4g} (dt c_p / h = {:.4g})", update->dt, alpha);

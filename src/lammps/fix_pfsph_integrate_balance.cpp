@@ -15,6 +15,7 @@
 #include "comm.h"
 #include "error.h"
 #include "memory.h"
+#include "neighbor.h"
 #include "update.h"
 #include "utils.h"
 
@@ -272,6 +273,15 @@ void FixPfsphIntegrate::restart(char *buf)
 
 void FixPfsphIntegrate::post_run()
 {
+  // how often LAMMPS rebuilt the neighbour lists: nearly every step with a skin far below the
+  // spacing (pair pfsph warns about the skin at init; this says what it cost)
+  const bigint builds = neighbor->ncalls;
+  if (update->nsteps >= 20 && builds > update->nsteps / 4 && neighbor->skin < 0.25 * pair->dx() && comm->me == 0)
+    error->warning(FLERR,
+                   "fix pfsph/integrate: LAMMPS rebuilt the neighbour lists {} times in {} steps with the skin {:.3g} "
+                   "({:.2g} of the particle spacing); 'neighbor {:.4g} bin' makes rebuilds rare",
+                   builds, update->nsteps, neighbor->skin, neighbor->skin / pair->dx(), 0.5 * pair->dx());
+
   // with force fixes fkeep already holds the body's own force of the last evaluation
   if (!have_force_fixes_) {
     double **f = atom->f;

@@ -38,6 +38,7 @@ FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
     error->all(FLERR, "fix PFSPH_STATE is internal: pair_style pfsph creates it with the ID {}, not {}", style, id);
   restart_global = 1;
   restart_peratom = 1;
+  wd_header = 1;    // write_data: an error (write_data_header)
   maxexchange_dynamic = 1;
   comm_forward = 0;
   // F is visible to dumps and Python as f_PFSPH_STATE[1..9] (row-major)
@@ -511,6 +512,15 @@ int FixPfsphState::maxsize_restart()
 /* ----------------------------------------------------------------------
    global restart record: what the bonds were built with
 ------------------------------------------------------------------------- */
+
+// a data file cannot hold the reference state (X0, F, the bonds): read_data would take the
+// deformed positions as the reference.  write_data calls this on rank 0 only, before the box.
+void FixPfsphState::write_data_header(FILE * /*fp*/, int /*m*/)
+{
+  error->one(FLERR,
+             "write_data cannot store the pfsph reference state (X0, F and the bonds; read_data would take the "
+             "deformed positions as the reference): use write_restart and read_restart to continue a run");
+}
 
 void FixPfsphState::write_restart(FILE *fp)
 {

@@ -56,6 +56,7 @@ class FixPfsphState : public Fix {
   int size_restart(int) override;
   int maxsize_restart() override;
   void write_restart(FILE *) override;
+  void write_data_header(FILE *, int) override;
   void restart(char *) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
@@ -140,6 +141,7 @@ class FixPfsphState : public Fix {
   };
   void build_bonds();
   template <int D> std::vector<std::vector<Candidate>> find_candidates(double support);
+  template <int D> void check_volumes(const std::vector<std::vector<Candidate>> &cand);
   template <int D> void build_bonds_t();
   template <int D> void check_geometry() const;
   void report_singular(const std::vector<tagint> &singular) const;

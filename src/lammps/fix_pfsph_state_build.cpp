@@ -71,6 +71,16 @@ template <int D> void FixPfsphState::check_geometry() const
                  "(their y/z spread is {:.3g}/{:.3g})",
                  yz[0], yz[1]);
   }
+  // two planes on one axis: a particle within the support of both would need images reflected
+  // twice, which are not made
+  const auto &planes = images_.planes();
+  for (size_t p = 0; p < planes.size(); p++)
+    for (size_t q = p + 1; q < planes.size(); q++)
+      if (planes[p].axis == planes[q].axis && std::fabs(planes[p].coord - planes[q].coord) < 2.0 * h)
+        error->all(FLERR,
+                   "fix pfsph/symmetry: the planes {} = {} and {} = {} are closer than the kernel support 2h = {}: "
+                   "particles near both would need images reflected twice, which pfsph does not make",
+                   "xyz"[planes[p].axis], planes[p].coord, "xyz"[planes[q].axis], planes[q].coord, 2.0 * h);
   for (auto &pl : images_.planes()) {
     int loc[2] = {0, 0}, glob[2];
     for (int i = 0; i < nlocal; i++) {
@@ -126,6 +136,35 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
   return cand;
 }
 
+/* ----------------------------------------------------------------------
+   the particle volumes V = m / rho0 against the particle positions: the spacing V^(1/D) and the
+   distance to the nearest partner agree within a factor of about 1.1 on the usual lattices (sc 1,
+   bcc 1.09, fcc 1.12, hex 1.07); a mass for another spacing makes h and every sum wrong
+------------------------------------------------------------------------- */
+
+template <int D> void FixPfsphState::check_volumes(const std::vector<std::vector<Candidate>> &cand)
+{
+  double **x = atom->x;
+  double loc[2] = {0.0, 0.0}, all[2];
+  for (int i = 0; i < atom->nlocal; i++) {
+    double nn2 = 1e300;
+    for (auto &c : cand[i])
+      if (c.code == 0) nn2 = std::min(nn2, (pfsph::vec_of<D>(x[c.j]) - pfsph::vec_of<D>(x[i])).squaredNorm());
+    if (nn2 == 1e300) continue;
+    loc[0] += std::sqrt(nn2) / std::pow(vol[i], 1.0 / D);
+    loc[1] += 1.0;
+  }
+  MPI_Allreduce(loc, all, 2, MPI_DOUBLE, MPI_SUM, world);
+  if (!(all[1] > 0.0)) return;
+  const double ratio = all[0] / all[1];
+  if ((ratio < 0.75 || ratio > 1.35) && comm->me == 0)
+    error->warning(FLERR,
+                   "pair pfsph: the particle volumes m / rho0 do not match the particle positions: the nearest "
+                   "particles are {:.3g} times the spacing V^(1/{}) apart on average (about 1 on a lattice); set "
+                   "each mass to rho0 dx^{} for a lattice spacing dx",
+                   ratio, D, D);
+}
+
 /* ---------------------------------------------------------------------- */
 
 template <int D> void FixPfsphState::build_bonds_t()
@@ -148,6 +187,7 @@ template <int D> void FixPfsphState::build_bonds_t()
 
   // 1. candidate bonds inside the support, in the reference configuration
   const std::vector<std::vector<Candidate>> cand = find_candidates<D>(support);
+  check_volumes<D>(cand);
   int maxp = 0;
   bigint count[2] = {0, 0};    // bonds, bonds to images
   for (int i = 0; i < nlocal; i++) {

@@ -17,6 +17,7 @@
 #include "force.h"
 #include "memory.h"
 #include "modify.h"
+#include "neighbor.h"
 #include "platform.h"
 #include "update.h"
 #include "utils.h"
@@ -251,6 +252,10 @@ void PairPfsph::init_style()
   if (atom->map_style == Atom::MAP_NONE)
     error->all(FLERR, "pair_style pfsph needs an atom map: add 'atom_modify map array' (or hash) "
                       "before the box is created");
+  if (update->whichflag == 2)
+    error->all(FLERR, "pair_style pfsph does not support minimize: its forces (with the dissipation and the "
+                      "evolved F of formulation pF) are not the gradient of an energy; to reach a static state, "
+                      "run dynamics with fix viscous (or fix langevin) until the body is at rest");
   if (strstr(update->integrate_style, "respa"))
     error->all(FLERR, "pair_style pfsph does not support run_style {}; use run_style verlet", update->integrate_style);
 
@@ -282,6 +287,16 @@ void PairPfsph::init_style()
   dx_ = std::pow(vmax, 1.0 / dim_);
   hmin_ = std::pow(vmin, 1.0 / dim_);
   h_ = settings_.h > 0.0 ? settings_.h : settings_.hratio * dx_;
+  // LAMMPS rebuilds the ghosts whenever a particle has moved skin/2; the bonds need no rebuild, so a
+  // skin of a fraction of the spacing keeps rebuilds rare (the default skin of units si is 1 mm)
+  if (neighbor->skin < 0.1 * dx_ && !warned_skin_ && comm->me == 0) {
+    warned_skin_ = true;
+    error->warning(FLERR,
+                   "pair pfsph: the neighbor skin {:.3g} is {:.2g} of the particle spacing {:.4g}: LAMMPS rebuilds the "
+                   "neighbour lists whenever a particle has moved skin/2, so nearly every step; use 'neighbor {:.4g} "
+                   "bin' (half the spacing)",
+                   neighbor->skin, neighbor->skin / dx_, dx_, 0.5 * dx_);
+  }
 
   // what the bonds are built with; for a built body it must be what they were built with
   state_->configure({dim_, h_, settings_.correction == MIXED, symmetry_planes()});

@@ -107,6 +107,7 @@ class PairPfsph : public Pair {
   };
   Settings settings_;
   bool omp_style_ = false;
+  bool warned_skin_ = false;
   int nthreads_ = 1;
   int dim_ = 0;
   double h_ = 0.0;       // smoothing length (support 2h)

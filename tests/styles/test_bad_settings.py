@@ -515,6 +515,18 @@ CASES = [
         BASE.replace("boundary        s s s", "boundary        p s s").replace("hratio 1.3", "hratio 3.9"),
         [r"twice", r"periodic box is smaller"],
     ),
+    # ---- LAMMPS commands that cannot work with pfsph
+    ("minimize", BASE.replace("run             5\n", "minimize 1e-8 1e-8 100 100\n"), [r"minimize", r"fix viscous"]),
+    ("write-data", BASE + "write_data out.data\n", [r"write_data", r"write_restart"]),
+    (
+        "two-planes-one-axis",
+        BASE.replace(
+            "run             5\n", "fix s1 all pfsph/symmetry x -0.05\nfix s2 all pfsph/symmetry x 0.15\nrun 5\n"
+        )
+        .replace("region          body block 0 0.4", "region          body block 0 0.1")
+        .replace("neighbor        0.02 bin", "neighbor        0.02 nsq"),
+        [r"pfsph/symmetry", r"closer than the kernel support", r"x = -0\.05", r"x = 0\.15"],
+    ),
     (
         "isolated-particles",
         BASE.replace("boundary        s s s", "boundary        f f f")
@@ -681,3 +693,21 @@ def test_missing_rho_is_named_missing(tmp_path):
     assert 0 < rc < 128
     _check_error(out, [r"\brho\b", r"missing|required"])
     assert "got nan" not in out
+
+
+def test_guards_warn_about_the_skin_and_the_particle_volume(tmp_path):
+    """Without a neighbor line (units si: skin 1 mm, 1 % of this spacing) pair pfsph warns at init
+    and the integrator reports after the run how often LAMMPS rebuilt; a mass for twice the
+    spacing (V eight times too large) is named.  The base deck's own settings give neither."""
+    rc, out = run_lmp(BASE, cwd=tmp_path, timeout=60)
+    assert rc == 0 and "WARNING" not in out, out[-2000:]
+    deck = BASE.replace("neighbor        0.02 bin\n", "").replace("run             5", "run 30")
+    rc, out = run_lmp(deck, cwd=tmp_path / "b", timeout=60)
+    assert rc == 0, out[-2000:]
+    assert re.search(r"WARNING: pair pfsph: the neighbor skin 0\.001 is 0\.01 of the particle spacing", out)
+    assert re.search(r"use 'neighbor 0\.05 bin'", out)
+    assert re.search(r"rebuilt the neighbour lists 30 times in 30 steps", out)
+    deck = BASE.replace("mass            1 1.0", "mass            1 8.0").replace("run             5", "run 0")
+    rc, out = run_lmp(deck, cwd=tmp_path / "c", timeout=60)
+    assert rc == 0, out[-2000:]
+    assert re.search(r"the nearest particles are 0\.5 times the spacing", out)
