@@ -183,6 +183,7 @@ EXAMPLE_SIZES = {
     "tensile_cube": {"n": 5, "tend": 1e-3},
     "spinning_cube": {"n": 5, "tend": 0.02},
     "cantilever": {"n": 3, "periods": 0.3},
+    "bouncing": {"n": 4, "tend": 0.3},
 }
 
 #: the classical baseline the examples are compared with: displacement formulation, velocity

@@ -22,27 +22,57 @@ namespace projection {
   constexpr int kTerms = 16;
   constexpr int kUpper[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
 
-  // the terms of one particle (mass m, volume V) and its lever arm (3, zero beyond dim);
-  // the lever arm is x, or x + half_dt (v - vn) with end_of_step
-  inline void particle_terms(int dim, double V, double m, const double *x, const double *v, const double *vn,
-                             const double *f, const double *body, bool end_of_step, double half_dt, double *lever,
-                             double *term)
+  // the terms of one particle (mass m, volume V) at the lever arm xh (3, zero beyond dim); with
+  // t_share, the particle's share of a torque target: the projected residual then has the torque
+  // sum t_share instead of zero
+  inline void terms_at(int dim, double V, double m, const Eigen::Vector3d &xh, const double *f, const double *body,
+                       const double *t_share, double *term)
   {
-    Eigen::Vector3d xh(0.0, 0.0, 0.0), fi(0.0, 0.0, 0.0);
-    for (int a = 0; a < dim; a++) {
-      xh[a] = x[a] + (end_of_step ? half_dt * (v[a] - vn[a]) : 0.0);
-      fi[a] = f[a] - m * body[a];
-    }
-    for (int a = 0; a < 3; a++) lever[a] = xh[a];
+    Eigen::Vector3d fi(0.0, 0.0, 0.0);
+    for (int a = 0; a < dim; a++) fi[a] = f[a] - m * body[a];
     const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
     const Eigen::Vector3d t = xh.cross(fi);
     term[0] = V;
     for (int a = 0; a < 3; a++) {
       term[1 + a] = V * xh[a];
       term[10 + a] = fi[a];
-      term[13 + a] = t[a];
+      term[13 + a] = t_share ? t[a] - t_share[a] : t[a];
       for (int b = a; b < 3; b++) term[4 + kUpper[a][b]] = K(a, b);
     }
+  }
+
+  // the terms of one particle and its lever arm (3, zero beyond dim); the lever arm is x, or
+  // x + half_dt (v - vn) with end_of_step
+  inline void particle_terms(int dim, double V, double m, const double *x, const double *v, const double *vn,
+                             const double *f, const double *body, bool end_of_step, double half_dt, double *lever,
+                             double *term)
+  {
+    Eigen::Vector3d xh(0.0, 0.0, 0.0);
+    for (int a = 0; a < dim; a++) xh[a] = x[a] + (end_of_step ? half_dt * (v[a] - vn[a]) : 0.0);
+    for (int a = 0; a < 3; a++) lever[a] = xh[a];
+    terms_at(dim, V, m, xh, f, body, nullptr, term);
+  }
+
+  // rk3's last stage (docs/theory.md (49b)): the residual R(U2) at the end-of-step lever arm
+  // x^{n+1} = x2 + dt (2/3 v2 - (v^n + v1)/12), with the torque target that makes the step keep
+  // A = sum m x x v exactly: sum x^{n+1} x R(U2) = 3/(2 dt) (A^n - sum m x^{n+1} x (v^n/3 + 2/3 v2)),
+  // x^n = x2 - dt (v^n + v1)/4.  Exact when nothing else (body force, force fixes, prescribed
+  // velocities) changes A.
+  inline void rk3_last_stage_terms(int dim, double V, double m, const double *x2, const double *v2, const double *vn,
+                                   const double *v1, const double *f, const double *body, double dt, double *lever,
+                                   double *term)
+  {
+    Eigen::Vector3d xh(0.0, 0.0, 0.0), xn(0.0, 0.0, 0.0), w(0.0, 0.0, 0.0), u(0.0, 0.0, 0.0);
+    for (int a = 0; a < dim; a++) {
+      xh[a] = x2[a] + dt * (2.0 * v2[a] / 3.0 - (vn[a] + v1[a]) / 12.0);
+      xn[a] = x2[a] - 0.25 * dt * (vn[a] + v1[a]);
+      u[a] = vn[a];
+      w[a] = vn[a] / 3.0 + 2.0 / 3.0 * v2[a];
+    }
+    for (int a = 0; a < 3; a++) lever[a] = xh[a];
+    const Eigen::Vector3d share = (1.5 * m / dt) * (xn.cross(u) - xh.cross(w));
+    const double t_share[3] = {share[0], share[1], share[2]};
+    terms_at(dim, V, m, xh, f, body, t_share, term);
   }
 
   // the multipliers from the global sums of the terms

@@ -118,7 +118,11 @@ double ComputePfsphAtom::value(const Column &col, int i, const Stress &st) const
     case VONMISES: return st.vonmises;
     case ENERGY: return st.psi;
     case VOL: return state->volume()[i];
-    case DISP: return atom->x[i][col.index] - state->x0()[i][col.index];
+    case DISP: {
+      double u[3];
+      state->displacement(i, u);
+      return u[col.index];
+    }
     case REF: return state->x0()[i][col.index];
     case FCOMP: return state->defgrad()[i][col.index];
     case PCOMP: return st.P(col.index / 3, col.index % 3);

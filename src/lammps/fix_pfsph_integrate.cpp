@@ -7,6 +7,7 @@
 
 #include "atom.h"
 #include "comm.h"
+#include "domain.h"
 #include "error.h"
 #include "force.h"
 #include "memory.h"
@@ -144,8 +145,9 @@ void FixPfsphIntegrate::init()
   for (auto f : modify->get_fix_list())
     if (f->time_integrate && f != this)
       error->all(FLERR,
-                 "fix pfsph/integrate: fix {} ({}) also integrates the particles; "
-                 "use exactly one time integrator",
+                 "fix pfsph/integrate: fix {} ({}) also integrates the particles; use exactly one time "
+                 "integrator (to prescribe the motion of particles use fix pfsph/velocity, which takes "
+                 "constants and variables)",
                  f->id, f->style);
   bcs.clear();
   for (auto f : modify->get_fix_by_style("^pfsph/velocity")) bcs.push_back(dynamic_cast<FixPfsphVelocity *>(f));
@@ -177,9 +179,17 @@ void FixPfsphIntegrate::init()
   angmom_ = (s.angmom >= 0) ? s.angmom : (pF && !mirrors && objective);
   // LAMMPS's force fixes (addforce, gravity, walls, springs, setforce, viscous, ...): they act at
   // every evaluation of every stage, after the projection of the body's own residual
-  have_force_fixes_ = false;
+  force_fixes_.clear();
   for (auto f : modify->get_fix_list())
-    if (f != this && (f->setmask() & FixConst::POST_FORCE)) have_force_fixes_ = true;
+    if (f != this && (f->setmask() & FixConst::POST_FORCE)) force_fixes_.push_back(f);
+  have_force_fixes_ = !force_fixes_.empty();
+  // when every one of them reports its potential energy (walls, springs, gravity, addforce) in a
+  // box without periodic axes, their work must match its change (check_balance)
+  fix_energies_known_ = have_force_fixes_ && !(domain->xperiodic || domain->yperiodic || domain->zperiodic);
+  for (auto f : force_fixes_) fix_energies_known_ = fix_energies_known_ && f->energy_global_flag && f->scalar_flag;
+  // rk3 keeps the angular momentum exactly when nothing else changes it (docs/theory.md (49b))
+  rk3_exact_ = scheme_ == scheme::RK3 && angmom_ && !have_force_fixes_ && bcs.empty() && s.body[0] == 0.0 &&
+               s.body[1] == 0.0 && s.body[2] == 0.0;
   pair->set_body_force(s.body);
   pair->set_energy_in_compute(scheme_ == scheme::VERLET);
   set_timestep();
@@ -373,21 +383,48 @@ void FixPfsphIntegrate::check_stability()
 
 void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 {
+  // a body connected across a periodic boundary has no rigid rotations: the angular momentum
+  // about a point, and so the projection, has no meaning there
+  if (angmom_ && state->bonded_across_periodic_boundary()) {
+    if (settings_.angmom == 1)
+      error->all(FLERR, "fix pfsph/integrate: angmom yes: the body is connected across a periodic boundary, where "
+                        "its angular momentum has no meaning; use angmom no (or a non-periodic boundary)");
+    angmom_ = 0;
+    if (comm->me == 0 && !told_periodic_)
+      utils::logmesg(lmp, "pfsph/integrate: the body is connected across a periodic boundary: no angular-momentum "
+                          "projection (angmom no)\n");
+    told_periodic_ = true;
+  }
   check_stability();
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
-  project(false);
+  project(AT_X);
   restore_kept_force();
   keep_internal_force();
   // the force fixes add theirs in their own setup(), which LAMMPS calls after this
 }
 
-// the energy bookkeeping of the set-up: with the internal force only, so that it does not depend
-// on whether the force fixes' setup() ran before this one
+// the energy bookkeeping of the set-up needs the whole force (the leapfrog's shadow term), which
+// is complete only when every force fix's setup() has run, some of them perhaps after this one:
+// it is settled at the first use (the first step, an output of the balance, the end of the run)
 void FixPfsphIntegrate::setup(int /*vflag*/)
 {
   warned_ = false;
+  warned_fixes_ = false;
+  setup_energy_pending_ = true;
+}
+
+void FixPfsphIntegrate::settle_setup_energy()
+{
+  if (!setup_energy_pending_) return;
+  setup_energy_pending_ = false;
+  if (fix_energies_known_) {
+    double w[kWorks];
+    sum_works(w);
+    fix_work_ref_ = w[6];
+    fix_energy_ref_ = fix_energy();
+  }
   count_input_between_runs();
   if (!have_e0_) {
     E0_ = E_last_;
@@ -404,16 +441,16 @@ void FixPfsphIntegrate::setup(int /*vflag*/)
 
 void FixPfsphIntegrate::pre_reverse(int /*eflag*/, int /*vflag*/)
 {
-  project(scheme_ == scheme::RK2);
+  project(scheme_ == scheme::RK2 ? RK2_END : AT_X);
   keep_internal_force();
 }
 
 // an evaluation of the integrator's own (a stage LAMMPS does not ask for): the residual, its
 // projection, then the force fixes, as after LAMMPS's evaluation
-void FixPfsphIntegrate::evaluate_stage(bool energy)
+void FixPfsphIntegrate::evaluate_stage(bool energy, int lever)
 {
   pair->evaluate(energy);
-  project(false);
+  project(lever);
   keep_internal_force();
   if (have_force_fixes_) modify->post_force(0);
 }
@@ -432,6 +469,7 @@ void FixPfsphIntegrate::keep_internal_force()
 
 void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 {
+  settle_setup_energy();
   const double dt = update->dt;
   const scheme::Arrays a = arrays();
   if (scheme_ == scheme::VERLET) {
@@ -440,6 +478,13 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
     for (auto bc : bcs) bc->prepare(-0.5 * dt);
     scheme::kick(a, dt);
     apply_bc();
+    // the force fixes' work over the step is v^(n+1/2) . (f^n + f^(n+1))/2 dt, the work the
+    // leapfrog's shadow energy changes by (exact for a harmonic wall): the f^n half here
+    if (have_force_fixes_) {
+      measure_fix_power();
+      works_.fixes += 0.5 * dt * fix_power_;
+      fix_power_ = 0.0;
+    }
     scheme::drift(a, dt);
     // F drifts with the rate of the kicked velocities inside the step's evaluation, which
     // computes that rate in its first bond pass (pair pfsph, evaluate_leapfrog_t)
@@ -461,11 +506,13 @@ void FixPfsphIntegrate::final_integrate()
   const double dt = update->dt;
   measure_fix_power();
   if (scheme_ == scheme::VERLET) {
-    accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
+    fix_power_ *= 0.5;    // the f^(n+1) half of the force fixes' work (initial_integrate)
+    accumulate(1.0);      // the power at (x^{n+1}, v^{n+1/2})
     for (auto bc : bcs) bc->prepare();
     scheme::kick(arrays(), dt);
     apply_bc();
     check_balance();
+    check_fix_work();
     return;
   }
   if (scheme_ == scheme::RK2) {
@@ -475,6 +522,7 @@ void FixPfsphIntegrate::final_integrate()
     apply_bc();
     evaluate_stage(end_of_step_energy());
     check_balance();
+    check_fix_work();
     return;
   }
   accumulate(1.0 / 6.0);
@@ -484,25 +532,32 @@ void FixPfsphIntegrate::final_integrate()
     memory->create(vstage, nmax_stage, 3, "pfsph:vstage");
   }
   scheme::rk3_second(arrays(), dt);
+  // the stages' prescribed velocities at the stages' times: U2 is the state at t^n + dt/2
+  for (auto bc : bcs) bc->prepare(-0.5 * dt);
   apply_bc();
-  evaluate_stage(false);
+  evaluate_stage(false, rk3_exact_ ? RK3_LAST : AT_X);
   measure_fix_power();
   accumulate(2.0 / 3.0);
   scheme::rk3_final(arrays(), dt);
+  for (auto bc : bcs) bc->prepare();
   apply_bc();
   evaluate_stage(end_of_step_energy());
   check_balance();
+  check_fix_work();
 }
 
 /* ----------------------------------------------------------------------
    angular-momentum projection (docs/theory.md (44)-(47)): f_a += V_a (lambda x xhat_a +
    beta), with sums that do not depend on the order of the particles (exact, so that the
    trajectory is bitwise the same on any number of ranks and threads) and one MPI_Allreduce.
-   With end_of_step the lever arm is x + dt/2 (v - v^n), otherwise the current x.
+   The lever arm is the current x (AT_X), rk2's end-of-step position x + dt/2 (v - v^n) (RK2_END),
+   or rk3's end-of-step position with the torque target that closes its step (RK3_LAST, (49b));
+   in a periodic box from the unwrapped positions.
 ------------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::project(bool end_of_step)
+void FixPfsphIntegrate::project(int mode)
 {
+  const bool end_of_step = (mode == RK2_END);
   proj_power_ = 0.0;
   if (!angmom_) return;
   namespace pr = pfsph::projection;
@@ -521,11 +576,20 @@ void FixPfsphIntegrate::project(bool end_of_step)
   }
   terms.resize((size_t) pr::kTerms * std::max(nlocal, 1));
   const int nth = pair->nthreads();
+  // the lever arms from the unwrapped positions (a body moving across a periodic face stays whole)
+  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
 #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) {
     const double m = vol[i] * pair->rho0(atom->type[i]);
-    pr::particle_terms(dim_, vol[i], m, x[i], v[i], vn[i], f[i], body, end_of_step, half_dt, lever[i],
-                       &terms[(size_t) pr::kTerms * i]);
+    double xu[3];
+    if (periodic) state->unwrapped(i, xu);
+    double *term = &terms[(size_t) pr::kTerms * i];
+    if (mode == RK3_LAST)
+      pr::rk3_last_stage_terms(dim_, vol[i], m, periodic ? xu : x[i], v[i], vn[i], vstage[i], f[i], body, 2.0 * half_dt,
+                               lever[i], term);
+    else
+      pr::particle_terms(dim_, vol[i], m, periodic ? xu : x[i], v[i], vn[i], f[i], body, end_of_step, half_dt, lever[i],
+                         term);
   }
   projection_sums.add_all(terms.data(), nlocal, nth);
   const int64_t *limbs = projection_sums.limbs();

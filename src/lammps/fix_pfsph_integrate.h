@@ -94,6 +94,7 @@ class FixPfsphIntegrate : public Fix {
   double max_cfl_ = 0.0;                  // the largest stable cfl of this body (setup)
   double y1_ = 0.0;                       // dt omega_max per unit cfl
   int angmom_ = 0;
+  bool told_periodic_ = false;    // the projection-off message for a periodically connected body was given
   int dim_ = 3;
   int dt_mode_cfl = -1;
   double dt_stable = 0.0;    // the cfl time step
@@ -125,10 +126,13 @@ class FixPfsphIntegrate : public Fix {
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
   bool warned_ = false;             // the energy-creation warning of this run was given
+  bool warned_fixes_ = false;       // the force fixes' work warning of this run was given
   double E_last_ = 0.0;             // global energy at the step step_last_ (an energy step or a setup)
   double shadow_last_ = 0.0;        // its shadow_correction() part
   bigint step_last_ = -1;
   void count_input_between_runs();
+  bool setup_energy_pending_ = false;
+  void settle_setup_energy();
   // the leapfrog's end-of-step force f^n is a function of v^(n-1/2) (D4, D2, the F drift), not of
   // the state at step n: a run that continues (run after run, read_restart) takes it back
   // instead of re-evaluating, so that it continues the trajectory bit for bit.  With force fixes
@@ -143,14 +147,23 @@ class FixPfsphIntegrate : public Fix {
   double prescribed_ke();
   double energy_now(double *shadow = nullptr);
   void check_balance();
+  void check_fix_work();
 
   void parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set);
   void apply_bc();
   bool end_of_step_energy() const;
-  void evaluate_stage(bool energy);
+  void evaluate_stage(bool energy, int lever = AT_X);
   bool have_force_fixes_ = false;    // LAMMPS fixes that add forces (post_force) are defined
+  std::vector<class Fix *> force_fixes_;
+  bool fix_energies_known_ = false;                     // all of them report a potential energy (compute_scalar)
+  double fix_work_ref_ = 0.0, fix_energy_ref_ = 0.0;    // at this run's set-up (global)
+  double fix_energy();
   void keep_internal_force();
-  void project(bool end_of_step);
+  // the projection's lever arms: the current positions, rk2's end-of-step position (docs/theory.md
+  // (48)), rk3's end-of-step position with the torque target of its exact step ((49b))
+  enum { AT_X, RK2_END, RK3_LAST };
+  void project(int mode);
+  bool rk3_exact_ = false;
   void set_timestep();
   void check_stability();
   double d2_margin(double alpha, double x4) const;

@@ -14,6 +14,7 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "fix.h"
 #include "memory.h"
 #include "neighbor.h"
 #include "update.h"
@@ -31,6 +32,8 @@ namespace {
 // warning (energy created beyond the bounded error of the schemes), above kBalanceError an error
 constexpr double kBalanceWarn = 1.0e-3;
 constexpr double kBalanceError = 0.25;
+// the force fixes' work beyond the drop of their own energy, as a fraction of the same scale
+constexpr double kFixWarn = 0.01;
 constexpr int kRestartValues = 16;
 // a particle's record in restart files: [count] fx fy fz
 constexpr int kAtomRestart = 4;
@@ -75,6 +78,46 @@ void FixPfsphIntegrate::measure_fix_power()
     for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fkeep[i][a]);
 }
 
+/* ----------------------------------------------------------------------
+   every step, when all force fixes report their potential energy: their work since the set-up
+   against the drop of their energy.  A step too large for a stiff wall or spring makes them do
+   work they do not account for, which the balance counts as external work and cannot see.
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::check_fix_work()
+{
+  if (!fix_energies_known_) return;
+  double w[kWorks];
+  sum_works(w);
+  const double mismatch = (w[6] - fix_work_ref_) + (fix_energy() - fix_energy_ref_);
+  const double scale = std::fabs(E0_) + std::fabs(w[0] + w[1] + w[5] + w[6]);
+  if (!(scale > 0.0) || mismatch <= kFixWarn * scale) return;
+  std::string names;
+  for (auto f : force_fixes_) names += fmt::format("{}{} ({})", names.empty() ? "" : ", ", f->id, f->style);
+  if (mismatch > kBalanceError * scale)
+    error->all(FLERR,
+               "fix pfsph/integrate: the force fixes {} did {:.4g} more work on the body by step {} than their "
+               "energy went down by: the time step is too large for their stiffness (a stiff wall or spring); "
+               "lower cfl or make them softer",
+               names, mismatch, update->ntimestep);
+  if (!warned_fixes_) {
+    warned_fixes_ = true;
+    if (comm->me == 0)
+      error->warning(FLERR,
+                     "fix pfsph/integrate: the force fixes {} did {:.4g} more work by step {} than their energy "
+                     "went down by ({:.3g} of |E0| + |W_ext|): the time step may be too large for their stiffness",
+                     names, mismatch, update->ntimestep, mismatch / scale);
+  }
+}
+
+// the potential energy of the force fixes (each compute_scalar() is global)
+double FixPfsphIntegrate::fix_energy()
+{
+  double e = 0.0;
+  for (auto f : force_fixes_) e += f->compute_scalar();
+  return e;
+}
+
 // the kinetic energy of the prescribed components (global)
 double FixPfsphIntegrate::prescribed_ke()
 {
@@ -109,9 +152,9 @@ double FixPfsphIntegrate::energy_now(double *shadow)
 double FixPfsphIntegrate::shadow_correction()
 {
   if (scheme_ != pfsph::scheme::VERLET) return 0.0;
-  // the body's own force (the force fixes' part is left out, so that the set-up's value does not
-  // depend on the order of the fixes)
-  double **f = have_force_fixes_ ? fkeep : atom->f;
+  // the whole force the kick uses, the force fixes' part included (their work is taken at
+  // v^(n+1/2), and this term makes it the work at v^(n+1))
+  double **f = atom->f;
   const double *vol = state->volume();
   const double dt = update->dt;
   double c = 0.0;
@@ -138,6 +181,7 @@ void FixPfsphIntegrate::sum_works(double *all) const
 
 void FixPfsphIntegrate::balance(double *out)
 {
+  settle_setup_energy();
   double w[kWorks];
   sum_works(w);
   for (int k = 0; k < 5; k++) out[k] = w[k];
@@ -196,6 +240,7 @@ void FixPfsphIntegrate::check_balance()
   const double created = e - E0_ - wext;
   const double scale = std::fabs(E0_) + std::fabs(wext);
   if (!(scale > 0.0)) return;
+
   if (created > kBalanceError * scale)
     error->all(FLERR,
                "fix pfsph/integrate: the energy grew by {:.4g} beyond the work of the loads by step {} ({:.3g} of "
@@ -217,6 +262,7 @@ void FixPfsphIntegrate::check_balance()
 
 void FixPfsphIntegrate::write_restart(FILE *fp)
 {
+  settle_setup_energy();
   double all[kWorks];
   sum_works(all);
   // the state the per-atom forces of this file belong to (atom->f now)
@@ -273,6 +319,7 @@ void FixPfsphIntegrate::restart(char *buf)
 
 void FixPfsphIntegrate::post_run()
 {
+  settle_setup_energy();
   // how often LAMMPS rebuilt the neighbour lists: nearly every step with a skin far below the
   // spacing (pair pfsph warns about the skin at init; this says what it cost)
   const bigint builds = neighbor->ncalls;

@@ -91,7 +91,7 @@ void FixPfsphState::init()
                natoms_built, atom->natoms);
   // the neighbours of the reference configuration and the correction data of the ghosts, once,
   // at the first run
-  comm_forward = built_ ? 0 : layout::correction_size(settings_.dim);
+  comm_forward = built_ ? 3 : std::max(3, layout::correction_size(settings_.dim));
   if (!built_) neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
 }
 
@@ -234,13 +234,49 @@ void FixPfsphState::map_partners()
 
 /* ---------------------------------------------------------------------- */
 
+void FixPfsphState::unwrapped(int i, double *xu) const
+{
+  domain->unmap(atom->x[i], atom->image[i], xu);
+}
+
+void FixPfsphState::displacement(int i, double *u) const
+{
+  double xu[3];
+  domain->unmap(atom->x[i], atom->image[i], xu);
+  for (int a = 0; a < 3; a++) u[a] = xu[a] - X0[i][a];
+}
+
+// a bond across which the unwrapped reference positions jump by a box length: the body is
+// connected across a periodic boundary (it wraps around the box, or straddles a face with image
+// flags that do not follow it), so that the unwrapped positions are not a continuous body and
+// rigid rotations do not exist.  Collective; the ghosts' X0 come by forward communication.
+bool FixPfsphState::bonded_across_periodic_boundary()
+{
+  int loc = 0, all = 0;
+  if (built_ && (domain->xperiodic || domain->yperiodic || domain->zperiodic)) {
+    comm_x0_ = true;
+    comm_width_ = 3;
+    comm->forward_comm(this, 3);
+    comm_x0_ = false;
+    const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+    double **x = atom->x;
+    const int nlocal = atom->nlocal;
+    for (int i = 0; i < nlocal && !loc; i++)
+      for (int k = 0; k < npartner_[i] && !loc; k++) {
+        const int j = plocal[i][k];
+        if (j < nlocal || pcode_[i][k] != 0) continue;
+        for (int a = 0; a < 3; a++)
+          if (periodic[a] && std::fabs((X0[j][a] - X0[i][a]) - (x[j][a] - x[i][a])) > 0.5 * domain->prd[a]) loc = 1;
+      }
+  }
+  MPI_Allreduce(&loc, &all, 1, MPI_INT, MPI_MAX, world);
+  return all != 0;
+}
+
 void FixPfsphState::init_atom(int i)
 {
-  double **x = atom->x;
-  for (int a = 0; a < 3; a++) {
-    X0[i][a] = x[i][a];
-    vn[i][a] = 0.0;
-  }
+  unwrapped(i, X0[i]);
+  for (int a = 0; a < 3; a++) vn[i][a] = 0.0;
   vol[i] = 0.0;
   for (int a = 0; a < 9; a++) {
     F[i][a] = (a % 4 == 0) ? 1.0 : 0.0;
@@ -517,9 +553,8 @@ int FixPfsphState::maxsize_restart()
 // deformed positions as the reference.  write_data calls this on rank 0 only, before the box.
 void FixPfsphState::write_data_header(FILE * /*fp*/, int /*m*/)
 {
-  error->one(FLERR,
-             "write_data cannot store the pfsph reference state (X0, F and the bonds; read_data would take the "
-             "deformed positions as the reference): use write_restart and read_restart to continue a run");
+  error->one(FLERR, "write_data cannot store the pfsph reference state (X0, F and the bonds; read_data would take the "
+                    "deformed positions as the reference): use write_restart and read_restart to continue a run");
 }
 
 void FixPfsphState::write_restart(FILE *fp)
@@ -561,7 +596,7 @@ int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_f
 {
   int m = 0;
   for (int ii = 0; ii < n; ii++)
-    for (int a = 0; a < comm_forward; a++) buf[m++] = corr[list_[ii]][a];
+    for (int a = 0; a < comm_width_; a++) buf[m++] = comm_x0_ ? X0[list_[ii]][a] : corr[list_[ii]][a];
   return m;
 }
 
@@ -569,7 +604,7 @@ void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
 {
   int m = 0;
   for (int i = first; i < first + n; i++)
-    for (int a = 0; a < comm_forward; a++) corr[i][a] = buf[m++];
+    for (int a = 0; a < comm_width_; a++) (comm_x0_ ? X0[i] : corr[i])[a] = buf[m++];
 }
 
 /* ---------------------------------------------------------------------- */

@@ -83,8 +83,13 @@ class FixPfsphState : public Fix {
   double pressure_peak() const { return pressure_peak_; }
   void raise_pressure_peak(double p) { pressure_peak_ = std::max(pressure_peak_, p); }
 
-  // the per-atom state (owned particles), integrated by fix pfsph/integrate
+  // the per-atom state (owned particles), integrated by fix pfsph/integrate.  X0 is the
+  // unwrapped reference position (image flags applied), so that u = unwrapped x - X0 holds across
+  // periodic boundaries.
   double **x0() const { return X0; }
+  void unwrapped(int i, double *xu) const;      // x of owned particle i with its image flags applied
+  void displacement(int i, double *u) const;    // unwrapped x - X0 (3)
+  bool bonded_across_periodic_boundary();       // global: a bond reaches a periodic image
   double *volume() const { return vol; }
   double **defgrad() const { return F; }
   double **defgrad_rate() const { return dF; }
@@ -108,6 +113,8 @@ class FixPfsphState : public Fix {
   long bond_epoch_ = 0;
 
   double **X0 = nullptr;
+  bool comm_x0_ = false;    // forward communication: X0 (else the corrections)
+  int comm_width_ = 0;
   double *vol = nullptr;
   double **F = nullptr;
   double **vn = nullptr;

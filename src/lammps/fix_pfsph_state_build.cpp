@@ -181,7 +181,7 @@ template <int D> void FixPfsphState::build_bonds_t()
 
   // reference state of the owned particles
   for (int i = 0; i < nlocal; i++) {
-    for (int a = 0; a < 3; a++) X0[i][a] = x[i][a];
+    unwrapped(i, X0[i]);
     vol[i] = particle_volume(i);
   }
 
@@ -213,6 +213,7 @@ template <int D> void FixPfsphState::build_bonds_t()
     ci.pack(corr[i]);
   }
   report_singular(singular);
+  comm_width_ = ncorr;
   comm->forward_comm(this, ncorr);
 
   // 3. per-bond operators, pre-multiplied by the partner volume

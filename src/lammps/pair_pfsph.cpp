@@ -529,9 +529,12 @@ template <int D> double PairPfsph::check_stress(int nbad, double pmax)
     error->all(FLERR,
                "pair pfsph: particle {} has J = det F = {:.6g} at step {} (time {:.6g}); {} "
                "particle(s) are inverted or non-finite. The body is too distorted for this "
-               "resolution or the time step is unstable (lower cfl, raise kappa4)",
+               "resolution or the time step is unstable (lower cfl, raise kappa4){}",
                (tagint) rec[0], rec[1], update->ntimestep,
-               update->atime + (update->ntimestep - update->atimestep) * update->dt, nbad_all);
+               update->atime + (update->ntimestep - update->atimestep) * update->dt, nbad_all,
+               modify->n_post_force_any ? "; LAMMPS force fixes act on the body: a wall or spring too stiff for "
+                                          "the step inverts particles too (make it softer or lower cfl)"
+                                        : "");
   }
   return state_->pressure_peak();
 }
@@ -587,10 +590,7 @@ void PairPfsph::defgrad_from_positions()
 template <int D> void PairPfsph::defgrad_positions_t()
 {
   const int nlocal = atom->nlocal;
-  double **x = atom->x;
-  double **X0 = state_->x0();
-  for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
+  for (int i = 0; i < nlocal; i++) state_->displacement(i, uvec[i]);
   forward(Comm_::DISPLACEMENT);
   const Mat<D> I = Mat<D>::Identity();
   if (state_->images().any()) gradients<D, true>(uvec, I, state_->defgrad(), false);

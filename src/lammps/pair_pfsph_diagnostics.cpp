@@ -39,13 +39,11 @@ void PairPfsph::detectors(double **out)
 template <int D> void PairPfsph::detectors_t(double **out)
 {
   const int nlocal = atom->nlocal;
-  double **x = atom->x;
-  double **X0 = state_->x0();
   double **F = state_->defgrad();
   const int nth = nthreads_;
   PFSPH_PARALLEL_FOR
   for (int i = 0; i < nlocal; i++) {
-    for (int a = 0; a < 3; a++) uvec[i][a] = x[i][a] - X0[i][a];
+    state_->displacement(i, uvec[i]);
     pv[layout::kStrideV * i + layout::kSlotPressure] = mat_[atom->type[i]].pressure<D>(pfsph::load_F<D>(F[i]));
   }
   forward(Comm_::DISPLACEMENT_PRESSURE);

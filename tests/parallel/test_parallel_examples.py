@@ -31,6 +31,8 @@ SMALL = {
     "punch": {"ny": 5, "tend": 4e-4},
     "tensile_cube": {"n": 5, "tend": 1e-3},
     "spinning_cube": {"n": 5, "tend": 0.006},
+    # dropped 5 mm: in contact with the wall/region floor from step ~75 of 145
+    "bouncing": {"n": 4, "drop": 0.005, "tend": 0.06},
 }
 
 # (ranks, processors grid); None = LAMMPS's choice

@@ -194,6 +194,11 @@ CASES = [
     ),
     ("two-integrators", before_run(BASE, "fix             extra all nve"), [r"nve", r"integrat"]),
     (
+        "fix-move",
+        before_run(BASE, "fix             spin all move rotate 0 0 0 0 0 1 1.0"),
+        [r"\(move\)", r"fix pfsph/velocity"],
+    ),
+    (
         "symmetry-axis",
         before_run(BASE, "fix             sym all pfsph/symmetry w 0.0"),
         [r"pfsph/symmetry", r"axis", r"\bw\b"],

@@ -323,11 +323,14 @@ def test_linear_momentum_conserved_every_scheme(dim, n, formulation, scheme):
         lmp.close()
 
 
+@pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
 @pytest.mark.parametrize("dim,n", [(3, 6), (2, 10)])
-def test_default_settings_conserve_angular_momentum_with_projection(dim, n):
+def test_default_settings_conserve_angular_momentum_with_projection(dim, n, scheme):
     """docs/theory.md (27), (32), (49): 'angular momentum to round-off with the projection (spinning cube)'
-    (exact for rk2, docs/theory.md (44)-(48) lever arms; pF with JST drifts by 1e-3 without it)"""
-    lmp = _free_body(dim, n, "")
+    (the lever arms of (48), and for rk3 the end-of-step lever arm and torque target of its last
+    stage, (49b), which before left a third-order drift: 1.1e-3 at cfl 0.3; pF with JST drifts by
+    1e-3 without the projection)"""
+    lmp = _free_body(dim, n, f"scheme {scheme}")
     try:
         _set_velocity(lmp, dim, n, "spin+vibrate")
         e0 = global_vector(lmp, "e", 10)
@@ -432,12 +435,13 @@ def test_leapfrog_shadow_energy_is_exact_for_a_clamped_linear_block():
         lmp.close()
 
 
-@pytest.mark.parametrize("scheme", ["verlet", "rk2"])
+@pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
 def test_a_time_dependent_prescribed_velocity_is_followed_to_second_order(scheme):
     """fix pfsph/velocity with v_name: the driven layer's displacement follows the integral of the
     prescribed velocity, (1 - cos wt)/w, to second order in dt (the leapfrog's half-step velocity
-    of a prescribed component is its value at t^(n+1/2); before, the drift took the value at
-    t^(n+1), first order)."""
+    of a prescribed component is its value at t^(n+1/2); rk3's stages take the values at their
+    stage times t^n + dt, t^n + dt/2, t^n + dt; before, both took the value at t^(n+1), first
+    order)."""
     errs = []
     for cfl in (0.6, 0.3):
         lmp = make_block(

@@ -175,3 +175,41 @@ def test_run_after_run_with_force_fixes_continues_bit_for_bit(scheme):
         out.append(np.hstack([np.array(atom_view(lmp, k))[order] for k in ("x", "v")]))
         lmp.close()
     assert np.array_equal(out[0], out[1])
+
+
+def _bounce(tmp_path, **vars):
+    """examples/bouncing at n = 4 to the apex after the first bounce; its analysis as a dict."""
+    import subprocess
+    import sys
+
+    from conftest import EXAMPLES, run_lmp
+
+    rc, out = run_lmp(EXAMPLES / "bouncing" / "in.bouncing", vars=dict(n=4, tend=0.45, **vars), cwd=tmp_path)
+    assert rc == 0, out[-3000:]
+    spec = subprocess.run(
+        [sys.executable, str(EXAMPLES / "bouncing" / "analyse.py")], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert spec.returncode == 0, spec.stderr
+    h = np.loadtxt(tmp_path / "bounce.dat", comments="#", ndmin=2)
+    row = [ln for ln in spec.stdout.splitlines() if ln.split() and ln.split()[0] == "1"]
+    assert row, spec.stdout
+    return h, float(row[0].split()[5])
+
+
+def test_a_block_bouncing_on_a_wall_region_floor(tmp_path):
+    """examples/bouncing at n = 4 (fix gravity + fix wall/region harmonic): without dissipation
+    (the baseline) the total energy of block, gravity and wall is conserved over the bounce to
+    0.5 % (measured 0.30 %); with the defaults the centre of mass rebounds as in the baseline
+    (restitution 0.962 against 0.957), and the balance E - E0 - W_ext equals minus the energy D4
+    and D2 removed to 5 % of it (measured 3.9 %: the loss is the damped ringing of the impact)."""
+    from pfsph.cases import BASELINE
+
+    hb, eb = _bounce(tmp_path / "disp", **BASELINE)
+    et = hb[:, 7]
+    assert abs(et[-1] / et[0] - 1.0) <= 0.005, (et[0], et[-1])
+    assert hb[:, 6].max() > 0.1 * et[0]  # the wall took a good part of the energy in the contact
+    hp, ep = _bounce(tmp_path / "pF")
+    assert abs(ep / eb - 1.0) <= 0.01, (ep, eb)
+    removed = hp[-1, 8] + hp[-1, 9]
+    assert removed > 0.01 * hp[0, 7]
+    assert abs(hp[-1, 11] - hp[-1, 10] + removed) <= 0.05 * removed, (hp[-1, 11], removed)
