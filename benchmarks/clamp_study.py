@@ -1,10 +1,10 @@
 """Which clamp pollutes the rows next to it least (docs/theory.md §6, (65))?
 
 The tensile cube (11^3, neo-Hookean steel, w = 500 sin(pi Z/2), base clamped) is run to 2 ms
-with three clamp treatments:
+with two clamp treatments:
   plain      the base layer held by fix pfsph/velocity 0 0 0
-  mirror     the same plus an antisymmetric mirror plane at Z = 0 (image momentum = -p)
   layers     three extra clamped layers below the base (Z = -dx, -2dx, -3dx)
+(an antisymmetric mirror plane at Z = 0 was a third; that plane type was removed, docs/theory.md (43))
 and the pressure roughness of each row is measured: r_a = p_a - (mean of p over a's lattice
 neighbours inside the body), RMS over the row, divided by the RMS of p - mean(p) over the body,
 then averaged over the dumps after 0.5 ms.  Usage:
@@ -108,7 +108,6 @@ def main() -> int:
         ref = run("reference", nref, "", 0, 3)
         for name, mirror, extra in [
             ("plain", "", 0),
-            ("mirror", "fix m all pfsph/symmetry z 0.0 type antisymmetric", 0),
             ("layers", "", 3),
         ]:
             r = row_errors(run(name, args.n, mirror, extra, 1), ref, args.n, nref, dt, dtref)

@@ -5,7 +5,8 @@
  * state that is a fixed linear map of its owner's:
  *   symmetric      v' = R v,   P' = R P T      (normal component reflected; R = T)
  *   skew           v' = -R v,  P' = -R P T     (tangential components reflected)
- *   antisymmetric  v' = -v,    P' = -P T       (point reflection of the state)
+ * (an "antisymmetric" point reflection v' = -v, P' = -P T was removed: its P' is not the stress
+ * of the image's deformation for either material, docs/theory.md (43))
  * written with the state sign vector S (v'_a = S_a v_a, P'_ab = S_a P_ab T_b) and the sign of
  * the image's hydrostatic pressure.  Up to two planes per axis; an image code is
  * sum_k choice_k 3^k with choice 0 = not reflected on axis k, 1/2 = across its first/second
@@ -23,8 +24,8 @@
 
 namespace pfsph {
 
-enum PlaneType { SYMMETRIC = 0, SKEW = 1, ANTISYMMETRIC = 2 };
-constexpr const char *kPlaneTypeNames[] = {"symmetric", "skew", "antisymmetric"};
+enum PlaneType { SYMMETRIC = 0, SKEW = 1 };
+constexpr const char *kPlaneTypeNames[] = {"symmetric", "skew"};
 
 struct Plane {
   int axis;        // 0, 1, 2
@@ -129,8 +130,7 @@ class MirrorImages {
       for (int a = 0; a < 3; a++) {
         double s;
         if (pl.type == SYMMETRIC) s = (a == k) ? -1.0 : 1.0;
-        else if (pl.type == SKEW) s = (a == k) ? 1.0 : -1.0;
-        else s = -1.0;
+        else s = (a == k) ? 1.0 : -1.0;
         sign_[code][a] *= s;
       }
     }

@@ -581,8 +581,12 @@ void FixPfsphState::restart(char *buf)
   pressure_peak_ = list[6];
   planes_built.clear();
   const int nplanes = (int) list[7];
-  for (int p = 0; p < nplanes; p++)
+  for (int p = 0; p < nplanes; p++) {
     planes_built.push_back({(int) list[8 + 3 * p], list[9 + 3 * p], (int) list[10 + 3 * p]});
+    if (planes_built.back().type != pfsph::SYMMETRIC && planes_built.back().type != pfsph::SKEW)
+      error->all(FLERR, "fix PFSPH_STATE: the restart file's bonds were built with an antisymmetric mirror plane, a "
+                        "type that was removed (docs/fix_pfsph_symmetry.md); start the run again from its deck");
+  }
   if (nbv != (int) list[3] && built_)
     error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}", (int) list[3], nbv);
   for (int i = 0; i < atom->nlocal; i++) npartner_[i] = 0;

@@ -25,6 +25,8 @@ FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
   if (axis >= domain->dimension)
     error->all(FLERR, "fix pfsph/symmetry: axis {} does not exist in a {}D simulation", ax, domain->dimension);
   plane_.coord = utils::numeric(FLERR, arg[4], false, lmp);
+  // a type that existed once and was removed: named in its own error, not a value of the keyword
+  static const std::string kRemovedType = "antisymmetric";
   int &type = plane_.type;
   type = pfsph::SYMMETRIC;
   int iarg = 5;
@@ -34,8 +36,11 @@ FixPfsphSymmetry::FixPfsphSymmetry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
       const std::string t = arg[iarg + 1];
       if (t == "symmetric") type = pfsph::SYMMETRIC;
       else if (t == "skew") type = pfsph::SKEW;
-      else if (t == "antisymmetric") type = pfsph::ANTISYMMETRIC;
-      else error->all(FLERR, "fix pfsph/symmetry: type must be symmetric, skew or antisymmetric, got {}", t);
+      else if (t == kRemovedType)
+        error->all(FLERR, "fix pfsph/symmetry: type antisymmetric was removed: its image stress -P R is not the "
+                          "stress of the image's deformation (docs/theory.md (43)); hold a face with fix "
+                          "pfsph/velocity 0 0 0, or use type symmetric or skew");
+      else error->all(FLERR, "fix pfsph/symmetry: type must be symmetric or skew, got {}", t);
       iarg += 2;
     } else {
       error->all(FLERR, "fix pfsph/symmetry: unknown keyword {}", arg[iarg]);

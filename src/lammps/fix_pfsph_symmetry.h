@@ -1,8 +1,8 @@
-/* pfsph -- fix pfsph/symmetry: a symmetry, skew-symmetry or antisymmetry (clamp) plane
+/* pfsph -- fix pfsph/symmetry: a symmetry or skew-symmetry plane
  * realised with mirror-image ghost particles (docs/theory.md §6; the image maps are
  * src/core/mirror.h).
  *
- *   fix ID all pfsph/symmetry x|y|z coord [type symmetric|skew|antisymmetric]
+ *   fix ID all pfsph/symmetry x|y|z coord [type symmetric|skew]
  *
  * The plane is normal to the given axis at the given coordinate.  When the bonds are built (at
  * the first run) every particle within the kernel support of the plane gets bonds to the mirror
@@ -10,10 +10,9 @@
  * map of its owner's state:
  *   symmetric      v' = R v,  u' = R u,  P' = R P R        (normal component reflected)
  *   skew           v' = -R v, u' = -R u, P' = -R P R       (tangential components reflected)
- *   antisymmetric  v' = -v,   u' = -u,   P' = -P R         (point reflection: a clamp)
  * with R = I - 2 n n.  The symmetric map of P is exact for any isotropic material, the skew map
- * for the linear law (to first order in F - I for neo-Hookean); the antisymmetric map is not the
- * stress of the image's deformation, even at small strain: an approximate clamp (docs/theory.md (43)).
+ * for the linear law (to first order in F - I for neo-Hookean).  (The antisymmetric type was
+ * removed: its map is not the stress of the image's deformation, docs/theory.md (43).)
  * The planes must be defined before the first run (the bonds are built with them) and again,
  * identically, after read_restart: pair pfsph checks this. */
 #ifdef FIX_CLASS

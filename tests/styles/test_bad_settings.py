@@ -487,6 +487,11 @@ CASES = [
         ),
         [r"angmom yes", r"pfsph/symmetry"],
     ),
+    (
+        "symmetry-antisymmetric-removed",
+        before_run(BASE, "fix             sym all pfsph/symmetry x -0.05 type antisymmetric"),
+        [r"type antisymmetric was removed", r"pfsph/velocity"],
+    ),
     ("symmetry-z-in-2d", BASE2D + "fix s all pfsph/symmetry z 0.0\nrun 5\n", [r"pfsph/symmetry", r"axis z", r"2D"]),
     (
         "symmetry-periodic-axis",

@@ -104,3 +104,87 @@ fix step all pfsph/integrate
         Exception, match=r"ERROR: fix sy pfsph/symmetry: a plane normal to y does not exist in a dim 1 model"
     ):
         lmp.command("run 0")
+
+
+def _block_2d(x_lo, material, plane, fields, integrator):
+    """A 2D plane-strain block x in [x_lo, 0.4], y in [0, 0.3] (particles at cell centres,
+    dx = 0.05), with an optional plane at x = 0 and the initial velocity fields(x, y) -> (vx, vy);
+    runs 150 steps and returns {(x0, y0) rounded: (x, y, vx, vy)} and the energy D2 removed."""
+    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, lammps
+
+    dx = 0.05
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp.commands_string(f"""
+units si
+dimension 2
+boundary f f p
+atom_modify map array sort 0 0
+lattice sq {dx} origin 0.5 0.5 0
+region box block -0.6 0.6 -0.2 0.5 -0.5 0.5 units box
+region body block {x_lo} 0.4 0 0.3 -0.5 0.5 units box
+create_box 1 box
+create_atoms 1 region body
+mass 1 {1100 * dx**2!r}
+pair_style pfsph
+pair_coeff * * {material} rho 1100 E 17e6 nu 0.45
+neighbor {dx} bin
+{plane}
+fix step all pfsph/integrate {integrator}
+compute e all pfsph/global
+run 0 post no
+""")
+    n = lmp.extract_global("nlocal")
+    x = np.array(lmp.numpy.extract_atom("x")[:n])
+    v = lmp.numpy.extract_atom("v")
+    v[:n, :2] = fields(x[:, 0], x[:, 1])
+    X0 = x[:, :2].copy()
+    lmp.command("run 150 post no")
+    x = np.array(lmp.numpy.extract_atom("x")[:n])
+    v = np.array(lmp.numpy.extract_atom("v")[:n])
+    d2 = lmp.extract_compute("e", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)[16]
+    lmp.close()
+    return {tuple(np.round(X0[i] / dx * 2).astype(int)): (*x[i, :2], *v[i, :2]) for i in range(n)}, d2
+
+
+@pytest.mark.parametrize(
+    "plane_type,material,kappa2",
+    [("symmetric", "neohookean", 0.05), ("symmetric", "linear", 0.05), ("skew", "linear", 0.0)],
+)
+def test_a_half_body_with_a_plane_follows_the_full_body(plane_type, material, kappa2):
+    """The right half of a 2D block with a mirror plane at x = 0 against the whole block started
+    with the mirrored velocity field, shear included, with D2 on (the peak sensor, which switches
+    most of the body) and D4: the same trajectory to round-off (measured 1.3e-13).  A symmetric plane is an
+    exact symmetry for any isotropic material; a skew plane for the linear one (for neo-Hookean
+    only to first order in F - I, docs/theory.md (43)).  The skew case runs without D2: D2's image
+    of the rigid rotation (W F)' = S (W F) T is right for a symmetric plane, but F maps affinely
+    across a skew one (F' = 2I - T F T), where (W F)' = T W (F - 2I) T; with D2 the skew half parts
+    from the whole at 1e-3 (a known fault, docs/fix_pfsph_symmetry.md)."""
+    L, H, A = 0.4, 0.3, 2.0
+    s, c, pi = np.sin, np.cos, np.pi
+    if plane_type == "symmetric":  # vx odd in x, vy even in x
+
+        def fields(x, y):
+            return np.stack(
+                [A * s(pi * x / L) * c(pi * y / H), A * (c(pi * x / L) + 0.5) * s(pi * y / H) + 3 * x**2], 1
+            )
+
+    else:  # skew: vx even in x, vy odd in x
+
+        def fields(x, y):
+            return np.stack([A * c(pi * x / L) * c(pi * y / H), A * s(pi * x / L) * (1 + y / H) + 5 * x * y], 1)
+
+    # kappa2 0.05: at 0.3 and above D2 reaches its stability cap, which comes from power
+    # iterations on each body and differs between the half (with images) and the whole in the
+    # third digit (D2 cap 0.638 against 0.637), and the runs then part at 1e-5
+    integrator = f"kappa2 {kappa2} sensor_form peak angmom no"
+    full, d2_full = _block_2d(-0.4, material, "", fields, integrator)
+    half, d2_half = _block_2d(0.0, material, f"fix sym all pfsph/symmetry x 0.0 type {plane_type}", fields, integrator)
+    assert len(half) == 48 and len(full) == 96
+    if kappa2 > 0.0:
+        assert d2_half > 0.0 and d2_full > 0.0  # D2 did act
+        assert d2_full == pytest.approx(2.0 * d2_half, rel=1e-9)
+    a = np.array([half[k] for k in sorted(half)])
+    b = np.array([full[k] for k in sorted(half)])
+    moved = np.abs(b[:, :2] - np.array([k for k in sorted(half)]) * 0.025).max()
+    assert moved > 1e-3
+    assert np.abs(a - b).max() <= 1e-11 * max(1.0, np.abs(b).max()), np.abs(a - b).max()

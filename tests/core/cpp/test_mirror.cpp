@@ -12,7 +12,7 @@ using pfsph::Plane;
 
 TEST(mirror_tables_of_each_plane_type)
 {
-  for (int type : {pfsph::SYMMETRIC, pfsph::SKEW, pfsph::ANTISYMMETRIC}) {
+  for (int type : {pfsph::SYMMETRIC, pfsph::SKEW}) {
     const MirrorImages img({{1, 0.25, type}});
     CHECK(img.any());
     const int code = 3;    // across the first plane of axis y
@@ -20,9 +20,7 @@ TEST(mirror_tables_of_each_plane_type)
     const double *s = img.sign(code), *t = img.geom(code);
     for (int a = 0; a < 3; a++) {
       CHECK(t[a] == (a == 1 ? -1.0 : 1.0));
-      const double want = type == pfsph::SYMMETRIC ? (a == 1 ? -1.0 : 1.0)
-                          : type == pfsph::SKEW    ? (a == 1 ? 1.0 : -1.0)
-                                                   : -1.0;
+      const double want = type == pfsph::SYMMETRIC ? (a == 1 ? -1.0 : 1.0) : (a == 1 ? 1.0 : -1.0);
       CHECK(s[a] == want);
     }
     CHECK(img.pressure_sign(code) == (type == pfsph::SKEW ? -1.0 : 1.0));
