@@ -80,6 +80,7 @@ add_library(pfsphplugin MODULE
   src/lammps/pair_pfsph_diagnostics.cpp
   src/lammps/fix_pfsph_integrate.cpp
   src/lammps/fix_pfsph_integrate_balance.cpp
+  src/lammps/fix_pfsph_traction.cpp
   src/lammps/fix_pfsph_velocity.cpp
   src/lammps/fix_pfsph_symmetry.cpp
   src/lammps/compute_pfsph_global.cpp

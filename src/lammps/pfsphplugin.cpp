@@ -9,6 +9,7 @@
 #include "fix_pfsph_integrate.h"
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_symmetry.h"
+#include "fix_pfsph_traction.h"
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
 
@@ -71,6 +72,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphIntegrate>);
   add(reg, lmp, handle, "fix", "pfsph/velocity", "pfsph prescribed velocity", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphVelocity>);
+  add(reg, lmp, handle, "fix", "pfsph/traction", "pfsph surface traction or pressure", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphTraction>);
   add(reg, lmp, handle, "fix", "pfsph/symmetry", "pfsph mirror-ghost symmetry planes", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphSymmetry>);
   add(reg, lmp, handle, "command", "pfsph/set", "set the pfsph deformation gradient",

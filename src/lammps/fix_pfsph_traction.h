@@ -1,0 +1,53 @@
+/* pfsph -- fix pfsph/traction: a surface load on a group of boundary particles, through the
+ * boundary flux of the momentum equation (docs/theory.md (65b)).
+ *
+ *   fix ID group pfsph/traction traction tx ty tz     (nominal traction: force per unit reference area)
+ *   fix ID group pfsph/traction pressure p            (dead pressure on the reference normal)
+ *
+ * Each value is a number or v_name of an equal-style variable (evaluated at every evaluation).
+ * The discrete area vector of particle a, from the reference bonds,
+ *   (N A)_a = -V_a sum_b (V_b G_ab - V_b T G_b'a),
+ * is what a uniform stress P pulls on: the residual of a uniform state is -P (N A)_a on every
+ * particle (zero inside), so the forces P (N A)_a hold it exactly.  pressure p applies
+ * -p (N A)_a (P = -p I, any shape); traction t applies t (N . (N A)_a) with N the unit normal of the
+ * group's summed area vector (P = t (x) N, one flat face).  The group must hold the particles
+ * within the kernel support of the loaded face (three rows at hratio 1.3), where the area
+ * vectors live.  A LAMMPS post_force fix: fix pfsph/integrate applies it at every stage. */
+#ifdef FIX_CLASS
+#else
+#ifndef PFSPH_FIX_PFSPH_TRACTION_H
+#define PFSPH_FIX_PFSPH_TRACTION_H
+
+#include "fix.h"
+
+#include <string>
+
+namespace LAMMPS_NS {
+
+class FixPfsphTraction : public Fix {
+ public:
+  FixPfsphTraction(class LAMMPS *, int, char **);
+  int setmask() override;
+  void init() override;
+  void setup(int) override;
+  void post_force(int) override;
+  double compute_scalar() override;
+  double compute_vector(int) override;
+
+ private:
+  bool pressure_ = false;
+  int nvalues_ = 3;
+  std::string varname_[3];
+  double constant_[3] = {0.0, 0.0, 0.0};
+  int ivar_[3] = {-1, -1, -1};
+  class PairPfsph *pair_ = nullptr;
+  class FixPfsphState *state_ = nullptr;
+  double energy_ = 0.0;                  // -sum f . u of the last call (global)
+  double total_[3] = {0.0, 0.0, 0.0};    // the load's total force (global)
+  double area_ = 0.0;                    // the loaded area: |sum (N A)| (traction) or sum |(N A)| (pressure)
+  void area_vector(int i, double *na) const;
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif
