@@ -320,6 +320,35 @@ void FixPfsphIntegrate::check_stability()
       max_cfl_ = limit(k4);
     }
   }
+  // verlet and rk3 are stable at a small enough step unless D4 damps faster than any step the
+  // stability model resolves (a huge D4 rate: usually masses that do not match the spacing)
+  if (max_cfl_ == 0.0 && scheme_ != sc::RK2) {
+    const double lim0 = limit(0.0);
+    if (!settings_.kappa4_set && k4 > 0.0 && lim0 > 0.0) {
+      double lo = 0.0, hi = k4;
+      for (int it = 0; it < 60; it++) {
+        const double mid = 0.5 * (lo + hi);
+        if (limit(mid) >= 0.9 * lim0) lo = mid;
+        else hi = mid;
+      }
+      notes += fmt::format("pfsph/integrate: default kappa4 lowered from {:.4g} to {:.4g}: this body's D4 rate "
+                           "(dt D4 rate {:.3g} per unit kappa4 at cfl 1) is stable at no step with the default\n",
+                           k4, lo, d41);
+      if (comm->me == 0 && last_summary_.empty())
+        error->warning(FLERR,
+                       "fix pfsph/integrate: the default kappa4 {:.4g} is stable at no time step for this body (its D4 "
+                       "rate is {:.3g} per unit kappa4 and cfl; check the masses): lowered to {:.4g}",
+                       k4, d41, lo);
+      k4 = lo;
+      max_cfl_ = limit(k4);
+    } else {
+      error->all(FLERR,
+                 "fix pfsph/integrate: no time step is stable with scheme {} and kappa4 {:.4g} for this body (its D4 "
+                 "rate is {:.3g} per unit kappa4 and cfl; check the masses, pair pfsph warns when they do not match "
+                 "the positions): lower kappa4",
+                 sc::kNames[scheme_], k4, d41);
+    }
+  }
   if (alpha > max_cfl_) {
     if (dt_mode_cfl && !settings_.cfl_set && max_cfl_ > 0.0) {
       const double cfl = 0.9 * max_cfl_;
@@ -336,7 +365,7 @@ void FixPfsphIntegrate::check_stability()
         error->warning(FLERR,
                        "fix pfsph/integrate: scheme {} with kappa4 {:.4g} is weakly unstable at every cfl "
                        "(docs/theory.md (55)); use a larger kappa4{}",
-                       sc::kNames[scheme_], k4, scheme_ == sc::RK2 ? ", or scheme verlet or rk3" : " or a smaller one");
+                       sc::kNames[scheme_], k4, ", or scheme verlet or rk3");
     } else {
       const std::string what = dt_mode_cfl ? fmt::format("cfl {:.4g}", alpha)
                                            : fmt::format("timestep {:.4g} (dt c_p / h = {:.4g})", update->dt, alpha);
@@ -424,6 +453,7 @@ void FixPfsphIntegrate::settle_setup_energy()
     sum_works(w);
     fix_work_ref_ = w[6];
     fix_energy_ref_ = fix_energy();
+    fix_scale_ = 0.0;
   }
   count_input_between_runs();
   if (!have_e0_) {

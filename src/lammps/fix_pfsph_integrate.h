@@ -157,6 +157,7 @@ class FixPfsphIntegrate : public Fix {
   std::vector<class Fix *> force_fixes_;
   bool fix_energies_known_ = false;                     // all of them report a potential energy (compute_scalar)
   double fix_work_ref_ = 0.0, fix_energy_ref_ = 0.0;    // at this run's set-up (global)
+  double fix_scale_ = 0.0;                              // the largest |work| or |drop| of the run so far
   double fix_energy();
   void keep_internal_force();
   // the projection's lever arms: the current positions, rk2's end-of-step position (docs/theory.md

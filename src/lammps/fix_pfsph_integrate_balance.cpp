@@ -89,8 +89,12 @@ void FixPfsphIntegrate::check_fix_work()
   if (!fix_energies_known_) return;
   double w[kWorks];
   sum_works(w);
-  const double mismatch = (w[6] - fix_work_ref_) + (fix_energy() - fix_energy_ref_);
-  const double scale = std::fabs(E0_) + std::fabs(w[0] + w[1] + w[5] + w[6]);
+  const double work = w[6] - fix_work_ref_, drop = fix_energy_ref_ - fix_energy();
+  const double mismatch = work - drop;
+  // the scale: E0 and the largest exchange with the fixes so far in the run (not the current one,
+  // which passes near zero at the turning points of a bounce)
+  fix_scale_ = std::max(fix_scale_, std::max(std::fabs(work), std::fabs(drop)));
+  const double scale = std::fabs(E0_) + fix_scale_;
   if (!(scale > 0.0) || mismatch <= kFixWarn * scale) return;
   std::string names;
   for (auto f : force_fixes_) names += fmt::format("{}{} ({})", names.empty() ? "" : ", ", f->id, f->style);
@@ -105,7 +109,8 @@ void FixPfsphIntegrate::check_fix_work()
     if (comm->me == 0)
       error->warning(FLERR,
                      "fix pfsph/integrate: the force fixes {} did {:.4g} more work by step {} than their energy "
-                     "went down by ({:.3g} of |E0| + |W_ext|): the time step may be too large for their stiffness",
+                     "went down by ({:.3g} of |E0| + their largest work): the time step may be too large for their "
+                     "stiffness",
                      names, mismatch, update->ntimestep, mismatch / scale);
   }
 }
@@ -240,6 +245,13 @@ void FixPfsphIntegrate::check_balance()
   const double created = e - E0_ - wext;
   const double scale = std::fabs(E0_) + std::fabs(wext);
   if (!(scale > 0.0)) return;
+  // the leapfrog's shadow term is no energy of an unstable run (it grows with |f|^2 and can hide
+  // the growth): kinetic and strain energy ten times the scale is an error whatever it says
+  if (e - shadow_last_ > 10.0 * scale)
+    error->all(FLERR,
+               "fix pfsph/integrate: the kinetic and strain energy grew to {:.4g} by step {}, ten times |E0| + "
+               "|W_ext|: the run is unstable; lower cfl (docs/choosing_settings.md)",
+               e - shadow_last_, update->ntimestep);
 
   if (created > kBalanceError * scale)
     error->all(FLERR,

@@ -170,7 +170,7 @@ void FixPfsphState::check_configuration(const BuildSettings &s) const
     error->all(FLERR, "pair_style pfsph: the bonds were built for dim {}, the pair style now says dim {}", dim_, s.dim);
   if (std::fabs(s.h - h_built) > 1.0e-12 * h_built)
     error->all(FLERR,
-               "pair_style pfsph: h = {} differs from the h = {} the bonds were built with; "
+               "pair_style pfsph: h = {:.10g} differs from the h = {:.10g} the bonds were built with; "
                "hratio and h cannot change after the first run",
                s.h, h_built);
   bool same = s.planes.size() == planes_built.size();
@@ -553,6 +553,8 @@ int FixPfsphState::maxsize_restart()
 // deformed positions as the reference.  write_data calls this on rank 0 only, before the box.
 void FixPfsphState::write_data_header(FILE * /*fp*/, int /*m*/)
 {
+  // before the first run there is no reference state yet: the positions are all there is
+  if (!built_) return;
   error->one(FLERR, "write_data cannot store the pfsph reference state (X0, F and the bonds; read_data would take the "
                     "deformed positions as the reference): use write_restart and read_restart to continue a run");
 }

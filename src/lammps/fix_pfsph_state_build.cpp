@@ -130,8 +130,9 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
       if (cand[i][k].tag == cand[i][k - 1].tag && cand[i][k].code == cand[i][k - 1].code)
         error->one(FLERR,
                    "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
-                   "the periodic box is smaller than twice the support 2h = {}",
-                   tag[i], cand[i][k].tag, support);
+                   "the periodic box is smaller than twice the support 2h = {:.6g} (it needs a periodic length "
+                   "of at least {:.6g})",
+                   tag[i], cand[i][k].tag, support, 2.0 * support);
   }
   return cand;
 }
@@ -139,7 +140,8 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
 /* ----------------------------------------------------------------------
    the particle volumes V = m / rho0 against the particle positions: the spacing V^(1/D) and the
    distance to the nearest partner agree within a factor of about 1.1 on the usual lattices (sc 1,
-   bcc 1.09, fcc 1.12, hex 1.07); a mass for another spacing makes h and every sum wrong
+   bcc 1.09, fcc and hcp 1.12, hex 1.07, diamond 0.87); a mass for another spacing makes h and
+   every sum wrong (a mass 1.6 times too large gives 0.85)
 ------------------------------------------------------------------------- */
 
 template <int D> void FixPfsphState::check_volumes(const std::vector<std::vector<Candidate>> &cand)
@@ -157,7 +159,7 @@ template <int D> void FixPfsphState::check_volumes(const std::vector<std::vector
   MPI_Allreduce(loc, all, 2, MPI_DOUBLE, MPI_SUM, world);
   if (!(all[1] > 0.0)) return;
   const double ratio = all[0] / all[1];
-  if ((ratio < 0.75 || ratio > 1.35) && comm->me == 0)
+  if ((ratio < 0.85 || ratio > 1.25) && comm->me == 0)
     error->warning(FLERR,
                    "pair pfsph: the particle volumes m / rho0 do not match the particle positions: the nearest "
                    "particles are {:.3g} times the spacing V^(1/{}) apart on average (about 1 on a lattice); set "

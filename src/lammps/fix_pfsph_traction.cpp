@@ -41,7 +41,11 @@ FixPfsphTraction::FixPfsphTraction(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
   global_freq = 1;
   extscalar = 1;
   extvector = 0;
+  // a constant load has the potential -f . u, which fix pfsph/integrate checks its work against;
+  // a load that changes in time does work that is not the change of that
   energy_global_flag = 1;
+  for (int a = 0; a < nvalues_; a++)
+    if (!varname_[a].empty()) energy_global_flag = 0;
 }
 
 int FixPfsphTraction::setmask()

@@ -16,6 +16,7 @@
 #include "error.h"
 #include "force.h"
 #include "memory.h"
+#include "fix.h"
 #include "modify.h"
 #include "neighbor.h"
 #include "platform.h"
@@ -270,6 +271,15 @@ void PairPfsph::init_style()
 #endif
   if (omp_style_ && comm->me == 0) utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads_);
 
+  // formulation pF evolves F in fix pfsph/integrate: another integrator would move the particles
+  // while F stays the identity (disp computes F from the positions and may run without it)
+  if (settings_.formulation == PF && modify->get_fix_by_style("^pfsph/integrate").empty())
+    for (auto f : modify->get_fix_list())
+      if (f->time_integrate)
+        error->all(FLERR,
+                   "pair_style pfsph formulation pF needs fix pfsph/integrate, which evolves F: fix {} ({}) "
+                   "would move the particles while F stays the identity",
+                   f->id, f->style);
   state_ = dynamic_cast<FixPfsphState *>(modify->get_fix_by_id("PFSPH_STATE"));
   if (!state_) error->all(FLERR, "pair_style pfsph: fix PFSPH_STATE is missing; issue pair_style pfsph again");
   if (atom->natoms == 0) error->all(FLERR, "pair_style pfsph: there are no particles");

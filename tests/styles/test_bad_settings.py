@@ -194,6 +194,11 @@ CASES = [
     ),
     ("two-integrators", before_run(BASE, "fix             extra all nve"), [r"nve", r"integrat"]),
     (
+        "pF-with-fix-nve-only",
+        BASE.replace("fix             step all pfsph/integrate\n", "fix             step all nve\n"),
+        [r"formulation pF needs fix pfsph/integrate", r"\(nve\)"],
+    ),
+    (
         "fix-move",
         before_run(BASE, "fix             spin all move rotate 0 0 0 0 0 1 1.0"),
         [r"\(move\)", r"fix pfsph/velocity"],
@@ -721,3 +726,13 @@ def test_guards_warn_about_the_skin_and_the_particle_volume(tmp_path):
     rc, out = run_lmp(deck, cwd=tmp_path / "c", timeout=60)
     assert rc == 0, out[-2000:]
     assert re.search(r"the nearest particles are 0\.5 times the spacing", out)
+
+
+def test_write_data_before_the_first_run_writes_the_positions(tmp_path):
+    """Before the first run there is no reference state: write_data writes the body (for read_data
+    with fixed atom IDs), and the file reads back with the same particles."""
+    deck = BASE.replace("run             5\n", "write_data      body.data\n")
+    rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
+    assert rc == 0 and not error_lines(out), out[-2000:]
+    text = (tmp_path / "body.data").read_text()
+    assert "125 atoms" in text

@@ -97,9 +97,9 @@ pair_coeff * * linear rho 1000 E 1e6 nu 0.3
 neighbor {0.5 * dx} bin
 region load {group_region} units box
 group load region load
+{extra}
 fix step all pfsph/integrate
 fix load load pfsph/traction {load}
-{extra}
 run 0 post no
 """)
     return lmp
@@ -138,3 +138,17 @@ def test_a_block_under_uniform_pressure_settles_to_the_static_strain():
     lam = 1 - p / (3 * K)
     assert np.abs(v).max() < 1e-6
     assert np.abs(F - lam * np.eye(3).ravel()).max() < 1e-4 * (1 - lam), np.abs(F - lam * np.eye(3).ravel()).max()
+
+
+def test_a_ramped_pressure_is_left_out_of_the_force_fixes_energy_check(tmp_path, monkeypatch):
+    """A load given by a variable does work that is not the change of -f.u: the integrator's
+    check of the force fixes' work against their energy leaves it out (no warning), while the
+    constant load of the same size stays in it (and passes)."""
+    monkeypatch.chdir(tmp_path)
+    for load in ("pressure v_ramp", "pressure 1e4"):
+        lmp = _block(5, load, "block INF INF INF INF INF INF", extra="variable ramp equal 1e4*(time/0.005)/(1+time/0.005)")
+        lmp.command("log run.log")
+        lmp.command("run 400 post no")
+        lmp.close()
+        log = (tmp_path / "run.log").read_text()
+        assert "WARNING" not in log and "ERROR" not in log, log[-2000:]
