@@ -146,7 +146,9 @@ def test_a_ramped_pressure_is_left_out_of_the_force_fixes_energy_check(tmp_path,
     constant load of the same size stays in it (and passes)."""
     monkeypatch.chdir(tmp_path)
     for load in ("pressure v_ramp", "pressure 1e4"):
-        lmp = _block(5, load, "block INF INF INF INF INF INF", extra="variable ramp equal 1e4*(time/0.005)/(1+time/0.005)")
+        lmp = _block(
+            5, load, "block INF INF INF INF INF INF", extra="variable ramp equal 1e4*(time/0.005)/(1+time/0.005)"
+        )
         lmp.command("log run.log")
         lmp.command("run 400 post no")
         lmp.close()
