@@ -155,10 +155,9 @@ def test_a_half_body_with_a_plane_follows_the_full_body(plane_type, material, ka
     with the mirrored velocity field, shear included, with D2 on (the peak sensor, which switches
     most of the body) and D4: the same trajectory to round-off (measured 1.3e-13).  A symmetric plane is an
     exact symmetry for any isotropic material; a skew plane for the linear one (for neo-Hookean
-    only to first order in F - I, docs/theory.md (43)).  The skew case runs without D2: D2's image
-    of the rigid rotation (W F)' = S (W F) T is right for a symmetric plane, but F maps affinely
-    across a skew one (F' = 2I - T F T), where (W F)' = T W (F - 2I) T; with D2 the skew half parts
-    from the whole at 1e-3 (a known fault, docs/fix_pfsph_symmetry.md)."""
+    only to first order in F - I, docs/theory.md (43)).  The skew case runs without D2: with D2 the
+    skew half parts from the whole at 1e-3 (a known fault whose cause is not found yet,
+    docs/fix_pfsph_symmetry.md)."""
     L, H, A = 0.4, 0.3, 2.0
     s, c, pi = np.sin, np.cos, np.pi
     if plane_type == "symmetric":  # vx odd in x, vy even in x
