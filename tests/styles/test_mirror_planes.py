@@ -155,9 +155,9 @@ def test_a_half_body_with_a_plane_follows_the_full_body(plane_type, material, ka
     with the mirrored velocity field, shear included, with D2 on (the peak sensor, which switches
     most of the body) and D4: the same trajectory to round-off (measured 1.3e-13).  A symmetric plane is an
     exact symmetry for any isotropic material; a skew plane for the linear one (for neo-Hookean
-    only to first order in F - I, docs/theory.md (43)).  The skew case runs without D2: with D2 the
-    skew half parts from the whole at 1e-3 (a known fault whose cause is not found yet,
-    docs/fix_pfsph_symmetry.md)."""
+    only to first order in F - I, docs/theory.md (43)).  The skew case runs without D2: D2's
+    rigid-rotation term is nonlinear in F, so with it a skew half follows the whole body only to
+    first order in the strain (test_a_skew_half_with_d2_follows_the_full_body_to_first_order)."""
     L, H, A = 0.4, 0.3, 2.0
     s, c, pi = np.sin, np.cos, np.pi
     if plane_type == "symmetric":  # vx odd in x, vy even in x
@@ -187,3 +187,26 @@ def test_a_half_body_with_a_plane_follows_the_full_body(plane_type, material, ka
     moved = np.abs(b[:, :2] - np.array([k for k in sorted(half)]) * 0.025).max()
     assert moved > 1e-3
     assert np.abs(a - b).max() <= 1e-11 * max(1.0, np.abs(b).max()), np.abs(a - b).max()
+
+
+def test_a_skew_half_with_d2_follows_the_full_body_to_first_order():
+    """With D2 on, a skew plane's image is a solution to first order in F - I only (D2 removes the
+    rigid rotation W F, nonlinear in F, and F maps affinely across a skew plane): the half body's
+    velocity error relative to the amplitude falls with the amplitude, about linearly (measured
+    4.0e-3, 5.6e-4 at 2 and 0.2 m/s), while D2 does act."""
+    L, H = 0.4, 0.3
+    s, c, pi = np.sin, np.cos, np.pi
+    errs = []
+    for A in (2.0, 0.2):
+
+        def fields(x, y, A=A):
+            return np.stack([A * c(pi * x / L) * c(pi * y / H), A * s(pi * x / L) * (1 + y / H) + 2.5 * A * x * y], 1)
+
+        integrator = "kappa2 0.05 sensor_form peak angmom no"
+        full, d2_full = _block_2d(-0.4, "linear", "", fields, integrator)
+        half, d2_half = _block_2d(0.0, "linear", "fix sym all pfsph/symmetry x 0.0 type skew", fields, integrator)
+        assert d2_half > 0.0
+        a = np.array([half[k] for k in sorted(half)])
+        b = np.array([full[k] for k in sorted(half)])
+        errs.append(np.abs(a - b)[:, 2:].max() / A)
+    assert errs[0] < 0.01 and errs[1] < errs[0] / 5.0, errs
