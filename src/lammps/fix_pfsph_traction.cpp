@@ -5,6 +5,7 @@
 #include "pair_pfsph.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "error.h"
 #include "force.h"
 #include "input.h"
@@ -28,7 +29,8 @@ FixPfsphTraction::FixPfsphTraction(LAMMPS *lmp, int narg, char **arg) : Fix(lmp,
   } else if (kind != "traction") {
     error->all(FLERR, "fix pfsph/traction: the load must be 'traction tx ty tz' or 'pressure p', got {}", kind);
   }
-  if (narg < 4 + nvalues_) utils::missing_cmd_args(FLERR, "fix pfsph/traction " + kind, error);
+  if (narg < 4 + nvalues_)
+    error->all(FLERR, "fix pfsph/traction: {} needs {}", kind, pressure_ ? "one value p" : "three values tx ty tz");
   if (narg > 4 + nvalues_) error->all(FLERR, "fix pfsph/traction: unknown keyword {}", arg[4 + nvalues_]);
   for (int a = 0; a < nvalues_; a++) {
     const char *s = arg[4 + a];
@@ -107,11 +109,13 @@ void FixPfsphTraction::post_force(int /*vflag*/)
   MPI_Allreduce(loc, all, 4, MPI_DOUBLE, MPI_SUM, world);
   const double amag = std::sqrt(all[0] * all[0] + all[1] * all[1] + all[2] * all[2]);
   area_ = pressure_ ? all[3] : amag;
-  if (!pressure_ && !(amag > 0.0))
+  // a closed body's (or an interior group's) area vectors sum to round-off: no face, no normal
+  if (!pressure_ && !(amag > 1.0e-8 * all[3]))
     error->all(FLERR,
-               "fix {} pfsph/traction: the group has no boundary area (its area vectors sum to zero): group the "
-               "particles within 2h of one flat face",
-               id);
+               "fix {} pfsph/traction: the group has no boundary area (its area vectors sum to {:.3g} against {:.3g} "
+               "in magnitude): a traction needs the particles within 2h + dx of one flat face, not a closed body",
+               id, amag, all[3]);
+  if (!pressure_ && !checked_depth_) check_depth(all, amag);
   const double n[3] = {amag > 0.0 ? all[0] / amag : 0.0, amag > 0.0 ? all[1] / amag : 0.0,
                        amag > 0.0 ? all[2] / amag : 0.0};
   double e = 0.0, tot[3] = {0.0, 0.0, 0.0};
@@ -136,6 +140,38 @@ void FixPfsphTraction::post_force(int /*vflag*/)
   MPI_Allreduce(loc2, all2, 4, MPI_DOUBLE, MPI_SUM, world);
   for (int c = 0; c < 3; c++) total_[c] = all2[c];
   energy_ = all2[3];
+}
+
+/* ----------------------------------------------------------------------
+   a traction group too shallow leaves out the area vectors of the particles next to it (the
+   boundary flux spreads over the rows within 2h + dx of a face): their share along the normal,
+   against the group's, is a warning once
+------------------------------------------------------------------------- */
+
+void FixPfsphTraction::check_depth(const double *all, double amag)
+{
+  checked_depth_ = true;
+  const int nlocal = atom->nlocal;
+  const int *mask = atom->mask;
+  const pfsph::BondStreams b = state_->bonds();
+  double left = 0.0;
+  for (int i = 0; i < nlocal; i++) {
+    if (mask[i] & groupbit) continue;
+    bool next_to_group = false;
+    for (int k = 0; k < b.npartner[i] && !next_to_group; k++) next_to_group = (mask[b.plocal[i][k]] & groupbit) != 0;
+    if (!next_to_group) continue;
+    double na[3];
+    area_vector(i, na);
+    left += (all[0] * na[0] + all[1] * na[1] + all[2] * na[2]) / amag;
+  }
+  double left_all = 0.0;
+  MPI_Allreduce(&left, &left_all, 1, MPI_DOUBLE, MPI_SUM, world);
+  if (std::fabs(left_all) > 1.0e-6 * amag && comm->me == 0)
+    error->warning(FLERR,
+                   "fix {} pfsph/traction: the group is too shallow: the particles next to it carry {:.4g} of area "
+                   "along the normal that it leaves out, so the load is {:.4g} times too large; group the particles "
+                   "within 2h + dx of the face",
+                   id, left_all, amag / (amag + left_all));
 }
 
 // the potential energy of the load, -sum f . u (a dead load's; for a load that varies in time

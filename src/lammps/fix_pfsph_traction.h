@@ -46,6 +46,8 @@ class FixPfsphTraction : public Fix {
   double total_[3] = {0.0, 0.0, 0.0};    // the load's total force (global)
   double area_ = 0.0;                    // the loaded area: |sum (N A)| (traction) or sum |(N A)| (pressure)
   void area_vector(int i, double *na) const;
+  bool checked_depth_ = false;
+  void check_depth(const double *all, double amag);
 };
 
 }    // namespace LAMMPS_NS

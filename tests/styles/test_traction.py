@@ -154,3 +154,42 @@ def test_a_ramped_pressure_is_left_out_of_the_force_fixes_energy_check(tmp_path,
         lmp.close()
         log = (tmp_path / "run.log").read_text()
         assert "WARNING" not in log and "ERROR" not in log, log[-2000:]
+
+
+def test_a_traction_on_a_closed_body_is_an_error_and_a_shallow_group_a_warning(tmp_path, monkeypatch):
+    """A traction needs one face: on the whole body the area vectors sum to round-off and the fix
+    stops (before: it took the normal from the round-off and spun the body up); a group one row
+    deep is named with the factor by which its load is too large."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(Exception, match="the group has no boundary area"):
+        _block(8, "traction 0 0 2000", "block INF INF INF INF INF INF")
+    *_, area, _, _, _ = _rod(1, 0.02)
+    assert area == pytest.approx(1.399, abs=2e-3)  # the end particle's own area vector
+
+
+def test_the_shallow_group_warning_names_the_factor(tmp_path):
+    from conftest import run_lmp
+
+    deck = """
+units si
+dimension 2
+boundary s f p
+atom_modify map array
+lattice sq 0.01 origin 0.5 0.5 0
+region box block 0 50 -1 1 -0.5 0.5
+create_box 1 box
+region line block 0 50 -0.1 0.6 -0.5 0.5
+create_atoms 1 region line
+mass 1 78.5
+pair_style pfsph dim 1
+pair_coeff * * linear rho 7850 E 200e9 nu 0.0
+neighbor 0.005 bin
+region end block 0.49 INF INF INF INF INF units box
+group end region end
+fix step all pfsph/integrate
+fix load end pfsph/traction traction 1e6 0 0
+run 0
+"""
+    rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
+    assert rc == 0, out[-2000:]
+    assert "the group is too shallow" in out and "1.394 times too large" in out, out[-2000:]
