@@ -213,3 +213,23 @@ def test_a_block_bouncing_on_a_wall_region_floor(tmp_path):
     removed = hp[-1, 8] + hp[-1, 9]
     assert removed > 0.01 * hp[0, 7]
     assert abs(hp[-1, 11] - hp[-1, 10] + removed) <= 0.05 * removed, (hp[-1, 11], removed)
+
+
+def test_a_wall_too_stiff_for_the_step_is_reported(tmp_path):
+    """A fix wall/lj93 floor (epsilon 1 J, sigma 1 cm) is far stiffer than the rubber's time step
+    allows: the integrator's check of the force fixes' work against the drop of their energy
+    stops the run naming them, before the body inverts (before: the energy went from 1.9 J to 41 J
+    and the run ended with 'J = det F <= 0 ... lower cfl' only)."""
+    from conftest import EXAMPLES, run_lmp
+
+    deck = (EXAMPLES / "bouncing" / "in.bouncing").read_text()
+    deck = deck.replace(
+        "fix             floor all wall/region above harmonic ${K} 0.0 $(0.5*v_dx)",
+        "fix             floor all wall/lj93 zlo 0.0 1.0 0.01 0.03 units box",
+    )
+    assert "wall/lj93" in deck
+    rc, out = run_lmp(deck, vars=dict(drop=0.005, tend=0.2), cwd=tmp_path, timeout=120)
+    assert rc != 0
+    errors = [ln for ln in out.splitlines() if ln.startswith("ERROR")]
+    assert errors and "the force fixes gravity (gravity), floor (wall/lj93) did" in errors[0], out[-3000:]
+    assert "time step is too large for their stiffness" in errors[0]
