@@ -77,10 +77,9 @@ void FixPfsphTraction::setup(int vflag)
 }
 
 // (N A)_a = -V_a sum_b (V_b G_ab - V_b T G_b'a), zero beyond the model's dimension
-void FixPfsphTraction::area_vector(int i, double *na) const
+void FixPfsphTraction::area_vector(const pfsph::BondStreams &b, int i, double *na) const
 {
   const int D = pair_->dim();
-  const pfsph::BondStreams b = state_->bonds();
   for (int c = 0; c < 3; c++) na[c] = 0.0;
   const double *ba = b.A[i], *bb = b.B[i];
   for (int k = 0; k < b.npartner[i]; k++, ba += b.na, bb += b.nb)
@@ -97,12 +96,14 @@ void FixPfsphTraction::post_force(int /*vflag*/)
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
   double **f = atom->f;
-  // the group's summed area vector: its direction is the face normal of a traction
+  // the group's area vectors, and their sum: its direction is the face normal of a traction
+  const pfsph::BondStreams bonds = state_->bonds();
+  na_.assign(3 * (size_t) std::max(nlocal, 1), 0.0);
   double loc[4] = {0.0, 0.0, 0.0, 0.0}, all[4];
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    double na[3];
-    area_vector(i, na);
+    double *na = &na_[3 * (size_t) i];
+    area_vector(bonds, i, na);
     for (int c = 0; c < 3; c++) loc[c] += na[c];
     loc[3] += std::sqrt(na[0] * na[0] + na[1] * na[1] + na[2] * na[2]);
   }
@@ -121,8 +122,8 @@ void FixPfsphTraction::post_force(int /*vflag*/)
   double e = 0.0, tot[3] = {0.0, 0.0, 0.0};
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
-    double na[3], fa[3], u[3];
-    area_vector(i, na);
+    const double *na = &na_[3 * (size_t) i];
+    double fa[3], u[3];
     if (pressure_) {
       for (int c = 0; c < 3; c++) fa[c] = -load[0] * na[c];
     } else {
@@ -161,7 +162,7 @@ void FixPfsphTraction::check_depth(const double *all, double amag)
     for (int k = 0; k < b.npartner[i] && !next_to_group; k++) next_to_group = (mask[b.plocal[i][k]] & groupbit) != 0;
     if (!next_to_group) continue;
     double na[3];
-    area_vector(i, na);
+    area_vector(b, i, na);
     left += (all[0] * na[0] + all[1] * na[1] + all[2] * na[2]) / amag;
   }
   double left_all = 0.0;
