@@ -5,7 +5,9 @@
  * Every double is an integer mantissa m (53 bits) times 2^e, so a sum of doubles is exactly an
  * integer times 2^-1074.  Each quantity is accumulated exactly in a long fixed-point number of
  * 32-bit digits held in 64-bit limbs (kLimbs of them cover every finite double with room for
- * carries): adding a term touches three limbs, and integer addition does not depend on the order.
+ * carries), and integer addition does not depend on the order.  A term goes first into a 64-bit
+ * bin of its binade (its signed mantissa, one integer add); the bins move into the limbs every few
+ * hundred records, each touching three limbs.
  * Across ranks the normalised limbs (carries propagated, every limb but the last in [0, 2^32))
  * are summed as 64-bit integers, in one reduction of limbs() (the caller's; this core has no
  * MPI), and finish() rounds the exact sums to double once, the same way on every rank. */
@@ -35,23 +37,46 @@ class ExactSum {
 
   // the sums of nitems records of n_ values (terms[n_ * i + k] belongs to quantity k), computed
   // on nth threads, replacing the previous ones; the buffers are kept between calls, and the
-  // result does not depend on how the records are split among the threads
+  // result does not depend on how the records are split among the threads.
+  // Each term is first added, as a signed 53-bit integer mantissa, to a 64-bit bin of its
+  // quantity and binade (no shift, no branch); every kFlush records the touched bins are moved
+  // into the limbs, before a bin could overflow (kFlush 2^53 < 2^63).
   void add_all(const double *terms, int nitems, int nth)
   {
     const size_t w = (size_t) n_ * kLimbs;
+    const size_t wb = (size_t) n_ * kStride;
     if (nth < 1) nth = 1;
+    if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' bins
     if (acc_.size() < w * nth) acc_.resize(w * nth);
+    if (bins_.size() < wb * nth) {
+      bins_.assign(wb * nth, 0);
+      touched_.assign((size_t) n_ * nth, 0);
+    }
     std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
 #pragma omp parallel num_threads(nth) if (nth > 1)
     {
 #ifdef _OPENMP
-      int64_t *mine = &acc_[w * omp_get_thread_num()];
+      const int t = omp_get_thread_num();
+      const int nt = omp_get_num_threads();
 #else
-      int64_t *mine = acc_.data();
+      const int t = 0, nt = 1;
 #endif
-#pragma omp for schedule(static)
-      for (int i = 0; i < nitems; i++)
-        for (int k = 0; k < n_; k++) deposit(&mine[(size_t) k * kLimbs], terms[(size_t) n_ * i + k]);
+      int64_t *mine = &acc_[w * t];
+      int64_t *bins = &bins_[wb * t];
+      uint32_t *touched = &touched_[(size_t) n_ * t];
+      // the same static split as an omp for: contiguous blocks in thread order
+      const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
+      for (int start = lo; start < hi; start += kFlush) {
+        const int end = std::min(hi, start + kFlush);
+        for (int i = start; i < end; i++) {
+          const double *rec = &terms[(size_t) n_ * i];
+          for (int k = 0; k < n_; k++) bin(&bins[(size_t) k * kStride], touched[k], rec[k]);
+        }
+        for (int k = 0; k < n_; k++) {
+          flush(&bins[(size_t) k * kStride], touched[k], &mine[(size_t) k * kLimbs]);
+          touched[k] = 0;
+        }
+      }
     }
     for (int t = 1; t < nth; t++)
       for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
@@ -87,32 +112,57 @@ class ExactSum {
   }
 
  private:
-  int n_;
-  std::vector<int64_t> acc_;    // nth slices of n_ kLimbs limbs; slice 0 holds the sums
+  // a bin per binade: bin p holds mantissas of weight 2^(p - 1074); 2046 of them hold every
+  // finite double, bin 2046 takes inf/nan (ignored, as by deposit)
+  static constexpr int kBins = 2048;
+  // the bins of one quantity are kStride apart: not a multiple of 4 KiB, so that the bins the
+  // quantities of one record use do not alias in the store buffer (which slows this loop 2x)
+  static constexpr int kStride = kBins + 40;
+  static constexpr int kBlock = 64;     // bins per bit of the touched mask (32 bits cover them)
+  static constexpr int kFlush = 512;    // records between flushes: |bin| <= 512 (2^53 - 1) < 2^62
 
-  // a finite double into its three limbs (each change below 2^32 in magnitude: 2^31 terms per
-  // limb before a 64-bit limb could overflow, far more than any rank holds)
-  static void deposit(int64_t *a, double y)
+  int n_;
+  std::vector<int64_t> acc_;         // nth slices of n_ kLimbs limbs; slice 0 holds the sums
+  std::vector<int64_t> bins_;        // nth slices of n_ sets of bins, zero between calls
+  std::vector<uint32_t> touched_;    // nth slices of n_ masks of the blocks of bins in use
+
+  // y's signed mantissa into the bin of its binade, branch-free: y = +- mant 2^(pos - 1074)
+  static inline void bin(int64_t *bins, uint32_t &touched, double y)
   {
     uint64_t bits;
     std::memcpy(&bits, &y, sizeof(bits));
-    const int biased = (int) ((bits >> 52) & 0x7ff);
-    uint64_t mant = bits & ((UINT64_C(1) << 52) - 1);
-    if (biased == 0x7ff) return;    // inf/nan never reach here (J and forces are checked)
-    int pos;                        // y = +- mant 2^(pos - 1074)
-    if (biased == 0) {
-      if (mant == 0) return;
-      pos = 0;
-    } else {
-      mant |= UINT64_C(1) << 52;
-      pos = biased - 1;
+    const uint64_t biased = (bits >> 52) & 0x7ff;
+    const uint64_t normal = biased != 0;
+    const uint64_t mant = (bits & ((UINT64_C(1) << 52) - 1)) | (normal << 52);
+    const uint64_t pos = biased - normal;
+    const int64_t sign = -(int64_t) (bits >> 63);
+    bins[pos] += ((int64_t) mant ^ sign) - sign;
+    touched |= (uint32_t) (mant != 0) << (pos / kBlock);
+  }
+
+  // the touched bins into the limbs, and the bins back to zero
+  static void flush(int64_t *bins, uint32_t touched, int64_t *a)
+  {
+    for (uint32_t m = touched; m; m &= m - 1) {
+      const int blk = __builtin_ctz(m);
+      for (int p = blk * kBlock; p < (blk + 1) * kBlock; p++) {
+        if (bins[p] == 0) continue;
+        if (p < kBins - 2) deposit_at(a, bins[p], p);
+        bins[p] = 0;
+      }
     }
+  }
+
+  // a signed integer (|value| < 2^63) of weight 2^(pos - 1074) into its three limbs
+  static void deposit_at(int64_t *a, int64_t value, int pos)
+  {
+    const uint64_t mag = value < 0 ? (uint64_t) 0 - (uint64_t) value : (uint64_t) value;
     const int limb = pos / kDigit;
-    const unsigned __int128 v = (unsigned __int128) mant << (pos % kDigit);
+    const unsigned __int128 v = (unsigned __int128) mag << (pos % kDigit);
     const int64_t d0 = (int64_t) (uint64_t) (v & 0xffffffffu);
     const int64_t d1 = (int64_t) (uint64_t) ((v >> 32) & 0xffffffffu);
     const int64_t d2 = (int64_t) (uint64_t) (v >> 64);
-    if (bits >> 63) {
+    if (value < 0) {
       a[limb] -= d0;
       a[limb + 1] -= d1;
       a[limb + 2] -= d2;

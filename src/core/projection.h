@@ -22,19 +22,52 @@ namespace projection {
   constexpr int kTerms = 16;
   constexpr int kUpper[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
 
-  // the terms of one particle (mass m, volume V) at the lever arm xh (3, zero beyond dim); with
-  // t_share, the particle's share of a torque target: the projected residual then has the torque
-  // sum t_share instead of zero
-  inline void terms_at(int dim, double V, double m, const Eigen::Vector3d &xh, const double *f, const double *body,
+  // the terms solve() reads in dimension dim (the rest are zero there): in 1D M and the force,
+  // in 2D M, c_x, c_y, K_zz, the in-plane force and the z torque, in 3D all of them
+  constexpr int kUsed1[] = {0, 10};
+  constexpr int kUsed2[] = {0, 1, 2, 9, 10, 11, 15};
+  constexpr int kUsed3[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  constexpr int used_count(int dim)
+  {
+    return dim == 1 ? 2 : (dim == 2 ? 7 : kTerms);
+  }
+  inline const int *used_terms(int dim)
+  {
+    return dim == 1 ? kUsed1 : (dim == 2 ? kUsed2 : kUsed3);
+  }
+
+  // the terms of one particle (mass m, volume V) at the lever arm xh (3, zero beyond dim), the
+  // used_count(dim) of them that dimension needs, in the order of used_terms(dim); with t_share,
+  // the particle's share of a torque target: the projected residual then has the torque sum
+  // t_share instead of zero.  (The 2D and 1D terms are the 3D expressions with the zero
+  // components left out, to the same bits.)
+  inline void terms_at(int dim, double V, double m, const double *xh, const double *f, const double *body,
                        const double *t_share, double *term)
   {
-    Eigen::Vector3d fi(0.0, 0.0, 0.0);
-    for (int a = 0; a < dim; a++) fi[a] = f[a] - m * body[a];
-    const Eigen::Matrix3d K = V * (xh.squaredNorm() * Eigen::Matrix3d::Identity() - xh * xh.transpose());
-    const Eigen::Vector3d t = xh.cross(fi);
+    if (dim == 1) {
+      term[0] = V;
+      term[1] = f[0] - m * body[0];
+      return;
+    }
+    if (dim == 2) {
+      const double fx = f[0] - m * body[0], fy = f[1] - m * body[1];
+      const double t = xh[0] * fy - xh[1] * fx;
+      term[0] = V;
+      term[1] = V * xh[0];
+      term[2] = V * xh[1];
+      term[3] = V * (xh[0] * xh[0] + xh[1] * xh[1]);
+      term[4] = fx;
+      term[5] = fy;
+      term[6] = t_share ? t - t_share[2] : t;
+      return;
+    }
+    const Eigen::Vector3d x(xh[0], xh[1], xh[2]);
+    const Eigen::Vector3d fi(f[0] - m * body[0], f[1] - m * body[1], f[2] - m * body[2]);
+    const Eigen::Matrix3d K = V * (x.squaredNorm() * Eigen::Matrix3d::Identity() - x * x.transpose());
+    const Eigen::Vector3d t = x.cross(fi);
     term[0] = V;
     for (int a = 0; a < 3; a++) {
-      term[1 + a] = V * xh[a];
+      term[1 + a] = V * x[a];
       term[10 + a] = fi[a];
       term[13 + a] = t_share ? t[a] - t_share[a] : t[a];
       for (int b = a; b < 3; b++) term[4 + kUpper[a][b]] = K(a, b);
@@ -47,10 +80,9 @@ namespace projection {
                              const double *f, const double *body, bool end_of_step, double half_dt, double *lever,
                              double *term)
   {
-    Eigen::Vector3d xh(0.0, 0.0, 0.0);
-    for (int a = 0; a < dim; a++) xh[a] = x[a] + (end_of_step ? half_dt * (v[a] - vn[a]) : 0.0);
-    for (int a = 0; a < 3; a++) lever[a] = xh[a];
-    terms_at(dim, V, m, xh, f, body, nullptr, term);
+    // (scalars, not an Eigen vector filled element by element: its packed reload stalls)
+    for (int a = 0; a < 3; a++) lever[a] = a < dim ? x[a] + (end_of_step ? half_dt * (v[a] - vn[a]) : 0.0) : 0.0;
+    terms_at(dim, V, m, lever, f, body, nullptr, term);
   }
 
   // rk3's last stage (docs/theory.md (49b)): the residual R(U2) at the end-of-step lever arm
@@ -72,12 +104,14 @@ namespace projection {
     for (int a = 0; a < 3; a++) lever[a] = xh[a];
     const Eigen::Vector3d share = (1.5 * m / dt) * (xn.cross(u) - xh.cross(w));
     const double t_share[3] = {share[0], share[1], share[2]};
-    terms_at(dim, V, m, xh, f, body, t_share, term);
+    terms_at(dim, V, m, lever, f, body, t_share, term);
   }
 
-  // the multipliers from the global sums of the terms
-  inline void solve(int dim, const double *all, Eigen::Vector3d &lam, Eigen::Vector3d &beta)
+  // the multipliers from the global sums of the terms (used_count(dim) of them)
+  inline void solve(int dim, const double *sums, Eigen::Vector3d &lam, Eigen::Vector3d &beta)
   {
+    double all[kTerms] = {};
+    for (int k = 0; k < used_count(dim); k++) all[used_terms(dim)[k]] = sums[k];
     const double M = all[0];
     const Eigen::Vector3d c(all[1], all[2], all[3]);
     const Eigen::Vector3d dF = -Eigen::Vector3d(all[10], all[11], all[12]);
@@ -107,8 +141,10 @@ namespace projection {
   inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam, const Eigen::Vector3d &beta,
                       double *f)
   {
-    const Eigen::Vector3d xh(lever[0], lever[1], lever[2]);
-    const Eigen::Vector3d corr = lam.cross(xh) + beta;
+    // lambda x xhat + beta, as Eigen's cross writes it (the same bits)
+    const double *x = lever;
+    const double corr[3] = {(lam[1] * x[2] - lam[2] * x[1]) + beta[0], (lam[2] * x[0] - lam[0] * x[2]) + beta[1],
+                            (lam[0] * x[1] - lam[1] * x[0]) + beta[2]};
     for (int a = 0; a < dim; a++) f[a] += V * corr[a];
   }
 

@@ -439,6 +439,8 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 // it is settled at the first use (the first step, an output of the balance, the end of the run)
 void FixPfsphIntegrate::setup(int /*vflag*/)
 {
+  proj_seconds_ = 0.0;
+  loop_start_ = -1.0;
   warned_ = false;
   warned_fixes_ = false;
   setup_energy_pending_ = true;
@@ -499,6 +501,7 @@ void FixPfsphIntegrate::keep_internal_force()
 
 void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 {
+  if (loop_start_ < 0.0) loop_start_ = MPI_Wtime();
   settle_setup_energy();
   const double dt = update->dt;
   const scheme::Arrays a = arrays();
@@ -590,6 +593,7 @@ void FixPfsphIntegrate::project(int mode)
   const bool end_of_step = (mode == RK2_END);
   proj_power_ = 0.0;
   if (!angmom_) return;
+  const double t_start = MPI_Wtime();
   namespace pr = pfsph::projection;
   const int nlocal = atom->nlocal;
   double **x = atom->x;
@@ -604,16 +608,21 @@ void FixPfsphIntegrate::project(int mode)
     memory->destroy(lever);
     memory->create(lever, nmax_lever, 3, "pfsph:lever");
   }
-  terms.resize((size_t) pr::kTerms * std::max(nlocal, 1));
+  // only the sums this dimension's solve reads (a 2D or 1D body pays for 7 or 2, not 16)
+  const int nused = pr::used_count(dim_);
+  if (projection_sums.n() != nused) projection_sums = pfsph::ExactSum(nused);
+  terms.resize((size_t) nused * std::max(nlocal, 1));
   const int nth = pair->nthreads();
   // the lever arms from the unwrapped positions (a body moving across a periodic face stays whole)
-  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
+  // (only the body's own axes: a 2D box is always periodic in z)
+  const bool periodic = domain->xperiodic || (dim_ > 1 && domain->yperiodic) || (dim_ > 2 && domain->zperiodic);
+  const int *type = atom->type;
 #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
   for (int i = 0; i < nlocal; i++) {
-    const double m = vol[i] * pair->rho0(atom->type[i]);
+    const double m = vol[i] * pair->rho0(type[i]);
     double xu[3];
     if (periodic) state->unwrapped(i, xu);
-    double *term = &terms[(size_t) pr::kTerms * i];
+    double *term = &terms[(size_t) nused * i];
     if (mode == RK3_LAST)
       pr::rk3_last_stage_terms(dim_, vol[i], m, periodic ? xu : x[i], v[i], vn[i], vstage[i], f[i], body, 2.0 * half_dt,
                                lever[i], term);
@@ -625,20 +634,23 @@ void FixPfsphIntegrate::project(int mode)
   const int64_t *limbs = projection_sums.limbs();
   limb_sums.resize(projection_sums.size());
   MPI_Allreduce(limbs, limb_sums.data(), (int) limb_sums.size(), MPI_INT64_T, MPI_SUM, world);
-  double all[pr::kTerms];
-  projection_sums.finish(limb_sums.data(), all);
+  double sums[pr::kTerms] = {};
+  projection_sums.finish(limb_sums.data(), sums);
   Eigen::Vector3d lam, beta;
-  pr::solve(dim_, all, lam, beta);
+  pr::solve(dim_, sums, lam, beta);
   // the work rate of the correction (a diagnostic of the energy balance; threads may change
   // its last bits, never the trajectory)
   double p = 0.0;
 #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1) reduction(+ : p)
   for (int i = 0; i < nlocal; i++) {
-    const double before[3] = {f[i][0], f[i][1], f[i][2]};
-    pr::correct(dim_, vol[i], lever[i], lam, beta, f[i]);
-    for (int a = 0; a < dim_; a++) p += v[i][a] * (f[i][a] - before[a]);
+    double *fi = f[i];
+    const double before[3] = {fi[0], fi[1], fi[2]};
+    pr::correct(dim_, vol[i], lever[i], lam, beta, fi);
+    const double *vi = v[i];
+    for (int a = 0; a < dim_; a++) p += vi[a] * (fi[a] - before[a]);
   }
   proj_power_ = p;
+  proj_seconds_ += MPI_Wtime() - t_start;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -106,8 +106,8 @@ class FixPfsphIntegrate : public Fix {
   int nmax_lever = 0;
   double **vstage = nullptr;    // rk3: the stage-1 velocity, within one final_integrate
   int nmax_stage = 0;
-  std::vector<double> terms;                                     // the projection's per-particle terms
-  pfsph::ExactSum projection_sums{pfsph::projection::kTerms};    // their exact global sums
+  std::vector<double> terms;             // the projection's per-particle terms
+  pfsph::ExactSum projection_sums{0};    // their exact global sums
   std::vector<int64_t> limb_sums;
 
   // the energy bookkeeping: rank-local integrals of the powers since the first run, with the
@@ -120,8 +120,10 @@ class FixPfsphIntegrate : public Fix {
   Works works_;
   static constexpr int kWorks = 7;
   void sum_works(double *all) const;
-  double proj_power_ = 0.0;    // rank-local power of the last projection's correction
-  double fix_power_ = 0.0;     // rank-local power of the force fixes at the last evaluation
+  double proj_power_ = 0.0;      // rank-local power of the last projection's correction
+  double proj_seconds_ = 0.0;    // wall time of the projections of this run (logged at its end)
+  double loop_start_ = -1.0;     // wall clock at the run's first step
+  double fix_power_ = 0.0;       // rank-local power of the force fixes at the last evaluation
   void measure_fix_power();
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup

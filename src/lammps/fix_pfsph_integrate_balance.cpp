@@ -332,6 +332,13 @@ void FixPfsphIntegrate::restart(char *buf)
 void FixPfsphIntegrate::post_run()
 {
   settle_setup_energy();
+  // what the projection cost (this rank's own time; the set-up's evaluation is not in the loop)
+  if (angmom_ && loop_start_ >= 0.0 && comm->me == 0) {
+    const double loop = MPI_Wtime() - loop_start_;
+    utils::logmesg(lmp,
+                   "pfsph/integrate: the angular-momentum projection took {:.4g} s of the {:.4g} s loop ({:.1f} %)\n",
+                   proj_seconds_, loop, loop > 0.0 ? 100.0 * proj_seconds_ / loop : 0.0);
+  }
   // how often LAMMPS rebuilt the neighbour lists: nearly every step with a skin far below the
   // spacing (pair pfsph warns about the skin at init; this says what it cost)
   const bigint builds = neighbor->ncalls;

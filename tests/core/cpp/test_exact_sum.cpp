@@ -132,3 +132,21 @@ TEST(exact_sum_several_quantities)
   s.local(out);
   for (int k = 0; k < 3; k++) CHECK(out[k] == reference_sum(cols[k]));
 }
+
+TEST(exact_sum_many_terms_in_one_binade)
+{
+  // 10^5 terms of the same binade with the largest mantissa pile up in one bin: the bins must
+  // move into the limbs before they overflow (every 512 records), on one thread and on four
+  const double big = std::nextafter(2.0, 0.0);    // (2^53 - 1) 2^-52
+  std::vector<double> x(100000, big);
+  for (size_t i = 0; i < x.size(); i += 3) x[i] = -std::ldexp(big, 1000);
+  x.push_back(std::ldexp(big, 1023));    // the largest finite double
+  x.push_back(-std::ldexp(big, 1023));
+  const double r = reference_sum(x);
+  CHECK_MSG(exact(x) == r, exact(x) << " vs " << r);
+  pfsph::ExactSum s(1);
+  s.add_all(x.data(), (int) x.size(), 4);
+  double out = 0.0;
+  s.local(&out);
+  CHECK(out == r);
+}

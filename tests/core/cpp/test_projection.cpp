@@ -38,7 +38,7 @@ Cloud cloud(int n, int dim, unsigned seed)
     for (int a = dim; a < 3; a++) c.x[3 * i + a] = c.v[3 * i + a] = c.vn[3 * i + a] = c.f[3 * i + a] = 0.0;
   }
   c.lever.resize(3 * n);
-  c.terms.resize(pr::kTerms * n);
+  c.terms.resize(pr::used_count(dim) * n);
   return c;
 }
 
@@ -47,8 +47,8 @@ void project(Cloud &c, bool end_of_step, double half_dt, double &eforce, double 
 {
   for (int i = 0; i < c.n; i++)
     pr::particle_terms(c.dim, c.V[i], c.m[i], &c.x[3 * i], &c.v[3 * i], &c.vn[3 * i], &c.f[3 * i], c.g, end_of_step,
-                       half_dt, &c.lever[3 * i], &c.terms[pr::kTerms * i]);
-  pfsph::ExactSum sums(pr::kTerms);
+                       half_dt, &c.lever[3 * i], &c.terms[pr::used_count(c.dim) * i]);
+  pfsph::ExactSum sums(pr::used_count(c.dim));
   sums.add_all(c.terms.data(), c.n, 1);
   double all[pr::kTerms];
   sums.local(all);
@@ -109,4 +109,26 @@ TEST(projection_leaves_a_balanced_residual_alone)
   for (int i = 0; i < 3 * c.n; i++)
     worst = std::max(worst, std::fabs(c.f[i] - before[i]) / std::fabs(before[i] + 1e-300));
   CHECK_MSG(worst < 1e-10, "largest relative change " << worst);
+}
+
+TEST(projection_terms_of_2d_and_1d_are_the_3d_terms_with_the_zero_ones_left_out)
+{
+  // the 1D and 2D bodies sum only the terms their solve reads: bit for bit the 3D terms of the
+  // same particle (its components beyond dim zero), so leaving the others out changes nothing
+  for (int dim : {1, 2}) {
+    Cloud c = cloud(40, dim, 11 + dim);
+    for (int i = 0; i < c.n; i++) {
+      const double *xh = &c.x[3 * i];
+      double g[3] = {c.g[0], c.g[1], c.g[2]};
+      for (int a = dim; a < 3; a++) g[a] = 0.0;
+      const double share[3] = {0.0, 0.0, 0.25 * c.f[3 * i]};
+      for (const double *ts : {(const double *) nullptr, share}) {
+        double full[pr::kTerms], part[pr::kTerms];
+        pr::terms_at(3, c.V[i], c.m[i], xh, &c.f[3 * i], g, ts, full);
+        pr::terms_at(dim, c.V[i], c.m[i], xh, &c.f[3 * i], g, ts, part);
+        for (int k = 0; k < pr::used_count(dim); k++)
+          CHECK_MSG(part[k] == full[pr::used_terms(dim)[k]], "dim " << dim << " term " << pr::used_terms(dim)[k]);
+      }
+    }
+  }
 }
