@@ -14,6 +14,7 @@ copies the big run's log to results/million.log.  About 5 minutes on this machin
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import sys
 
@@ -51,6 +52,9 @@ def main(argv=None) -> int:
     mach["pinned_plugin"] = B.pin_plugin(a.plugin)
     s1 = run(a.small, a.small_steps, "before")
     big = run(a.n, a.steps, "big")
+    # the largest resident set of the runs so far (the big one): what the machine had to hold,
+    # beyond LAMMPS's own count of its arrays
+    peak_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024.0
     s2 = run(a.small, a.small_steps, "after")
     small_cost = 0.5 * (s1["us_per_particle_step"] + s2["us_per_particle_step"])
     ratio = big["us_per_particle_step"] / small_cost
@@ -64,6 +68,8 @@ def main(argv=None) -> int:
         "us_per_particle_step": big["us_per_particle_step"],
         "memory_mb_per_rank": (big.get("memory_mb") or [None, None])[1],
         "bytes_per_particle": big.get("bytes_per_particle"),
+        "peak_rss_bytes": peak_rss,
+        "peak_rss_bytes_per_particle": peak_rss / big["atoms"] if big.get("atoms") else None,
         "bonds_line": big.get("bonds_line"),
         "small": {
             "particles": s1.get("atoms"),
@@ -91,7 +97,8 @@ def main(argv=None) -> int:
         shutil.copy(log, B.results / "million.log")
     print(
         f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
-        f"{gib:.2f} GiB per rank; {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}"
+        f"{gib:.2f} GiB per rank ({out['bytes_per_particle']:.0f} bytes per particle; peak RSS "
+        f"{out['peak_rss_bytes_per_particle']:.0f}); {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}"
     )
     return 0
 

@@ -64,12 +64,7 @@ FixPfsphState::~FixPfsphState()
   memory->destroy(Fn);
   memory->destroy(dF);
   memory->destroy(npartner_);
-  memory->destroy(partner_);
-  memory->destroy(pcode_);
-  memory->destroy(bondA);
-  memory->destroy(bondB);
-  memory->destroy(bondC);
-  memory->destroy(plocal);
+  memory->destroy(off_);
   memory->destroy(corr);
 }
 
@@ -107,11 +102,13 @@ void FixPfsphState::init_list(int /*id*/, NeighList *ptr)
 void FixPfsphState::setup_post_neighbor()
 {
   if (!built_) build_bonds();
+  compact_bonds();
   map_partners();
 }
 
 void FixPfsphState::post_neighbor()
 {
+  compact_bonds();
   map_partners();
 }
 
@@ -288,24 +285,117 @@ void FixPfsphState::init_atom(int i)
 
 /* ---------------------------------------------------------------------- */
 
+// an empty store for bonds of dimension dim_new, at most maxpartner_new per particle
 void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
 {
-  memory->destroy(partner_);
-  memory->destroy(pcode_);
-  memory->destroy(bondA);
-  memory->destroy(bondB);
-  memory->destroy(bondC);
-  memory->destroy(plocal);
-  partner_ = nullptr;
-  pcode_ = nullptr;
-  bondA = bondB = bondC = nullptr;
-  plocal = nullptr;
   maxpartner = maxpartner_new;
   dim_ = dim_new;
   nbv = layout::bond_width(dim_);
   na = nb = nc = layout::stream_width(dim_);
-  grow_arrays(atom->nmax);
+  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) std::vector<double>().swap(*v);
+  std::vector<tagint>().swap(pool_tag_);
+  std::vector<int>().swap(pool_code_);
+  std::vector<int>().swap(pool_local_);
+  pool_used_ = 0;
+  for (int i = 0; i < nmax_rows_; i++) {
+    npartner_[i] = 0;
+    off_[i] = 0;
+  }
+  bind_rows();
   update_maxexchange();
+}
+
+/* ----------------------------------------------------------------------
+   the compact bond store
+------------------------------------------------------------------------- */
+
+// room for nbonds records in every pool; a reallocation moves the rows, so they are bound again
+// (grown by a quarter at a time, reserved exactly: a doubling vector would hold twice the bonds)
+void FixPfsphState::reserve_pool(bigint nbonds)
+{
+  if (nbonds <= (bigint) pool_tag_.size()) return;
+  const bigint cap = std::max(nbonds, (bigint) pool_tag_.size() + (bigint) pool_tag_.size() / 4 + 1024);
+  auto grow = [cap](auto &v, int width) {
+    v.reserve((size_t) cap * width);
+    v.resize((size_t) cap * width);
+  };
+  grow(pool_A_, na);
+  grow(pool_B_, nb);
+  grow(pool_C_, nc);
+  grow(pool_tag_, 1);
+  grow(pool_code_, 1);
+  grow(pool_local_, 1);
+  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
+  bind_rows();
+}
+
+void FixPfsphState::bind_row(int i)
+{
+  const size_t o = (size_t) off_[i];
+  const bool any = !pool_tag_.empty();
+  partner_[i] = any ? &pool_tag_[o] : nullptr;
+  pcode_[i] = any ? &pool_code_[o] : nullptr;
+  plocal[i] = any ? &pool_local_[o] : nullptr;
+  bondA[i] = any ? &pool_A_[o * na] : nullptr;
+  bondB[i] = any ? &pool_B_[o * nb] : nullptr;
+  bondC[i] = any ? &pool_C_[o * nc] : nullptr;
+}
+
+void FixPfsphState::bind_rows()
+{
+  for (int i = 0; i < nmax_rows_; i++) bind_row(i);
+}
+
+// a new row of np records for particle i at the end of the pools (its old row, if any, becomes
+// a hole until the next compaction)
+void FixPfsphState::append_row(int i, int np)
+{
+  reserve_pool(pool_used_ + np);
+  off_[i] = pool_used_;
+  npartner_[i] = np;
+  pool_used_ += np;
+  bind_row(i);
+}
+
+// the rows of the owned particles back to back in local order, the holes of particles that left
+// squeezed out, the pools cut to what is used; one pool at a time, so that the extra memory of a
+// compaction is that of the largest pool.  Nothing moves when the rows are in order already.
+void FixPfsphState::compact_bonds()
+{
+  const int nlocal = atom->nlocal;
+  bigint live = 0;
+  bool in_order = true;
+  for (int i = 0; i < nlocal; i++) {
+    if (npartner_[i] > 0 && off_[i] != live) in_order = false;
+    live += npartner_[i];
+  }
+  if (in_order && live == pool_used_ && (bigint) pool_tag_.size() == live) return;
+  auto squeeze = [&](auto &pool, int width) {
+    std::remove_reference_t<decltype(pool)> packed;
+    packed.reserve((size_t) live * width);
+    for (int i = 0; i < nlocal; i++)
+      packed.insert(packed.end(), pool.begin() + (size_t) off_[i] * width,
+                    pool.begin() + ((size_t) off_[i] + npartner_[i]) * width);
+    pool.swap(packed);
+  };
+  squeeze(pool_A_, na);
+  squeeze(pool_B_, nb);
+  squeeze(pool_C_, nc);
+  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
+  squeeze(pool_tag_, 1);
+  squeeze(pool_code_, 1);
+  squeeze(pool_local_, 1);
+  bigint o = 0;
+  for (int i = 0; i < nlocal; i++) {
+    off_[i] = o;
+    o += npartner_[i];
+  }
+  for (int i = nlocal; i < nmax_rows_; i++) {
+    npartner_[i] = 0;
+    off_[i] = 0;
+  }
+  pool_used_ = live;
+  bind_rows();
 }
 
 void FixPfsphState::update_maxexchange()
@@ -317,11 +407,11 @@ pfsph::BondStreams FixPfsphState::bonds() const
 {
   pfsph::BondStreams b;
   b.npartner = npartner_;
-  b.plocal = plocal;
-  b.pcode = pcode_;
-  b.A = bondA;
-  b.B = bondB;
-  b.C = bondC;
+  b.plocal = plocal.data();
+  b.pcode = pcode_.data();
+  b.A = bondA.data();
+  b.B = bondB.data();
+  b.C = bondC.data();
   b.na = na;
   b.nb = nb;
   b.nc = nc;
@@ -359,19 +449,19 @@ void FixPfsphState::grow_arrays(int nmax)
   memory->grow(Fn, nmax, 9, "pfsph:Fn");
   memory->grow(dF, nmax, 9, "pfsph:dF");
   memory->grow(npartner_, nmax, "pfsph:npartner");
-  if (maxpartner > 0) {
-    memory->grow(partner_, nmax, maxpartner, "pfsph:partner");
-    memory->grow(pcode_, nmax, maxpartner, "pfsph:pcode");
-    memory->grow(bondA, nmax, maxpartner * na, "pfsph:bondA");
-    memory->grow(bondB, nmax, maxpartner * nb, "pfsph:bondB");
-    memory->grow(bondC, nmax, maxpartner * nc, "pfsph:bondC");
-    if (nmax > 0) {
-      advise_huge_pages(bondA[0], (size_t) nmax * maxpartner * na * sizeof(double));
-      advise_huge_pages(bondB[0], (size_t) nmax * maxpartner * nb * sizeof(double));
-      advise_huge_pages(bondC[0], (size_t) nmax * maxpartner * nc * sizeof(double));
-    }
-    memory->grow(plocal, nmax, maxpartner, "pfsph:plocal");
+  memory->grow(off_, nmax, "pfsph:bond_offset");
+  partner_.resize(nmax);
+  pcode_.resize(nmax);
+  plocal.resize(nmax);
+  bondA.resize(nmax);
+  bondB.resize(nmax);
+  bondC.resize(nmax);
+  for (int i = nmax_rows_; i < nmax; i++) {
+    npartner_[i] = 0;
+    off_[i] = 0;
   }
+  nmax_rows_ = std::max(nmax_rows_, nmax);
+  bind_rows();
 }
 
 /* ---------------------------------------------------------------------- */
@@ -384,16 +474,10 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
   memcpy(vn[j], vn[i], 3 * sizeof(double));
   memcpy(Fn[j], Fn[i], 9 * sizeof(double));
   memcpy(dF[j], dF[i], 9 * sizeof(double));
+  // the row moves with the particle (j's old row, if any, is a hole until the next compaction)
   npartner_[j] = npartner_[i];
-  const int np = npartner_[i];
-  if (np > 0) {
-    memcpy(partner_[j], partner_[i], np * sizeof(tagint));
-    memcpy(pcode_[j], pcode_[i], np * sizeof(int));
-    memcpy(plocal[j], plocal[i], np * sizeof(int));
-    memcpy(bondA[j], bondA[i], (size_t) np * na * sizeof(double));
-    memcpy(bondB[j], bondB[i], (size_t) np * nb * sizeof(double));
-    memcpy(bondC[j], bondC[i], (size_t) np * nc * sizeof(double));
-  }
+  off_[j] = off_[i];
+  bind_row(j);
 }
 
 /* ----------------------------------------------------------------------
@@ -435,7 +519,7 @@ int FixPfsphState::unpack_bonds(int i, const double *buf)
                "fix PFSPH_STATE: the record of particle {} has {} partners, more than the {} of the "
                "restart header",
                atom->tag[i], np, maxpartner);
-  npartner_[i] = np;
+  append_row(i, np);
   for (int k = 0; k < np; k++) {
     partner_[i][k] = (tagint) ubuf(buf[m++]).i;
     pcode_[i][k] = (int) ubuf(buf[m++]).i;
@@ -591,7 +675,6 @@ void FixPfsphState::restart(char *buf)
   }
   if (nbv != (int) list[3] && built_)
     error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}", (int) list[3], nbv);
-  for (int i = 0; i < atom->nlocal; i++) npartner_[i] = 0;
 }
 
 /* ----------------------------------------------------------------------
@@ -619,7 +702,8 @@ double FixPfsphState::memory_usage()
 {
   const double nmax = atom->nmax;
   double bytes = nmax * (3 + 1 + 9 + 3 + 9 + 9) * sizeof(double);
-  bytes += nmax * sizeof(int);
-  bytes += nmax * maxpartner * (sizeof(tagint) + 2 * sizeof(int) + nbv * sizeof(double));
+  bytes += nmax * (sizeof(int) + sizeof(bigint) + 6 * sizeof(void *));    // counts, offsets, row pointers
+  bytes += (double) pool_tag_.capacity() * (sizeof(tagint) + 2 * sizeof(int));
+  bytes += (double) (pool_A_.capacity() + pool_B_.capacity() + pool_C_.capacity()) * sizeof(double);
   return bytes;
 }

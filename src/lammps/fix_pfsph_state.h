@@ -12,7 +12,8 @@
  *   dF[9]   dF/dt of the last evaluation (not migrated: consumed before any exchange)
  *   npartner, partner[k] (tag), pcode[k] (mirror-image code, 0 = the particle itself),
  *   the bond records in three streams (src/core/layout.h), and plocal[k], the local index of
- *   partner k (rebuilt at every reneighbouring, not migrated) */
+ *   partner k (rebuilt at every reneighbouring, not migrated), all in one compact store of
+ *   rows (owned particles only, no padding; see the members below) */
 #ifdef FIX_CLASS
 #else
 #ifndef PFSPH_FIX_PFSPH_STATE_H
@@ -120,18 +121,32 @@ class FixPfsphState : public Fix {
   double **vn = nullptr;
   double **Fn = nullptr;
   double **dF = nullptr;
+  // the compact bond store: the bonds of owned particle i are the npartner_[i] records from
+  // offset off_[i] of the pools (no padding to the largest count, none for ghosts); after every
+  // reneighbouring the rows are in local order, back to back.  Exchange and restart append the
+  // rows of arriving particles at the end, leaving holes where particles left, until then.
+  // partner_[i], pcode_[i], plocal[i] and bondA/B/C[i] point at particle i's row.
   int *npartner_ = nullptr;
-  tagint **partner_ = nullptr;
-  int **pcode_ = nullptr;
-  double **bondA = nullptr;
-  double **bondB = nullptr;
-  double **bondC = nullptr;
-  int **plocal = nullptr;
+  bigint *off_ = nullptr;
+  bigint pool_used_ = 0;    // records in use (rows and holes)
+  std::vector<tagint> pool_tag_;
+  std::vector<int> pool_code_, pool_local_;
+  std::vector<double> pool_A_, pool_B_, pool_C_;
+  int nmax_rows_ = 0;    // per-atom slots with initialised rows
+  std::vector<tagint *> partner_;
+  std::vector<int *> pcode_;
+  std::vector<double *> bondA, bondB, bondC;
+  std::vector<int *> plocal;
   double **corr = nullptr;    // per-particle correction data during the build (owned + ghosts)
 
   void init_atom(int i);
   void update_maxexchange();
   void allocate_bonds(int maxpartner_new, int dim_new);
+  void reserve_pool(bigint nbonds);
+  void bind_row(int i);
+  void bind_rows();
+  void append_row(int i, int np);
+  void compact_bonds();
   void map_partners();
   int pack_reference(int i, double *buf) const;
   int unpack_reference(int i, const double *buf);

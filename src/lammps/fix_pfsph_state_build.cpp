@@ -200,6 +200,8 @@ template <int D> void FixPfsphState::build_bonds_t()
   int maxall = 0;
   MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
   allocate_bonds(std::max(maxall, 1), D);
+  reserve_pool(count[0]);
+  for (int i = 0; i < nlocal; i++) append_row(i, (int) cand[i].size());
 
   // 2. the correction of every owned particle, then of the ghosts by forward communication
   const int ncorr = layout::correction_size(D);
@@ -223,7 +225,6 @@ template <int D> void FixPfsphState::build_bonds_t()
   for (int i = 0; i < nlocal; i++) {
     const Vec<D> Xi = pos(i);
     const auto ci = pfsph::Correction<D>::unpack(corr[i]);
-    npartner_[i] = cand[i].size();
     for (size_t k = 0; k < cand[i].size(); k++) {
       const auto &c = cand[i][k];
       const auto cj = pfsph::Correction<D>::unpack(corr[c.j]);
