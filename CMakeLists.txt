@@ -72,7 +72,7 @@ target_include_directories(pfsph_core INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/src
 target_link_libraries(pfsph_core INTERFACE Eigen3::Eigen)
 
 # ---- the plugin: the styles of src/lammps over the core ---------------------------------------------
-add_library(pfsphplugin MODULE
+set(PFSPH_PLUGIN_SOURCES
   src/lammps/pfsphplugin.cpp
   src/lammps/fix_pfsph_state.cpp
   src/lammps/fix_pfsph_state_build.cpp
@@ -86,28 +86,48 @@ add_library(pfsphplugin MODULE
   src/lammps/compute_pfsph_global.cpp
   src/lammps/compute_pfsph_atom.cpp
   src/lammps/command_pfsph_set.cpp)
-target_include_directories(pfsphplugin PRIVATE src/lammps)
-set_target_properties(pfsphplugin PROPERTIES PREFIX "" SUFFIX ".so"
-  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_link_libraries(pfsphplugin PRIVATE pfsph_core LAMMPS::headers ${CMAKE_DL_LIBS})
-target_compile_options(pfsphplugin PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
-target_compile_definitions(pfsphplugin PRIVATE EIGEN_NO_DEBUG)
-# -march=native: ~10-15 % faster evaluations on the build machine (AVX2/FMA), but the plugin then
-# runs only on CPUs with the build machine's instruction set; off by default like LAMMPS's own
-# build.  pip install . -Ccmake.define.PFSPH_NATIVE=ON
+function(pfsph_plugin_target target)
+  target_include_directories(${target} PRIVATE src/lammps)
+  set_target_properties(${target} PROPERTIES PREFIX "" SUFFIX ".so"
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  target_link_libraries(${target} PRIVATE pfsph_core LAMMPS::headers ${CMAKE_DL_LIBS})
+  target_compile_options(${target} PRIVATE ${PFSPH_WARN} "-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=")
+  target_compile_definitions(${target} PRIVATE EIGEN_NO_DEBUG)
+  if(PFSPH_OPENMP AND PFSPH_GOMP)
+    list(GET PFSPH_GOMP 0 _gomp)
+    target_compile_options(${target} PRIVATE -fopenmp)
+    target_link_libraries(${target} PRIVATE "${_gomp}")
+    set_target_properties(${target} PROPERTIES INSTALL_RPATH "$ORIGIN/../lammps.libs")
+    target_compile_definitions(${target} PRIVATE PFSPH_HAVE_OPENMP)
+  endif()
+  # only lammpsplugin_init is exported
+  target_link_options(${target} PRIVATE "-Wl,--exclude-libs,ALL")
+endfunction()
+add_library(pfsphplugin MODULE ${PFSPH_PLUGIN_SOURCES})
+pfsph_plugin_target(pfsphplugin)
+# -march=native: the plugin for the build machine's CPU only (not for a cluster with mixed nodes);
+# off by default like LAMMPS's own build.  pip install . -Ccmake.define.PFSPH_NATIVE=ON
 option(PFSPH_NATIVE "compile pfsphplugin.so for the build machine's CPU (-march=native)" OFF)
 if(PFSPH_NATIVE)
   target_compile_options(pfsphplugin PRIVATE -march=native)
 endif()
-if(PFSPH_OPENMP AND PFSPH_GOMP)
-  list(GET PFSPH_GOMP 0 _gomp)
-  target_compile_options(pfsphplugin PRIVATE -fopenmp)
-  target_link_libraries(pfsphplugin PRIVATE "${_gomp}")
-  set_target_properties(pfsphplugin PROPERTIES INSTALL_RPATH "$ORIGIN/../lammps.libs")
-  target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_OPENMP)
+# Vector code for everyone (docs/install.md): a second copy of the whole plugin for x86-64-v3
+# (AVX2, FMA, Eigen's 256-bit packets), pfsph-x86-64-v3.so beside pfsphplugin.so.  The plugin
+# LAMMPS loads hands its styles over to that copy when the CPU has x86-64-v3 (unless
+# PFSPH_ISA=baseline); the name does not end in plugin.so, so LAMMPS never loads it by itself.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=x86-64-v3 PFSPH_HAVE_X86_64_V3)
+option(PFSPH_ISA_VARIANTS "build the x86-64-v3 copy of the plugin that CPUs with AVX2 and FMA run" ON)
+set(PFSPH_VARIANT_TARGETS "")
+if(PFSPH_ISA_VARIANTS AND PFSPH_HAVE_X86_64_V3 AND NOT PFSPH_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  add_library(pfsph_x86_64_v3 MODULE ${PFSPH_PLUGIN_SOURCES})
+  pfsph_plugin_target(pfsph_x86_64_v3)
+  target_compile_options(pfsph_x86_64_v3 PRIVATE -march=x86-64-v3)
+  target_compile_definitions(pfsph_x86_64_v3 PRIVATE PFSPH_ISA_VARIANT="x86-64-v3")
+  set_target_properties(pfsph_x86_64_v3 PROPERTIES OUTPUT_NAME "pfsph-x86-64-v3")
+  target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_ISA_VARIANTS)
+  list(APPEND PFSPH_VARIANT_TARGETS pfsph_x86_64_v3)
 endif()
-# only lammpsplugin_init is exported
-target_link_options(pfsphplugin PRIVATE "-Wl,--exclude-libs,ALL")
 
 # a tiny C API over the LAMMPS-free core, for unit tests of kernels and materials through ctypes
 add_library(pfsphcore MODULE src/core/capi.cpp)
@@ -132,7 +152,7 @@ if(SKBUILD)
 else()
   set(PFSPH_INSTALL_DIR lib/pfsph)
 endif()
-install(TARGETS pfsphplugin pfsphcore LIBRARY DESTINATION ${PFSPH_INSTALL_DIR})
+install(TARGETS pfsphplugin pfsphcore ${PFSPH_VARIANT_TARGETS} LIBRARY DESTINATION ${PFSPH_INSTALL_DIR})
 if(PFSPH_BUILD_TESTS)
   install(TARGETS pfsph_core_tests RUNTIME DESTINATION ${PFSPH_INSTALL_DIR})
 endif()

@@ -91,6 +91,10 @@ class Pinned:
         return {"md5": self.md5, "source": self.source, "copy": self.copy}
 
 
+# the instruction-set copies of the plugin installed beside pfsphplugin.so (CMakeLists.txt)
+VARIANT_GLOB = "pfsph-*.so"
+
+
 def pin_plugin(
     dest: PathLike,
     plugin: PathLike | None = None,
@@ -98,15 +102,24 @@ def pin_plugin(
     potentials: PathLike | None = None,
 ) -> Pinned:
     """Copy ``plugin`` (default: the venv's installed ``pfsph/pfsphplugin.so``) to
-    ``<dest>/<md5>/pfsphplugin.so``.  The copy is not next to the package's potentials folder:
-    ``LAMMPS_POTENTIALS`` is the environment's, else ``potentials`` (the decks' material files)."""
+    ``<dest>/<md5>/pfsphplugin.so``, with the instruction-set copies beside it
+    (``pfsph-x86-64-v3.so``, which the plugin hands over to on CPUs that have it; the md5 covers
+    them too).  The copy is not next to the package's potentials folder: ``LAMMPS_POTENTIALS`` is
+    the environment's, else ``potentials`` (the decks' material files)."""
     sp = site_packages(venv)
     src = Path(plugin) if plugin else sp / "pfsph" / "pfsphplugin.so"
     data = src.read_bytes()
-    md5 = hashlib.md5(data).hexdigest()
+    variants = {p.name: p.read_bytes() for p in sorted(src.parent.glob(VARIANT_GLOB))}
+    h = hashlib.md5(data)
+    for name, blob in variants.items():
+        h.update(name.encode())
+        h.update(blob)
+    md5 = h.hexdigest()
     dst = Path(dest) / md5
     dst.mkdir(parents=True, exist_ok=True)
     (dst / "pfsphplugin.so").write_bytes(data)
+    for name, blob in variants.items():
+        (dst / name).write_bytes(blob)
     mpich = (sp / ".." / "..").resolve()  # the mpich wheel puts libmpi in <venv>/lib
     env = {
         "LAMMPS_PLUGIN_PATH": str(dst),

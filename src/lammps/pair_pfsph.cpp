@@ -270,6 +270,9 @@ void PairPfsph::init_style()
   }
 #endif
   if (omp_style_ && comm->me == 0) utils::logmesg(lmp, "pair pfsph/omp: {} OpenMP thread(s) per MPI rank\n", nthreads_);
+  // which copy of the plugin runs (pfsphplugin.cpp): the last bits of a trajectory depend on it
+  if (comm->me == 0 && !isa_logged_) utils::logmesg(lmp, "pair pfsph: {} build\n", pfsph_isa_name);
+  isa_logged_ = true;
 
   // formulation pF evolves F in fix pfsph/integrate: another integrator would move the particles
   // while F stays the identity (disp computes F from the positions and may run without it)

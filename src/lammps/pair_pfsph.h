@@ -30,6 +30,9 @@ namespace pfsph {
 struct Evaluation;
 }
 
+// the instruction set this copy of the plugin was built for (pfsphplugin.cpp)
+extern const char *pfsph_isa_name;
+
 namespace LAMMPS_NS {
 
 class FixPfsphState;
@@ -109,6 +112,7 @@ class PairPfsph : public Pair {
   bool omp_style_ = false;
   bool warned_skin_ = false;
   int nthreads_ = 1;
+  bool isa_logged_ = false;    // the build line is printed at the first init
   int dim_ = 0;
   double h_ = 0.0;       // smoothing length (support 2h)
   double dx_ = 0.0;      // particle spacing: max V^(1/dim)

@@ -1,6 +1,11 @@
 /* pfsph -- plugin registration only.  LAMMPS calls lammpsplugin_init() when it loads
  * pfsphplugin.so (through LAMMPS_PLUGIN_PATH, which the lammps.plugins entry point of the
- * Python package fills in). */
+ * Python package fills in).
+ *
+ * pfsphplugin.so is built for the baseline x86-64 (SSE2).  Beside it, pfsph-x86-64-v3.so is the
+ * same plugin built for x86-64-v3 (AVX2, FMA); on a CPU that has x86-64-v3 the baseline hands
+ * the registration over to it, so that LAMMPS creates the styles of the faster copy
+ * (docs/install.md, "Vector code").  PFSPH_ISA=baseline keeps the baseline. */
 #include "lammpsplugin_abi.h"
 
 #include "command_pfsph_set.h"
@@ -13,7 +18,22 @@
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
 
+#include "lammps.h"
+#include "utils.h"
+
+#include <dlfcn.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
 using namespace LAMMPS_NS;
+
+#ifdef PFSPH_ISA_VARIANT
+const char *pfsph_isa_name = PFSPH_ISA_VARIANT;
+#else
+const char *pfsph_isa_name = "baseline x86-64";
+#endif
 
 namespace {
 // the version string of the LAMMPS build this plugin is compiled for (lammps==2025.7.22.4.0)
@@ -59,8 +79,49 @@ void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, c
 }
 }    // namespace
 
+#ifdef PFSPH_HAVE_ISA_VARIANTS
+// the x86-64-v3 copy beside this file takes over the registration when the CPU runs it; false:
+// register this build's styles (PFSPH_ISA=baseline, an older CPU, or the copy is missing)
+bool hand_over_to_variant(void *lmp, void *regfunc)
+{
+  const char *want = std::getenv("PFSPH_ISA");
+  auto *l = (LAMMPS *) lmp;
+  if (want && *want && std::strcmp(want, "auto") != 0) {
+    if (std::strcmp(want, "baseline") == 0) return false;
+    if (std::strcmp(want, "x86-64-v3") != 0) {
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline or x86-64-v3; using auto\n", want);
+    }
+  }
+  __builtin_cpu_init();
+  if (!__builtin_cpu_supports("x86-64-v3")) {
+    if (want && std::strcmp(want, "x86-64-v3") == 0)
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v3, but this CPU lacks it; using the baseline build\n");
+    return false;
+  }
+  Dl_info info;
+  if (!dladdr((void *) &hand_over_to_variant, &info) || !info.dli_fname) return false;
+  std::string path = info.dli_fname;
+  path = path.substr(0, path.find_last_of('/') + 1) + "pfsph-x86-64-v3.so";
+  void *variant = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!variant) {
+    utils::logmesg(l, "pfsph: WARNING: could not load {} ({}); using the baseline build\n", path, dlerror());
+    return false;
+  }
+  auto init = (void (*)(void *, void *, void *)) dlsym(variant, "lammpsplugin_init");
+  if (!init) {
+    dlclose(variant);
+    return false;
+  }
+  init(lmp, variant, regfunc);
+  return true;
+}
+#endif
+
 extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
+#ifdef PFSPH_HAVE_ISA_VARIANTS
+  if (hand_over_to_variant(lmp, regfunc)) return;
+#endif
   auto reg = (lammpsplugin_regfunc) regfunc;
   add(reg, lmp, handle, "pair", "pfsph", "p-F JST-CSPH corrected-kernel solid pair style",
       (lammpsplugin_factory1 *) &pair_pfsph_creator, nullptr);
