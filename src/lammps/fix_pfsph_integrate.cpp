@@ -440,7 +440,9 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 void FixPfsphIntegrate::setup(int /*vflag*/)
 {
   proj_seconds_ = 0.0;
+  proj_calls_ = 0;
   loop_start_ = -1.0;
+  pair->reset_halo();
   warned_ = false;
   warned_fixes_ = false;
   setup_energy_pending_ = true;
@@ -594,6 +596,7 @@ void FixPfsphIntegrate::project(int mode)
   proj_power_ = 0.0;
   if (!angmom_) return;
   const double t_start = MPI_Wtime();
+  proj_calls_++;
   namespace pr = pfsph::projection;
   const int nlocal = atom->nlocal;
   double **x = atom->x;

@@ -123,7 +123,9 @@ class FixPfsphIntegrate : public Fix {
   double proj_power_ = 0.0;      // rank-local power of the last projection's correction
   double proj_seconds_ = 0.0;    // wall time of the projections of this run (logged at its end)
   double loop_start_ = -1.0;     // wall clock at the run's first step
-  double fix_power_ = 0.0;       // rank-local power of the force fixes at the last evaluation
+  bigint proj_calls_ = 0;        // projections of this run (its global sums)
+  void report_communication() const;
+  double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation
   void measure_fix_power();
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup

@@ -332,6 +332,7 @@ void FixPfsphIntegrate::restart(char *buf)
 void FixPfsphIntegrate::post_run()
 {
   settle_setup_energy();
+  report_communication();
   // what the projection cost (this rank's own time; the set-up's evaluation is not in the loop)
   if (angmom_ && loop_start_ >= 0.0 && comm->me == 0) {
     const double loop = MPI_Wtime() - loop_start_;
@@ -444,4 +445,33 @@ int FixPfsphIntegrate::size_restart(int /*i*/)
 int FixPfsphIntegrate::maxsize_restart()
 {
   return kAtomRestart;
+}
+
+/* ----------------------------------------------------------------------
+   the scale-out counters of the run (benchmarks/scaling.py): per step, the halo values each
+   rank's ghosts received from the pair's forward communications (LAMMPS's own exchange of x is
+   not in it: 3 more per ghost), their number, the ghosts per rank, and the global reductions
+   (the stress check and the projection, whose message is n x 70 64-bit integers)
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::report_communication() const
+{
+  const bigint steps = update->nsteps;
+  if (steps <= 0 || loop_start_ < 0.0) return;
+  const double mine[3] = {(double) pair->halo_values() / steps, (double) atom->nghost,
+                          (double) pair->halo_calls() / steps};
+  double lo[3], hi[3], sum[3];
+  MPI_Allreduce(mine, lo, 3, MPI_DOUBLE, MPI_MIN, world);
+  MPI_Allreduce(mine, hi, 3, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(mine, sum, 3, MPI_DOUBLE, MPI_SUM, world);
+  if (comm->me != 0) return;
+  const int nranks = comm->nprocs;
+  const double reductions = (double) (pair->reductions() + proj_calls_) / steps;
+  const int proj_bytes = angmom_ ? pfsph::projection::used_count(dim_) * pfsph::ExactSum::kLimbs * 8 : 0;
+  utils::logmesg(lmp,
+                 "pfsph/integrate: per step and rank: {:.4g} halo values received ({:.3g} kB; min {:.4g}, max {:.4g}) "
+                 "in {:.3g} forward communications, for {:.4g} ghosts (min {:.4g}, max {:.4g}); {:.3g} global "
+                 "reductions, {:.3g} of them the projection's ({} bytes each)\n",
+                 sum[0] / nranks, 8e-3 * sum[0] / nranks, lo[0], hi[0], sum[2] / nranks, sum[1] / nranks, lo[1], hi[1],
+                 reductions, (double) proj_calls_ / steps, proj_bytes);
 }

@@ -518,6 +518,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
 template <int D> double PairPfsph::check_stress(int nbad, double pmax)
 {
   double red[2] = {(double) nbad, dissipation_.kappa2 > 0.0 ? pmax : 0.0}, redall[2];
+  reductions_++;
   MPI_Allreduce(red, redall, 2, MPI_DOUBLE, MPI_MAX, world);
   state_->raise_pressure_peak(redall[1]);
   if (redall[0] > 0.0) {
@@ -657,7 +658,10 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
 void PairPfsph::forward(Comm_ mode)
 {
   comm_mode = mode;
-  comm->forward_comm(this, layout::comm_size(mode, dim_, dissipation_.kappa2 > 0.0));
+  const int width = layout::comm_size(mode, dim_, dissipation_.kappa2 > 0.0);
+  comm->forward_comm(this, width);
+  halo_calls_++;
+  halo_values_ += (bigint) width * atom->nghost;
 }
 
 int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)

@@ -78,6 +78,13 @@ class PairPfsph : public Pair {
   int dim() const { return dim_; }
   int formulation() const { return settings_.formulation; }
   int nthreads() const { return nthreads_; }
+  // the halo traffic of this rank since reset_halo(): the pair's forward communications and the
+  // values its ghosts received (the scale-out counters of benchmarks/scaling.py); and its global
+  // reductions (the stress check, one per evaluation)
+  void reset_halo() { halo_calls_ = halo_values_ = reductions_ = 0; }
+  bigint halo_calls() const { return halo_calls_; }
+  bigint halo_values() const { return halo_values_; }
+  bigint reductions() const { return reductions_; }
   double h() const { return h_; }
   double dx() const { return dx_; }
   double hmin() const { return hmin_; }
@@ -113,6 +120,7 @@ class PairPfsph : public Pair {
   bool warned_skin_ = false;
   int nthreads_ = 1;
   bool isa_logged_ = false;    // the build line is printed at the first init
+  bigint halo_calls_ = 0, halo_values_ = 0, reductions_ = 0;
   int dim_ = 0;
   double h_ = 0.0;       // smoothing length (support 2h)
   double dx_ = 0.0;      // particle spacing: max V^(1/dim)

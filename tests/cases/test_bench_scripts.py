@@ -61,3 +61,28 @@ def test_million_script_tiny(tmp_path):
     assert (ROOT / "benchmarks" / "results" / "million.json").exists()  # the committed record is untouched
     committed = json.loads((ROOT / "benchmarks" / "results" / "million.json").read_text())
     assert committed["particles"] == 10**6
+
+
+def test_scaling_model_from_the_stored_record(tmp_path):
+    """benchmarks/scaling.py --model-only rebuilds the 10^8-particle model from the stored runs:
+    the compute term is the measured cost per particle-step times the particles per rank, each
+    term is positive, and the efficiency is below 1 and falls as the sub-domains shrink."""
+    rec = tmp_path / "scaling.json"
+    rec.write_text((ROOT / "benchmarks" / "results" / "scaling.json").read_text())
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--model-only", "--out", str(rec)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    m = json.loads(rec.read_text())["model"]
+    c = m["inputs"]["c_per_particle_step_s_cluster_core"]
+    effs = []
+    for case in m["cases"]:
+        assert math.isclose(case["terms_s"]["compute"], c * case["particles_per_rank"], rel_tol=1e-12)
+        assert all(t > 0 for t in case["terms_s"].values())
+        assert math.isclose(case["t_step_s"], sum(case["terms_s"].values()), rel_tol=1e-12)
+        effs.append(case["parallel_efficiency"])
+    assert 0 < effs[1] < effs[0] < 1, effs
