@@ -124,6 +124,9 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
         cand[i].push_back({tag[j], code, j});
       }
     }
+    // (the doubling growth leaves up to twice the room: at 10^6 particles that is most of a GB
+    // next to the bonds being built)
+    cand[i].shrink_to_fit();
     std::sort(cand[i].begin(), cand[i].end(),
               [](const Candidate &a, const Candidate &b) { return a.tag != b.tag ? a.tag < b.tag : a.code < b.code; });
     for (size_t k = 1; k < cand[i].size(); k++)
