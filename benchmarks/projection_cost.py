@@ -12,8 +12,8 @@
 Decks (one rank, no dumps, Loop time):
   1d  benchmarks/decks/line1d.in   2000 particles on a line, neo-Hookean, `dim 1` (the projection
                                    restores the total force only)
-  2d  benchmarks/decks/block2d.in  81 x 9 = 729 particles, plane strain, the issue's "2D
-                                   cantilever-like block" (kappa2 0)
+  2d  benchmarks/decks/block2d.in  81 x 9 = 729 particles, a plane-strain cantilever block
+                                   (kappa2 0)
   3d  benchmarks/decks/bending_pfsph.in  the 9 x 9 x 49 = 3969 bending column (the scheme's D2)
 
 With several --plugin builds, every pair runs each build once in turn, so that old and new
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import statistics
 import sys
 import tempfile
@@ -67,9 +68,9 @@ def loop_time(pin: _run.Pinned, deck: str, variables: dict, wd: Path) -> tuple[f
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--plugin", nargs="+", default=[None], help="pfsphplugin.so builds (default: the installed one)")
-    ap.add_argument("--pairs", type=int, default=7)
-    ap.add_argument("--schemes", nargs="+", default=["rk2", "verlet"])
-    ap.add_argument("--dims", nargs="+", default=list(DECKS))
+    ap.add_argument("--pairs", type=int, default=7, help="on/off pairs per case [7]")
+    ap.add_argument("--schemes", nargs="+", default=["rk2", "verlet"], choices=["rk2", "rk3", "verlet"])
+    ap.add_argument("--dims", nargs="+", default=list(DECKS), choices=list(DECKS))
     ap.add_argument("--out", type=Path, default=B.results / "projection_cost.json")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="pfsph_proj_"))
@@ -123,6 +124,7 @@ def main(argv=None) -> int:
                     flush=True,
                 )
     write_json(a.out, out)
+    shutil.rmtree(tmp, ignore_errors=True)
     print(f"projection_cost: wrote {a.out}")
     return 0
 

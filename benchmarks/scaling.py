@@ -4,7 +4,8 @@ hybrids, the code's own communication counters, and a model of the time per step
 particles on 64 and 512 nodes of a typical cluster.
 
     .venv/bin/python benchmarks/scaling.py [--plugin SO] [--steps 100] [--out results/scaling.json]
-    .venv/bin/python benchmarks/scaling.py --model-only      # the model from the stored record
+    .venv/bin/python benchmarks/scaling.py --model-only      # the model again from the record in --out
+                                                             # (read, then rewritten with the model)
 
 What the runs give (per run, from the log):
   * Loop time, the cost per particle-step, and LAMMPS's Comm share of the loop;
@@ -17,7 +18,7 @@ bending_pfsph.in, the leapfrog default).  Weak scaling: the free block of benchm
 million.in with n^3 = 4096 particles per rank (n = 16, 20, 25 for 1, 2, 4 ranks).  Hybrids:
 1 x 2 and 2 x 2 (ranks x threads, pair_style pfsph/omp).
 
-The model (written into results/scaling.json and benchmarks/RESULTS.md) takes
+The model (written into results/scaling.json; benchmarks/RESULTS.md quotes it) takes
   t_step = c N/P                                  the measured cost per particle-step, one core
          + 6 f alpha + B_node / beta_node         f forward communications, each 6 messages of
                                                   a brick decomposition; B_node = (w + 3) 8 bytes
@@ -192,12 +193,16 @@ def model(rec: dict) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--plugin")
-    ap.add_argument("--steps", type=int, default=100)
-    ap.add_argument("--out", type=Path, default=B.results / "scaling.json")
-    ap.add_argument("--model-only", action="store_true")
+    ap.add_argument("--plugin", help="pfsphplugin.so to pin (default: a copy of the installed one)")
+    ap.add_argument("--steps", type=int, default=100, help="steps of the strong runs (the weak ones: half) [100]")
+    ap.add_argument(
+        "--out", type=Path, default=B.results / "scaling.json", help="the record [benchmarks/results/scaling.json]"
+    )
+    ap.add_argument("--model-only", action="store_true", help="no runs: the model from the runs in --out")
     a = ap.parse_args(argv)
     if a.model_only:
+        if not a.out.exists():
+            raise SystemExit(f"scaling: no record at {a.out}; run without --model-only first")
         rec = json.loads(a.out.read_text())
     else:
         rec = {"machine": B.machine()}
@@ -218,7 +223,7 @@ def main(argv=None) -> int:
         t = cse["terms_s"]
         print(
             f"model: 10^8 particles on {cse['nodes']} nodes ({cse['ranks']} ranks, {cse['particles_per_rank']:.0f} per "
-            f"rank, ghosts {cse['ghost_fraction']:.2f} of them): {1e3 * cse['t_step_s']:.2f} ms per step = compute "
+            f"rank, ghosts {cse['ghost_fraction']:.2f} x the particles): {1e3 * cse['t_step_s']:.2f} ms per step = compute "
             f"{1e3 * t['compute']:.2f} + halo latency {1e3 * t['halo latency']:.3f} + halo bandwidth "
             f"{1e3 * t['halo bandwidth']:.3f} + reductions {1e3 * t['reductions']:.3f} ms; limited by "
             f"{cse['limited_by']}, efficiency {cse['parallel_efficiency']:.2f}"

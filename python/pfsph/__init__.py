@@ -27,6 +27,7 @@ STYLES = (
     ("fix", "pfsph/integrate"),
     ("fix", "pfsph/velocity"),
     ("fix", "pfsph/symmetry"),
+    ("fix", "pfsph/traction"),
     ("fix", "PFSPH_STATE"),
     ("compute", "pfsph/global"),
     ("compute", "pfsph/atom"),

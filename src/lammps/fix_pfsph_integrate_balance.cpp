@@ -340,6 +340,11 @@ void FixPfsphIntegrate::post_run()
                    "pfsph/integrate: the angular-momentum projection took {:.4g} s of the {:.4g} s loop ({:.1f} %)\n",
                    proj_seconds_, loop, loop > 0.0 ? 100.0 * proj_seconds_ / loop : 0.0);
   }
+  // the next run counts afresh, also when it starts with 'pre no' (which skips setup())
+  proj_seconds_ = 0.0;
+  proj_calls_ = 0;
+  loop_start_ = -1.0;
+  pair->reset_halo();
   // how often LAMMPS rebuilt the neighbour lists: nearly every step with a skin far below the
   // spacing (pair pfsph warns about the skin at init; this says what it cost)
   const bigint builds = neighbor->ncalls;

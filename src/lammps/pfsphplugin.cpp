@@ -18,6 +18,7 @@
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
 
+#include "comm.h"
 #include "lammps.h"
 #include "utils.h"
 
@@ -86,15 +87,15 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
 {
   const char *want = std::getenv("PFSPH_ISA");
   auto *l = (LAMMPS *) lmp;
+  const bool root = l->comm->me == 0;
   if (want && *want && std::strcmp(want, "auto") != 0) {
     if (std::strcmp(want, "baseline") == 0) return false;
-    if (std::strcmp(want, "x86-64-v3") != 0) {
+    if (std::strcmp(want, "x86-64-v3") != 0 && root)
       utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline or x86-64-v3; using auto\n", want);
-    }
   }
   __builtin_cpu_init();
   if (!__builtin_cpu_supports("x86-64-v3")) {
-    if (want && std::strcmp(want, "x86-64-v3") == 0)
+    if (want && std::strcmp(want, "x86-64-v3") == 0 && root)
       utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v3, but this CPU lacks it; using the baseline build\n");
     return false;
   }
