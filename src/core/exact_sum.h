@@ -35,14 +35,16 @@ class ExactSum {
 
   explicit ExactSum(int n) : n_(n) {}
 
-  // the sums of nitems records of n_ values (terms[n_ * i + k] belongs to quantity k), computed
+  // the sums of nitems records of n_ values (terms[stride * i + k] belongs to quantity k; the
+  // stride is n_ unless given, and may be larger to leave values of a record out), computed
   // on nth threads, replacing the previous ones; the buffers are kept between calls, and the
   // result does not depend on how the records are split among the threads.
   // Each term is first added, as a signed 53-bit integer mantissa, to a 64-bit bin of its
   // quantity and binade (no shift, no branch); every kFlush records the touched bins are moved
   // into the limbs, before a bin could overflow (kFlush 2^53 < 2^63).
-  void add_all(const double *terms, int nitems, int nth)
+  void add_all(const double *terms, int nitems, int nth, int stride = 0)
   {
+    if (stride < n_) stride = n_;
     const size_t w = (size_t) n_ * kLimbs;
     const size_t wb = (size_t) n_ * kStride;
     if (nth < 1) nth = 1;
@@ -69,7 +71,7 @@ class ExactSum {
       for (int start = lo; start < hi; start += kFlush) {
         const int end = std::min(hi, start + kFlush);
         for (int i = start; i < end; i++) {
-          const double *rec = &terms[(size_t) n_ * i];
+          const double *rec = &terms[(size_t) stride * i];
           for (int k = 0; k < n_; k++) bin(&bins[(size_t) k * kStride], touched[k], rec[k]);
         }
         for (int k = 0; k < n_; k++) {

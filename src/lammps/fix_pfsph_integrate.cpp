@@ -136,6 +136,7 @@ int FixPfsphIntegrate::setmask()
 
 void FixPfsphIntegrate::init()
 {
+  have_volume_sum_ = false;    // taken again at the run's first projection
   if (strcmp(update->integrate_style, "verlet") != 0)
     error->all(FLERR, "fix pfsph/integrate works inside run_style verlet, not {}", update->integrate_style);
   pair = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
@@ -613,7 +614,7 @@ void FixPfsphIntegrate::project(int mode)
   }
   // only the sums this dimension's solve reads (a 2D or 1D body pays for 7 or 2, not 16)
   const int nused = pr::used_count(dim_);
-  if (projection_sums.n() != nused) projection_sums = pfsph::ExactSum(nused);
+  if (projection_sums.n() != nused - 1) projection_sums = pfsph::ExactSum(nused - 1);
   terms.resize((size_t) nused * std::max(nlocal, 1));
   const int nth = pair->nthreads();
   // the lever arms from the unwrapped positions (a body moving across a periodic face stays whole)
@@ -633,12 +634,23 @@ void FixPfsphIntegrate::project(int mode)
       pr::particle_terms(dim_, vol[i], m, periodic ? xu : x[i], v[i], vn[i], f[i], body, end_of_step, half_dt, lever[i],
                          term);
   }
-  projection_sums.add_all(terms.data(), nlocal, nth);
+  // the body's volume M (term 0) does not change: its exact sum is taken once per run, and the
+  // stage's sums leave it out (in 1D that halves them)
+  if (!have_volume_sum_) {
+    pfsph::ExactSum vsum(1);
+    vsum.add_all(vol, nlocal, nth);
+    int64_t all_limbs[pfsph::ExactSum::kLimbs];
+    MPI_Allreduce(vsum.limbs(), all_limbs, pfsph::ExactSum::kLimbs, MPI_INT64_T, MPI_SUM, world);
+    vsum.finish(all_limbs, &volume_sum_);
+    have_volume_sum_ = true;
+  }
+  projection_sums.add_all(terms.data() + 1, nlocal, nth, nused);
   const int64_t *limbs = projection_sums.limbs();
   limb_sums.resize(projection_sums.size());
   MPI_Allreduce(limbs, limb_sums.data(), (int) limb_sums.size(), MPI_INT64_T, MPI_SUM, world);
   double sums[pr::kTerms] = {};
-  projection_sums.finish(limb_sums.data(), sums);
+  sums[0] = volume_sum_;
+  projection_sums.finish(limb_sums.data(), sums + 1);
   Eigen::Vector3d lam, beta;
   pr::solve(dim_, sums, lam, beta);
   // the work rate of the correction (a diagnostic of the energy balance; threads may change

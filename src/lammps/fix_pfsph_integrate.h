@@ -120,10 +120,12 @@ class FixPfsphIntegrate : public Fix {
   Works works_;
   static constexpr int kWorks = 7;
   void sum_works(double *all) const;
-  double proj_power_ = 0.0;      // rank-local power of the last projection's correction
-  double proj_seconds_ = 0.0;    // wall time of the projections of this run (logged at its end)
-  double loop_start_ = -1.0;     // wall clock at the run's first step
-  bigint proj_calls_ = 0;        // projections of this run (its global sums)
+  double proj_power_ = 0.0;         // rank-local power of the last projection's correction
+  double proj_seconds_ = 0.0;       // wall time of the projections of this run (logged at its end)
+  double loop_start_ = -1.0;        // wall clock at the run's first step
+  bigint proj_calls_ = 0;           // projections of this run (its global sums)
+  bool have_volume_sum_ = false;    // the exact sum of the volumes, taken at the first projection of a run
+  double volume_sum_ = 0.0;
   void report_communication() const;
   double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation
   void measure_fix_power();

@@ -472,7 +472,7 @@ void FixPfsphIntegrate::report_communication() const
   if (comm->me != 0) return;
   const int nranks = comm->nprocs;
   const double reductions = (double) (pair->reductions() + proj_calls_) / steps;
-  const int proj_bytes = angmom_ ? pfsph::projection::used_count(dim_) * pfsph::ExactSum::kLimbs * 8 : 0;
+  const int proj_bytes = angmom_ ? (pfsph::projection::used_count(dim_) - 1) * pfsph::ExactSum::kLimbs * 8 : 0;
   utils::logmesg(lmp,
                  "pfsph/integrate: per step and rank: {:.4g} halo values received ({:.3g} kB; min {:.4g}, max {:.4g}) "
                  "in {:.3g} forward communications, for {:.4g} ghosts (min {:.4g}, max {:.4g}); {:.3g} global "
