@@ -76,8 +76,10 @@ set(PFSPH_PLUGIN_SOURCES
   src/lammps/pfsphplugin.cpp
   src/lammps/fix_pfsph_state.cpp
   src/lammps/fix_pfsph_state_build.cpp
+  src/lammps/fix_pfsph_state_store.cpp
   src/lammps/pair_pfsph.cpp
   src/lammps/pair_pfsph_diagnostics.cpp
+  src/lammps/pair_pfsph_comm.cpp
   src/lammps/fix_pfsph_integrate.cpp
   src/lammps/fix_pfsph_integrate_balance.cpp
   src/lammps/fix_pfsph_traction.cpp

@@ -32,7 +32,6 @@ from pathlib import Path
 
 from pfsph import run as _run
 from pfsph.benchlib import Bench, write_json
-from pfsph.io import loops
 
 B = Bench.of(__file__)
 
@@ -47,22 +46,13 @@ PROJ_LINE = re.compile(r"angular-momentum projection took ([0-9.eE+-]+) s of the
 
 
 def loop_time(pin: _run.Pinned, deck: str, variables: dict, wd: Path) -> tuple[float, int, int, float | None]:
-    r = _run.run(
-        B.decks / deck,
-        vars=variables,
-        cwd=wd,
-        env=_run.MPI_ENV,
-        timeout=1800,
-        log="log.lammps",
-        screen="none",
-        pinned=pin,
-    )
-    if r.returncode != 0:
-        raise SystemExit(f"projection_cost: {deck} failed ({pin.source}):\n{r.output[-2000:]}")
-    lp = loops(wd / "log.lammps")[-1]
+    B.pinned = pin  # Bench.run_lmp runs the pinned build
+    rec = B.run_lmp(B.decks / deck, variables, wd, timeout=1800)
+    if rec["returncode"] != 0:
+        raise SystemExit(f"projection_cost: {deck} failed ({pin.source}): {rec.get('error')}")
     m = PROJ_LINE.findall((wd / "log.lammps").read_text(errors="replace"))
     inside = float(m[-1][0]) / float(m[-1][1]) if m else None
-    return lp.time, lp.steps, lp.atoms, inside
+    return rec["loop_time"], rec["steps"], rec["atoms"], inside
 
 
 def main(argv=None) -> int:
