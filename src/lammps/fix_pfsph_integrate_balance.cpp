@@ -353,6 +353,14 @@ void FixPfsphIntegrate::post_run()
                    "fix pfsph/integrate: LAMMPS rebuilt the neighbour lists {} times in {} steps with the skin {:.3g} "
                    "({:.2g} of the particle spacing); 'neighbor {:.4g} bin' makes rebuilds rare",
                    builds, update->nsteps, neighbor->skin, neighbor->skin / pair->dx(), 0.5 * pair->dx());
+  else if (update->nsteps >= 20 && builds > update->nsteps / 4 && comm->me == 0)
+    // a fast body: each rebuild exchanges particles, sends the ghosts again and remaps every bond
+    utils::logmesg(
+        lmp,
+        "pfsph/integrate: LAMMPS rebuilt the neighbour lists {} times in {} steps (skin {:.3g}, {:.2g} of the "
+        "particle spacing): the body moves fast; a wider skin set between the set-up run and this one "
+        "(the bonds are built already) makes rebuilds rarer for a thicker ghost shell\n",
+        builds, update->nsteps, neighbor->skin, neighbor->skin / pair->dx());
 
   // with force fixes fkeep already holds the body's own force of the last evaluation
   if (!have_force_fixes_) {

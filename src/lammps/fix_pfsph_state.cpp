@@ -206,7 +206,9 @@ void FixPfsphState::map_partners()
         plocal[i][k] = -1;
         continue;
       }
-      plocal[i][k] = domain->closest_image(i, j);
+      // closest_image only where the partner has more than one copy here (periodic images):
+      // with one copy it would return j, after loading both positions
+      plocal[i][k] = atom->sametag[j] >= 0 ? domain->closest_image(i, j) : j;
     }
   }
   int nall = 0;
@@ -411,6 +413,7 @@ void FixPfsphState::restart(char *buf)
   int dim_r = (int) list[1];
   int maxp = (int) list[2];
   allocate_bonds(maxp, dim_r > 0 ? dim_r : 3);
+  build_epoch_++;
   built_ = (int) list[0];
   h_built = list[4];
   natoms_built = (bigint) list[5];

@@ -75,6 +75,7 @@ class FixPfsphState : public Fix {
   int dim() const { return dim_; }
   // incremented whenever the partners' local indices are remapped (reneighbouring, build)
   long bond_epoch() const { return bond_epoch_; }
+  long build_epoch() const { return build_epoch_; }
   const pfsph::MirrorImages &images() const { return images_; }
   pfsph::BondStreams bonds() const;
   int npartner(int i) const { return npartner_[i]; }
@@ -111,7 +112,8 @@ class FixPfsphState : public Fix {
   bigint natoms_built = 0;
   double pressure_peak_ = 0.0;
   std::vector<pfsph::Plane> planes_built;
-  long bond_epoch_ = 0;
+  long bond_epoch_ = 0;     // changes whenever the partners' local indices may have changed
+  long build_epoch_ = 0;    // changes when the bond rows are built or read again
 
   double **X0 = nullptr;
   bool comm_x0_ = false;    // forward communication: X0 (else the corrections)

@@ -244,6 +244,7 @@ template <int D> void FixPfsphState::build_bonds_t()
 
   built_ = 1;
   bond_epoch_++;
+  build_epoch_++;
   planes_built = images_.planes();
   h_built = settings_.h;
   natoms_built = atom->natoms;

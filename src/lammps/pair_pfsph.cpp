@@ -549,16 +549,20 @@ template <int D> double PairPfsph::check_stress(int nbad, double pmax)
 
 /* ----------------------------------------------------------------------
    per-particle sums over the bonds that depend on the reference configuration only
-   (layout::kSum*); recomputed when the state fix has remapped the partners (local order
-   changes only then)
+   (layout::kSum*); a particle's sums depend on its own bond row only, so they are recomputed
+   when the bonds were built again or the owned particles are no longer the same ones in the
+   same local order (atom sorting, exchange): not at every reneighbouring of a fast body
 ------------------------------------------------------------------------- */
 
 template <int D> void PairPfsph::update_bond_sums()
 {
   const int nlocal = atom->nlocal;
-  if (sums_epoch == state_->bond_epoch() && sums_nlocal == nlocal) return;
-  sums_epoch = state_->bond_epoch();
-  sums_nlocal = nlocal;
+  const tagint *tag = atom->tag;
+  if (sums_build == state_->build_epoch() && sums_tags.size() == (size_t) nlocal &&
+      std::equal(tag, tag + nlocal, sums_tags.begin()))
+    return;
+  sums_build = state_->build_epoch();
+  sums_tags.assign(tag, tag + nlocal);
   bsum.assign((size_t) layout::kSumStride * std::max(nlocal, 1), 0.0);
   pfsph::bond_sums<D>(nlocal, state_->bonds(), bsum.data(), nthreads_);
 }
