@@ -9,7 +9,7 @@ import argparse
 
 import numpy as np
 
-from pfsph.analysis import pick, read_dump, steptime
+from pfsph.analysis import column_panel, pick, read_dump, steptime
 
 
 def main():
@@ -32,17 +32,7 @@ def main():
     fig = plt.figure(figsize=(3.0 * len(sel) + 1.2, 6.0))
     for j, (step, f) in enumerate(sel):
         ax = fig.add_subplot(1, len(sel), j + 1, projection="3d")
-        sc = ax.scatter(
-            f["x"], f["y"], f["z"], c=f["pressure"], cmap="coolwarm", vmin=-vmax, vmax=vmax, s=4, depthshade=False
-        )
-        ax.set_xlim(-1, 1)
-        ax.set_ylim(-1, 1)
-        ax.set_zlim(0, 6.2)
-        ax.set_box_aspect((1, 1, 3.1))
-        ax.view_init(elev=15, azim=-60)
-        ax.set_title(time_of(step), fontsize=9)
-        ax.set_xticks([-1, 0, 1])
-        ax.set_yticks([-1, 0, 1])
+        sc = column_panel(ax, f, vmax, time_of(step), size=4)
     fig.subplots_adjust(left=0.0, right=0.88, wspace=0.0)
     cax = fig.add_axes([0.9, 0.2, 0.015, 0.6])
     fig.colorbar(sc, cax=cax, label="pressure (Pa), clipped at the 99th percentile", extend="both")

@@ -164,3 +164,29 @@ def plot_histories(x, panels, xlabel, out, figsize=None):
     ax[-1].set_xlabel(xlabel)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
+
+
+def column_panel(ax, frame, vmax, title, size=4):
+    """One 3D panel of the 1 x 1 x 6 m column (bending, twisting, large): the particles of a dump
+    frame at their current positions coloured by pressure in [-vmax, vmax]; returns the scatter
+    (for the colour bar)."""
+    sc = ax.scatter(
+        frame["x"],
+        frame["y"],
+        frame["z"],
+        c=frame["pressure"],
+        cmap="coolwarm",
+        vmin=-vmax,
+        vmax=vmax,
+        s=size,
+        depthshade=False,
+    )
+    ax.set_xlim(-1, 1)
+    ax.set_ylim(-1, 1)
+    ax.set_zlim(0, 6.2)
+    ax.set_box_aspect((1, 1, 3.1))
+    ax.view_init(elev=15, azim=-60)
+    ax.set_title(title, fontsize=9)
+    ax.set_xticks([-1, 0, 1])
+    ax.set_yticks([-1, 0, 1])
+    return sc

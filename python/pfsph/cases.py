@@ -184,6 +184,7 @@ EXAMPLE_SIZES = {
     "spinning_cube": {"n": 5, "tend": 0.02},
     "cantilever": {"n": 3, "periods": 0.3},
     "bouncing": {"n": 4, "tend": 0.3},
+    "large": {"n": 5, "tend": 0.01},
 }
 
 #: the classical baseline the examples are compared with: displacement formulation, velocity

@@ -28,6 +28,8 @@ SMALL = {
     "cube_lowdisp": {"N": 5},
     "bending": {"n": 5, "tend": 0.006},
     "twisting": {"n": 5, "tend": 0.006},
+    # the twisting column again, with the wider skin it sets between its two runs
+    "large": {"n": 5, "tend": 0.006},
     "punch": {"ny": 5, "tend": 4e-4},
     "tensile_cube": {"n": 5, "tend": 1e-3},
     "spinning_cube": {"n": 5, "tend": 0.006},
