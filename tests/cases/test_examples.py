@@ -43,7 +43,7 @@ def test_example_analysis_reads_the_output(tmp_path, case):
 
 
 def test_a_fast_body_hears_of_its_rebuilds_and_the_large_deck_widens_the_skin(tmp_path):
-    """The twisting column's rim moves about 0.4 dx per step: with the example's 1 dx skin LAMMPS
+    """The twisting column's rim moves about 0.28 dx per step: with the example's 1 dx skin LAMMPS
     rebuilds every second step and fix pfsph/integrate says so after the run; examples/large
     (the same column) sets a 3 dx skin after its set-up run, rebuilds at most half as often and
     hears nothing of it."""
