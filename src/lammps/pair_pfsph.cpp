@@ -551,11 +551,15 @@ template <int D> double PairPfsph::check_stress(int nbad, double pmax)
    per-particle sums over the bonds that depend on the reference configuration only
    (layout::kSum*); a particle's sums depend on its own bond row only, so they are recomputed
    when the bonds were built again or the owned particles are no longer the same ones in the
-   same local order (atom sorting, exchange): not at every reneighbouring of a fast body
+   same local order (atom sorting, exchange): not at every reneighbouring of a fast body.  The
+   local order changes only at a reneighbouring, which remaps the partners (bond_epoch), so the
+   owned particles are compared only then, not at every evaluation
 ------------------------------------------------------------------------- */
 
 template <int D> void PairPfsph::update_bond_sums()
 {
+  if (sums_epoch == state_->bond_epoch()) return;
+  sums_epoch = state_->bond_epoch();
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   if (sums_build == state_->build_epoch() && sums_tags.size() == (size_t) nlocal &&

@@ -143,6 +143,7 @@ class PairPfsph : public Pair {
   mutable std::vector<double> power_;    // per owned particle the power of D4 and D2 (2)
   double last_power_[2] = {0.0, 0.0};    // their rank-local sums at the last evaluation
   std::vector<double> bsum;              // layout::kSumStride reference sums per owned particle
+  long sums_epoch = -1;                  // the partner remap the sums were last checked at
   long sums_build = -1;                  // the bond build the sums were taken from
   std::vector<tagint> sums_tags;         // and the owned particles, in local order, they belong to
   pfsph::layout::Comm comm_mode = pfsph::layout::Comm::NONE;

@@ -18,14 +18,12 @@ struct Segment {
   int stride;
   int count;
 };
-}    // namespace
 
 /* ----------------------------------------------------------------------
    forward communication of the partners' fields: each mode's values per ghost, in the order
    and number of layout::comm_size
 ------------------------------------------------------------------------- */
 
-namespace {
 struct Segments {
   Segment s[3];
   int n;

@@ -105,7 +105,8 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
   path = path.substr(0, path.find_last_of('/') + 1) + "pfsph-x86-64-v3.so";
   void *variant = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!variant) {
-    utils::logmesg(l, "pfsph: WARNING: could not load {} ({}); using the baseline build\n", path, dlerror());
+    const char *why = dlerror();
+    if (root) utils::logmesg(l, "pfsph: WARNING: could not load {} ({}); using the baseline build\n", path, why);
     return false;
   }
   auto init = (void (*)(void *, void *, void *)) dlsym(variant, "lammpsplugin_init");
