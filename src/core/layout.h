@@ -99,7 +99,8 @@ namespace layout {
     VELOCITY,                 // v                                                     (leapfrog F)
     DISPLACEMENT_PRESSURE,    // u and pressure                                        (detectors)
     VELOCITY_PRESSURE,        // v (+ pressure with D2)                          (leapfrog, first pass)
-    STRESS_ONLY               // P                                               (leapfrog, flux pass)
+    STRESS_ONLY,              // P                                               (leapfrog, flux pass)
+    STRESS_LAPLACIAN          // P and w (+ switch and W F with D2)              (leapfrog, flux pass)
   };
   constexpr int correction_size(int D)
   {
@@ -116,6 +117,7 @@ namespace layout {
       case Comm::DISPLACEMENT_PRESSURE: return D + 1;
       case Comm::VELOCITY_PRESSURE: return D + (d2 ? 1 : 0);
       case Comm::STRESS_ONLY: return D * D;
+      case Comm::STRESS_LAPLACIAN: return D * D + D + (d2 ? 1 + D * D : 0);
       default: return 0;
     }
   }

@@ -309,7 +309,7 @@ void PairPfsph::init_style()
   state_->configure({dim_, h_, settings_.correction == MIXED, symmetry_planes()});
 
   comm_forward = layout::comm_size(Comm_::STRESS, dim_, true);
-  comm_forward = std::max(comm_forward, layout::comm_size(Comm_::LAPLACIAN, dim_, true));
+  comm_forward = std::max(comm_forward, layout::comm_size(Comm_::STRESS_LAPLACIAN, dim_, true));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -440,15 +440,17 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   if (energy) eng_scratch.assign(std::max(atom->nlocal, 1), 0.0);
   double pmax = 0.0;
   const int nbad = ev.stress_pass<D>(energy ? eng_scratch.data() : nullptr, pmax);
-  const double pressure_scale = check_stress<D>(nbad, pmax);
+  // the stress check's reduction runs while the stress goes to the ghosts
+  start_stress_check(nbad, pmax);
   if (energy) {
     // summed in local order whatever the thread count
     double eng = 0.0;
     for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
     eng_vdwl = eng;
   }
-  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, pressure_scale);
   forward(Comm_::STRESS);
+  const double pressure_scale = finish_stress_check<D>(nbad);
+  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, pressure_scale);
   if (ev.jst.d4() || ev.jst.d2()) {
     ev.first_pass<D, IMG>();
     forward(Comm_::LAPLACIAN);
@@ -488,14 +490,15 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
   if (energy) eng_scratch.assign(std::max(atom->nlocal, 1), 0.0);
   double pmax = 0.0;
   const int nbad = ev.template stress_pass<D>(energy ? eng_scratch.data() : nullptr, pmax);
-  check_stress<D>(nbad, pmax);
+  start_stress_check(nbad, pmax);
   if (energy) {
     double eng = 0.0;
     for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
     eng_vdwl = eng;
   }
-  forward(Comm_::STRESS_ONLY);
-  if (ev.jst.d4() || ev.jst.d2()) forward(Comm_::LAPLACIAN);
+  // the stress and the first pass's fields in one communication, with the check's reduction
+  forward(ev.jst.d4() || ev.jst.d2() ? Comm_::STRESS_LAPLACIAN : Comm_::STRESS_ONLY);
+  finish_stress_check<D>(nbad);
   ev.want_dF = false;
   ev.template flux_pass<D, IMG>();
   sum_power();
@@ -503,17 +506,25 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
 
 /* ----------------------------------------------------------------------
    after the stress pass: one reduction of the inverted-particle count and the largest
-   |pressure|; an inverted particle stops the run with its ID.  Returns the D2 sensor's pressure
+   |pressure| (started here, finished after the next halo exchange, which it overlaps); an
+   inverted particle stops the run with its ID.  finish_stress_check returns the D2 sensor's pressure
    scale: the largest |pressure| seen so far in the run (kept by the state fix, restarts
    included), so that a field passing through zero everywhere at once (a standing wave at its
    node) does not look like a jump
 ------------------------------------------------------------------------- */
 
-template <int D> double PairPfsph::check_stress(int nbad, double pmax)
+void PairPfsph::start_stress_check(int nbad, double pmax)
 {
-  double red[2] = {(double) nbad, dissipation_.kappa2 > 0.0 ? pmax : 0.0}, redall[2];
+  stress_red_[0] = (double) nbad;
+  stress_red_[1] = dissipation_.kappa2 > 0.0 ? pmax : 0.0;
   reductions_++;
-  MPI_Allreduce(red, redall, 2, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Iallreduce(stress_red_, stress_redall_, 2, MPI_DOUBLE, MPI_MAX, world, &stress_req_);
+}
+
+template <int D> double PairPfsph::finish_stress_check(int nbad)
+{
+  MPI_Wait(&stress_req_, MPI_STATUS_IGNORE);
+  const double *redall = stress_redall_;
   state_->raise_pressure_peak(redall[1]);
   if (redall[0] > 0.0) {
     // the first inverted particle in local order, on the lowest rank that has one

@@ -155,7 +155,12 @@ class PairPfsph : public Pair {
   template <int D, bool IMG> void evaluate_leapfrog_t(bool energy, double dt);
   void sum_power();
   template <int D> void update_bond_sums();
-  template <int D> double check_stress(int nbad, double pmax);
+  // the stress check: its reduction starts after the stress pass and is finished after the next
+  // forward communication, so that the two waits for the other ranks are one
+  void start_stress_check(int nbad, double pmax);
+  template <int D> double finish_stress_check(int nbad);
+  double stress_red_[2] = {0.0, 0.0}, stress_redall_[2] = {0.0, 0.0};
+  MPI_Request stress_req_ = MPI_REQUEST_NULL;
   pfsph::Evaluation evaluation() const;
   template <int D> void defgrad_positions_t();
   template <int D, bool IMG> void gradients(double *const *u, const pfsph::Mat<D> &init, double **out, bool zero_rest);

@@ -25,7 +25,7 @@ struct Segment {
 ------------------------------------------------------------------------- */
 
 struct Segments {
-  Segment s[3];
+  Segment s[4];
   int n;
 };
 Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf, double **uvec, double **v)
@@ -40,6 +40,9 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
     case Comm_::DISPLACEMENT_PRESSURE: return {{{uvec[0], 3, D}, {pv + layout::kSlotPressure, sv, 1}}, 2};
     case Comm_::VELOCITY_PRESSURE: return {{{pv, sv, D}, {pv + layout::kSlotPressure, sv, 1}}, d2 ? 2 : 1};
     case Comm_::STRESS_ONLY: return {{{pw, sw, D * D}}, 1};
+    case Comm_::STRESS_LAPLACIAN:
+      return {{{pw, sw, D * D}, {pw + layout::kSlotW, sw, D}, {pw + layout::kSlotSwitch, sw, 1}, {wf, sf, D * D}},
+              d2 ? 4 : 2};
     default: return {{}, 0};
   }
 }

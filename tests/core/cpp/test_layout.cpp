@@ -29,6 +29,10 @@ TEST(layout_sizes)
     CHECK(layout::comm_size(layout::Comm::STRESS, D, false) == D * D + D);
     CHECK(layout::comm_size(layout::Comm::STRESS, D, true) == D * D + D + 1);
     CHECK(layout::comm_size(layout::Comm::LAPLACIAN, D, true) == D + 1 + D * D);
+    // the leapfrog's merged exchange is the two it replaces
+    for (bool d2 : {false, true})
+      CHECK(layout::comm_size(layout::Comm::STRESS_LAPLACIAN, D, d2) ==
+            layout::comm_size(layout::Comm::STRESS_ONLY, D, d2) + layout::comm_size(layout::Comm::LAPLACIAN, D, d2));
     CHECK(layout::comm_size(layout::Comm::DISPLACEMENT_PRESSURE, D, false) == D + 1);
     // the evaluation fields fit their strides
     CHECK(D * D <= layout::kSlotW && layout::kSlotW + D <= layout::kSlotSwitch &&
