@@ -124,9 +124,11 @@ class FixPfsphState : public Fix {
   double **Fn = nullptr;
   double **dF = nullptr;
   // the compact bond store: the bonds of owned particle i are the npartner_[i] records from
-  // offset off_[i] of the pools (no padding to the largest count, none for ghosts); after every
-  // reneighbouring the rows are in local order, back to back.  Exchange and restart append the
-  // rows of arriving particles at the end, leaving holes where particles left, until then.
+  // offset off_[i] of the pools (no padding to the largest count, none for ghosts).  Exchange and
+  // restart append the rows of arriving particles at the end, leaving holes where particles
+  // left; at every reneighbouring the appended rows move into those holes where they fit, and
+  // the store is rewritten in local order, back to back, when the holes or the rows out of
+  // order grow large (compact_bonds).
   // partner_[i], pcode_[i], plocal[i] and bondA/B/C[i] point at particle i's row.
   int *npartner_ = nullptr;
   bigint *off_ = nullptr;
@@ -149,6 +151,10 @@ class FixPfsphState : public Fix {
   void bind_rows();
   void append_row(int i, int np);
   void compact_bonds();
+  bool rows_in_order(bigint &live, int &breaks) const;
+  bool fill_holes();
+  void rewrite_rows(bigint live);
+  static constexpr int kHoleFraction = 16;    // holes tolerated: 1/16 of the bonds
   void map_partners();
   int pack_reference(int i, double *buf) const;
   int unpack_reference(int i, const double *buf);

@@ -1,7 +1,8 @@
 /* pfsph -- fix PFSPH_STATE (see fix_pfsph_state.h): where the state lives.  The per-atom arrays
  * (grown and copied as LAMMPS moves particles) and the compact bond store: each owned particle's
  * bonds are one row of exactly its own count in the pools, moved by reference in copies, appended
- * by exchange and restart, and rewritten in local order at reneighbouring; plus the conversion
+ * by exchange and restart, moved into the holes of departed particles or rewritten in local order
+ * at reneighbouring; plus the conversion
  * of a particle's bonds to and from the canonical records of exchange buffers and restart files. */
 #include "fix_pfsph_state.h"
 
@@ -14,8 +15,10 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 using namespace LAMMPS_NS;
 namespace layout = pfsph::layout;
@@ -94,19 +97,91 @@ void FixPfsphState::append_row(int i, int np)
   bind_row(i);
 }
 
-// the rows of the owned particles back to back in local order, the holes of particles that left
-// squeezed out, the pools cut to what is used; one pool at a time, so that the extra memory of a
-// compaction is that of the largest pool.  Nothing moves when the rows are in order already.
+// after a reneighbouring.  Where a row sits changes no value, only what a reneighbouring costs:
+// an exchange across a sub-domain face (a lattice plane on the face sends a layer back and forth)
+// leaves the rows of the particles that left as holes and appends those that arrived.  Those
+// rows move into the holes where they fit (fill_holes: a copy of the moved rows only); the whole
+// store is rewritten in local order, back to back and cut to size (rewrite_rows: a copy of
+// every pool into fresh memory) only when the holes exceed 1/kHoleFraction of the bonds or more
+// than half of the rows are out of local order (after a LAMMPS atom sort).  Nothing moves when
+// the rows are in order already.
 void FixPfsphState::compact_bonds()
 {
   const int nlocal = atom->nlocal;
   bigint live = 0;
-  bool in_order = true;
-  for (int i = 0; i < nlocal; i++) {
-    if (npartner_[i] > 0 && off_[i] != live) in_order = false;
+  int breaks = 0;
+  if (rows_in_order(live, breaks) && live == pool_used_ && (bigint) pool_tag_.size() == live) return;
+  if (2 * breaks <= nlocal && fill_holes()) {
+    rows_in_order(live, breaks);
+    if (2 * breaks <= nlocal && (pool_used_ - live) * kHoleFraction <= live) return;
+  }
+  rewrite_rows(live);
+}
+
+// the owned rows' bond count (live) and how many of them do not start where the previous one
+// ends (breaks); true if none
+bool FixPfsphState::rows_in_order(bigint &live, int &breaks) const
+{
+  live = 0;
+  breaks = 0;
+  bigint end_prev = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (npartner_[i] == 0) continue;
+    if (off_[i] != end_prev) breaks++;
+    end_prev = off_[i] + npartner_[i];
     live += npartner_[i];
   }
-  if (in_order && live == pool_used_ && (bigint) pool_tag_.size() == live) return;
+  return breaks == 0;
+}
+
+// the rows at the end of the pools, last first, into the lowest hole before them that holds
+// them, while one does; then the pools end at the last row.  False, with nothing moved, if two
+// owned particles share a row (no LAMMPS command leaves them so; a rewrite copies both).
+bool FixPfsphState::fill_holes()
+{
+  struct Span {
+    bigint off, n;
+    int i;
+  };
+  std::vector<Span> rows;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (npartner_[i] > 0) rows.push_back({off_[i], npartner_[i], i});
+  std::sort(rows.begin(), rows.end(), [](const Span &a, const Span &b) { return a.off < b.off; });
+  std::vector<Span> holes;
+  bigint end = 0;
+  for (auto &r : rows) {
+    if (r.off < end) return false;
+    if (r.off > end) holes.push_back({end, r.off - end, -1});
+    end = r.off + r.n;
+  }
+  auto move = [](auto &pool, int width, bigint from, bigint to, bigint n) {
+    std::copy(pool.begin() + (size_t) from * width, pool.begin() + (size_t) (from + n) * width,
+              pool.begin() + (size_t) to * width);
+  };
+  for (auto r = rows.rbegin(); r != rows.rend(); ++r) {
+    auto h = std::find_if(holes.begin(), holes.end(), [&](const Span &g) { return g.n >= r->n && g.off < r->off; });
+    if (h == holes.end()) break;
+    move(pool_A_, na, r->off, h->off, r->n);
+    move(pool_B_, nb, r->off, h->off, r->n);
+    move(pool_C_, nc, r->off, h->off, r->n);
+    move(pool_tag_, 1, r->off, h->off, r->n);
+    move(pool_code_, 1, r->off, h->off, r->n);
+    move(pool_local_, 1, r->off, h->off, r->n);
+    off_[r->i] = h->off;
+    bind_row(r->i);
+    h->off += r->n;
+    h->n -= r->n;
+  }
+  pool_used_ = 0;
+  for (auto &r : rows) pool_used_ = std::max(pool_used_, off_[r.i] + r.n);
+  return true;
+}
+
+// the rows of the owned particles back to back in local order, the holes squeezed out, the pools
+// cut to what is used; one pool at a time, so that the extra memory is that of the largest pool
+void FixPfsphState::rewrite_rows(bigint live)
+{
+  const int nlocal = atom->nlocal;
   auto squeeze = [&](auto &pool, int width) {
     std::remove_reference_t<decltype(pool)> packed;
     packed.reserve((size_t) live * width);
