@@ -216,7 +216,13 @@ def speed_section(out: list[str]) -> dict | None:
         "One pF-JST step = a full TVD-RK2 step (two force evaluations, JST, projection); one machdyn step = "
         "one velocity-Verlet step (one evaluation). Both at dt·c_p/dx = 0.39 with the same neighbours "
         "(support 2.6 dx). Runs one at a time, the two methods alternating in every repeat; "
-        "min and median over the repeats; the ratio is the median of the per-repeat ratios.",
+        "min and median over the repeats; the ratio is the median of the per-repeat ratios. "
+        + (
+            f"Measured on {d['machine'].get('date', '?')[:10]} on '{d['machine'].get('cpu_model', '?')}' "
+            f"(repository HEAD {d['machine'].get('git_head', '?')}; `.venv/bin/python benchmarks/speed.py`)."
+            if d.get("machine")
+            else ""
+        ),
         "",
         "| particles | ranks | pF-JST µs (min / median) | machdyn µs (min / median) | **ratio pF-JST/machdyn** "
         "(median of pairs) | ratio of the minima | CPU-time µs pF / machdyn (median) | CPU-time ratio | "
@@ -255,11 +261,12 @@ def speed_section(out: list[str]) -> dict | None:
             )
     out += [
         "",
-        'Memory (LAMMPS "Per MPI rank memory allocation", avg × ranks / particles). Both codes size their '
-        "per-particle arrays by LAMMPS's atom->nmax, which grows in steps of 16384 atoms per rank, so below 16384 "
-        "particles per rank the figure is dominated by empty slots (pfsph: 86 MB at 117 particles, 147 MB at 625, "
-        "151 MB at 3969, 163 MB at 12337 — `benchmarks/results/checks.json`); at 28033 particles (86 % of the 32768 "
-        "slots filled) it is close to the true cost per particle:",
+        'Memory (LAMMPS "Per MPI rank memory allocation", avg × ranks / particles). LAMMPS sizes the '
+        "per-atom arrays by atom->nmax, which grows in steps of 16384 atoms per rank, so below 16384 particles "
+        "per rank part of the figure is empty slots; machdyn's bonds are sized that way too. pfsph's bonds, most "
+        "of its memory, are stored for the owned particles only, without padding (the compact store of "
+        "docs/fix_pfsph_state.md; before it, 151 MB at 3969 particles, `benchmarks/results/checks.json`), "
+        "so its small runs are close to its cost per particle:",
         "",
         "| method | particles | ranks | MB per rank (avg) | bytes/particle |",
         "|---|---|---|---|---|",
