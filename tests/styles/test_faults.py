@@ -58,19 +58,30 @@ def test_j_negative_compressed_block(tmp_path):
     assert "lower cfl, raise kappa4" in out
 
 
-def test_j_negative_rk2_without_dissipation(tmp_path):
+_SERIAL_J: list = []  # the 1-rank run's (step, inverted count), for the 2-rank run to match
+
+
+@pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
+def test_j_negative_rk2_without_dissipation(tmp_path, np_):
     """rk2 with kappa4 = kappa2 = 0 is weakly unstable at every cfl: a warning at set-up, then the
-    J error (well before the 3000 requested steps)."""
+    J error (well before the 3000 requested steps).  On 2 ranks the check's reduction overlaps a
+    halo exchange: the run stops at the same step with the same number of inverted particles as on
+    1 rank (the trajectory is the same bits; which of them is named depends on the ranks)."""
     deck = BASE.replace(
         "fix             step all pfsph/integrate",
         "fix             step all pfsph/integrate scheme rk2 kappa4 0 kappa2 0 cfl 0.59",
     )
     deck = deck.replace("run             5", "thermo          500\nrun             3000")
-    rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
+    rc, out = run_lmp(deck, np=np_, cwd=tmp_path, timeout=60)
     _clean_failure(rc, out)
     assert re.search(r"WARNING: .*scheme rk2 with kappa4 0 is weakly unstable at every cfl", out), out[-3000:]
     pid, J, step = _j_error(out)
     assert 5 < step < 3000
+    count = int(J_ERROR.search("\n".join(error_lines(out))).group(5))
+    if np_ == 1:
+        _SERIAL_J[:] = [step, count]
+    elif _SERIAL_J:
+        assert [step, count] == _SERIAL_J
 
 
 @pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
