@@ -11,8 +11,6 @@
 #include "error.h"
 #include "force.h"
 #include "memory.h"
-#include "neigh_list.h"
-#include "neighbor.h"
 #include "update.h"
 
 #include <cmath>
@@ -81,15 +79,9 @@ void FixPfsphState::init()
                "pfsph: the number of particles changed from {} to {} after the reference "
                "configuration was built; particles cannot be added to or removed from a pfsph body",
                natoms_built, atom->natoms);
-  // the neighbours of the reference configuration and the correction data of the ghosts, once,
-  // at the first run
+  // the correction data of the ghosts, once, at the first run (the bonds' own search finds the
+  // neighbours of the reference configuration: find_candidates)
   comm_forward = built_ ? 3 : std::max(3, layout::correction_size(settings_.dim));
-  if (!built_) neighbor->add_request(this, NeighConst::REQ_FULL | NeighConst::REQ_OCCASIONAL);
-}
-
-void FixPfsphState::init_list(int /*id*/, NeighList *ptr)
-{
-  list = ptr;
 }
 
 /* ----------------------------------------------------------------------

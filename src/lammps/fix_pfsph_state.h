@@ -3,7 +3,7 @@
  * styles, so the state that must travel with a particle lives here and implements the whole
  * migration contract of a fix: grow, copy, exchange (variable-length bond lists), restart and
  * memory usage.  Like LAMMPS's peridynamics partner fix it builds its bonds itself, once, at the
- * first run, from an occasional full neighbour list and the settings pair_style pfsph gives it.
+ * first run, from a cell search of its own and the settings pair_style pfsph gives it.
  *
  * Per particle:
  *   X0[3]   reference position          vol     reference volume V = m / rho0
@@ -43,7 +43,6 @@ class FixPfsphState : public Fix {
   ~FixPfsphState() override;
   int setmask() override;
   void init() override;
-  void init_list(int, class NeighList *) override;
   void setup_post_neighbor() override;
   void post_neighbor() override;
 
@@ -102,7 +101,6 @@ class FixPfsphState : public Fix {
   BuildSettings settings_{3, 0.0, true, {}};
   std::vector<double> rho0_;
   pfsph::MirrorImages images_;
-  class NeighList *list = nullptr;
   int built_ = 0;
   int dim_ = 0;    // dimension the operators were built for
   int maxpartner = 0;
@@ -170,8 +168,8 @@ class FixPfsphState : public Fix {
     int j;
   };
   void build_bonds();
-  template <int D> std::vector<std::vector<Candidate>> find_candidates(double support);
-  template <int D> void check_volumes(const std::vector<std::vector<Candidate>> &cand);
+  template <int D> void find_candidates(double support);
+  template <int D> void check_volumes();
   template <int D> void build_bonds_t();
   template <int D> void check_geometry() const;
   void report_singular(const std::vector<tagint> &singular) const;

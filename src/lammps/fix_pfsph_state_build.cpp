@@ -1,9 +1,10 @@
 /* pfsph -- fix PFSPH_STATE: building the reference bonds and their corrected operators, once,
  * at the first run (docs/theory.md (13), (15), (17)-(18), §6).
  *
- * 1. every owned particle's neighbours inside the kernel support, from an occasional full
- *    neighbour list, each the partner itself or one of its mirror images (a tag and an image
- *    code), sorted by (tag, code) so that the bond order does not depend on the decomposition;
+ * 1. every owned particle's neighbours inside the kernel support, from a cell search over the
+ *    owned and ghost particles, each the partner itself or one of its mirror images (a tag and
+ *    an image code), sorted by (tag, code) so that the bond order does not depend on the
+ *    decomposition;
  * 2. the correction of every owned particle (src/core/correction.h), forwarded to the ghosts;
  * 3. the canonical record of every bond from the two particles' corrections. */
 #include "fix_pfsph_state.h"
@@ -17,8 +18,6 @@
 #include "domain.h"
 #include "error.h"
 #include "memory.h"
-#include "neigh_list.h"
-#include "neighbor.h"
 
 #include <algorithm>
 #include <cmath>
@@ -96,48 +95,106 @@ template <int D> void FixPfsphState::check_geometry() const
 
 /* ----------------------------------------------------------------------
    every owned particle's neighbours inside the support (the partners themselves and their
-   mirror images), sorted by (tag, image code)
+   mirror images), written into its row of the bond store, sorted by (tag, image code).  The
+   search bins the owned and ghost particles into cells of the support's size (a partner's image
+   is never closer to a particle than the partner itself: reflections only add to each
+   coordinate's distance) and visits the 3^D cells around each particle, twice: to count the
+   rows, then to fill them.  No neighbour list and no candidate lists are kept next to the rows
+   being built, so the build's peak memory is the store's.
 ------------------------------------------------------------------------- */
 
-template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphState::find_candidates(double support)
+template <int D> void FixPfsphState::find_candidates(double support)
 {
   double **x = atom->x;
   const tagint *tag = atom->tag;
-  auto pos = [&](int i) { return pfsph::vec_of<D>(x[i]); };
-  neighbor->build_one(list);
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
   const std::vector<int> codes = images_.codes(D);
   const double support_sq = support * support;
-  std::vector<std::vector<Candidate>> cand(atom->nlocal);
-  for (int ii = 0; ii < list->inum; ii++) {
-    const int i = list->ilist[ii];
-    const Vec<D> Xi = pos(i);
-    std::vector<int> js(list->firstneigh[i], list->firstneigh[i] + list->numneigh[i]);
-    js.push_back(i);
-    for (int jraw : js) {
-      const int j = jraw & NEIGHMASK;
-      for (int code : codes) {
-        if (j == i && code == 0) continue;
-        if ((images_.position<D>(x[j], code) - Xi).squaredNorm() >= support_sq) continue;
-        // a particle on a plane is its own image there: a code that reflects it across a
-        // plane it lies on duplicates the code without that reflection
-        if (code != 0 && images_.on_reflected_plane<D>(x[j], code, 1.0e-10 * settings_.h)) continue;
-        cand[i].push_back({tag[j], code, j});
-      }
+  const double tol = 1.0e-10 * settings_.h;
+
+  // cells of edge >= support over the owned and ghost particles (a linked list per cell)
+  double lo[3] = {0.0, 0.0, 0.0}, hi[3] = {0.0, 0.0, 0.0};
+  for (int a = 0; a < D; a++) {
+    lo[a] = hi[a] = nall ? x[0][a] : 0.0;
+    for (int j = 1; j < nall; j++) {
+      lo[a] = std::min(lo[a], x[j][a]);
+      hi[a] = std::max(hi[a], x[j][a]);
     }
-    // (the doubling growth leaves up to twice the room: at 10^6 particles that is most of a GB
-    // next to the bonds being built)
-    cand[i].shrink_to_fit();
-    std::sort(cand[i].begin(), cand[i].end(),
+  }
+  bigint ncell[3] = {1, 1, 1};
+  for (int a = 0; a < D; a++)
+    ncell[a] = std::max<bigint>(1, std::min<bigint>((bigint) ((hi[a] - lo[a]) / support), 1 << 20));
+  // at most a few cells per particle: a sparse body in a large box gets larger cells
+  while (ncell[0] * ncell[1] * ncell[2] > 8 * (bigint) std::max(nall, 1) + 64)
+    for (int a = 0; a < D; a++) ncell[a] = std::max<bigint>(1, ncell[a] / 2);
+  auto cell_of = [&](const double *xj, int a) {
+    const bigint c = (bigint) ((xj[a] - lo[a]) / (hi[a] - lo[a] > 0.0 ? hi[a] - lo[a] : 1.0) * ncell[a]);
+    return std::min<bigint>(std::max<bigint>(c, 0), ncell[a] - 1);
+  };
+  std::vector<int> head((size_t) (ncell[0] * ncell[1] * ncell[2]), -1), next(std::max(nall, 1), -1);
+  for (int j = nall - 1; j >= 0; j--) {
+    const size_t c = (size_t) ((cell_of(x[j], 2) * ncell[1] + cell_of(x[j], 1)) * ncell[0] + cell_of(x[j], 0));
+    next[j] = head[c];
+    head[c] = (int) j;
+  }
+
+  // visit(i, f): f(j, code) for every partner j and image code inside the support of i
+  auto visit = [&](int i, auto &&f) {
+    const Vec<D> Xi = pfsph::vec_of<D>(x[i]);
+    bigint c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
+    for (int a = 0; a < D; a++) {
+      const bigint c = cell_of(x[i], a);
+      c0[a] = std::max<bigint>(c - 1, 0);
+      c1[a] = std::min<bigint>(c + 1, ncell[a] - 1);
+    }
+    for (bigint cz = c0[2]; cz <= c1[2]; cz++)
+      for (bigint cy = c0[1]; cy <= c1[1]; cy++)
+        for (bigint cx = c0[0]; cx <= c1[0]; cx++)
+          for (int j = head[(size_t) ((cz * ncell[1] + cy) * ncell[0] + cx)]; j >= 0; j = next[j])
+            for (int code : codes) {
+              if (j == i && code == 0) continue;
+              if ((images_.position<D>(x[j], code) - Xi).squaredNorm() >= support_sq) continue;
+              // a particle on a plane is its own image there: a code that reflects it across a
+              // plane it lies on duplicates the code without that reflection
+              if (code != 0 && images_.on_reflected_plane<D>(x[j], code, tol)) continue;
+              f(j, code);
+            }
+  };
+
+  // 1. the count of each row, and the store for them
+  std::vector<int> count(std::max(nlocal, 1), 0);
+  for (int i = 0; i < nlocal; i++) visit(i, [&](int, int) { count[i]++; });
+  int maxp = 0;
+  bigint total = 0;
+  for (int i = 0; i < nlocal; i++) {
+    maxp = std::max(maxp, count[i]);
+    total += count[i];
+  }
+  int maxall = 0;
+  MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
+  allocate_bonds(std::max(maxall, 1), D);
+  reserve_pool(total);
+  for (int i = 0; i < nlocal; i++) append_row(i, count[i]);
+
+  // 2. the rows: partner tag, image code and local index, sorted by (tag, code)
+  std::vector<Candidate> row;
+  for (int i = 0; i < nlocal; i++) {
+    row.clear();
+    visit(i, [&](int j, int code) { row.push_back({tag[j], code, j}); });
+    std::sort(row.begin(), row.end(),
               [](const Candidate &a, const Candidate &b) { return a.tag != b.tag ? a.tag < b.tag : a.code < b.code; });
-    for (size_t k = 1; k < cand[i].size(); k++)
-      if (cand[i][k].tag == cand[i][k - 1].tag && cand[i][k].code == cand[i][k - 1].code)
+    for (size_t k = 0; k < row.size(); k++) {
+      if (k > 0 && row[k].tag == row[k - 1].tag && row[k].code == row[k - 1].code)
         error->one(FLERR,
                    "pair pfsph: particle {} sees particle {} twice inside the kernel support; "
                    "the periodic box is smaller than twice the support 2h = {:.6g} (it needs a periodic length "
                    "of at least {:.6g})",
-                   tag[i], cand[i][k].tag, support, 2.0 * support);
+                   tag[i], row[k].tag, support, 2.0 * support);
+      partner_[i][k] = row[k].tag;
+      pcode_[i][k] = row[k].code;
+      plocal[i][k] = row[k].j;
+    }
   }
-  return cand;
 }
 
 /* ----------------------------------------------------------------------
@@ -147,14 +204,15 @@ template <int D> std::vector<std::vector<FixPfsphState::Candidate>> FixPfsphStat
    every sum wrong (a mass 1.6 times too large gives 0.85)
 ------------------------------------------------------------------------- */
 
-template <int D> void FixPfsphState::check_volumes(const std::vector<std::vector<Candidate>> &cand)
+template <int D> void FixPfsphState::check_volumes()
 {
   double **x = atom->x;
   double loc[2] = {0.0, 0.0}, all[2];
   for (int i = 0; i < atom->nlocal; i++) {
     double nn2 = 1e300;
-    for (auto &c : cand[i])
-      if (c.code == 0) nn2 = std::min(nn2, (pfsph::vec_of<D>(x[c.j]) - pfsph::vec_of<D>(x[i])).squaredNorm());
+    for (int k = 0; k < npartner_[i]; k++)
+      if (pcode_[i][k] == 0)
+        nn2 = std::min(nn2, (pfsph::vec_of<D>(x[plocal[i][k]]) - pfsph::vec_of<D>(x[i])).squaredNorm());
     if (nn2 == 1e300) continue;
     loc[0] += std::sqrt(nn2) / std::pow(vol[i], 1.0 / D);
     loc[1] += 1.0;
@@ -190,21 +248,15 @@ template <int D> void FixPfsphState::build_bonds_t()
     vol[i] = particle_volume(i);
   }
 
-  // 1. candidate bonds inside the support, in the reference configuration
-  const std::vector<std::vector<Candidate>> cand = find_candidates<D>(support);
-  check_volumes<D>(cand);
-  int maxp = 0;
+  // 1. the bonds inside the support, in the reference configuration, as the rows of the store
+  find_candidates<D>(support);
+  check_volumes<D>();
+  const int maxall = maxpartner;
   bigint count[2] = {0, 0};    // bonds, bonds to images
   for (int i = 0; i < nlocal; i++) {
-    maxp = std::max(maxp, (int) cand[i].size());
-    count[0] += cand[i].size();
-    for (auto &c : cand[i]) count[1] += (c.code != 0);
+    count[0] += npartner_[i];
+    for (int k = 0; k < npartner_[i]; k++) count[1] += (pcode_[i][k] != 0);
   }
-  int maxall = 0;
-  MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
-  allocate_bonds(std::max(maxall, 1), D);
-  reserve_pool(count[0]);
-  for (int i = 0; i < nlocal; i++) append_row(i, (int) cand[i].size());
 
   // 2. the correction of every owned particle, then of the ghosts by forward communication
   const int ncorr = layout::correction_size(D);
@@ -214,7 +266,8 @@ template <int D> void FixPfsphState::build_bonds_t()
   std::vector<pfsph::Neighbour<D>> nb;
   for (int i = 0; i < nlocal; i++) {
     nb.clear();
-    for (auto &c : cand[i]) nb.push_back({images_.position<D>(x[c.j], c.code), particle_volume(c.j)});
+    for (int k = 0; k < npartner_[i]; k++)
+      nb.push_back({images_.position<D>(x[plocal[i][k]], pcode_[i][k]), particle_volume(plocal[i][k])});
     const pfsph::Correction<D> ci = pfsph::correct<D>(kernel, pos(i), vol[i], nb, mixed);
     if (!ci.ok) singular.push_back(tag[i]);
     ci.pack(corr[i]);
@@ -228,15 +281,12 @@ template <int D> void FixPfsphState::build_bonds_t()
   for (int i = 0; i < nlocal; i++) {
     const Vec<D> Xi = pos(i);
     const auto ci = pfsph::Correction<D>::unpack(corr[i]);
-    for (size_t k = 0; k < cand[i].size(); k++) {
-      const auto &c = cand[i][k];
-      const auto cj = pfsph::Correction<D>::unpack(corr[c.j]);
-      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[c.j], c.code), particle_volume(c.j), images_.geom(c.code),
-                            ci, cj, b);
+    for (int k = 0; k < npartner_[i]; k++) {
+      const int j = plocal[i][k], code = pcode_[i][k];
+      const auto cj = pfsph::Correction<D>::unpack(corr[j]);
+      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[j], code), particle_volume(j), images_.geom(code), ci, cj,
+                            b);
       set_bond(i, k, b);
-      partner_[i][k] = c.tag;
-      pcode_[i][k] = c.code;
-      plocal[i][k] = c.j;
     }
   }
   memory->destroy(corr);
