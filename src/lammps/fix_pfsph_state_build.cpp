@@ -121,9 +121,11 @@ template <int D> void FixPfsphState::find_candidates(double support)
       hi[a] = std::max(hi[a], x[j][a]);
     }
   }
+  // (a cell a little wider than the support, so that rounding in cell_of cannot put two particles
+  // closer than the support two cells apart)
   bigint ncell[3] = {1, 1, 1};
   for (int a = 0; a < D; a++)
-    ncell[a] = std::max<bigint>(1, std::min<bigint>((bigint) ((hi[a] - lo[a]) / support), 1 << 20));
+    ncell[a] = std::max<bigint>(1, std::min<bigint>((bigint) ((hi[a] - lo[a]) / (support * (1.0 + 1e-9))), 1 << 20));
   // at most a few cells per particle: a sparse body in a large box gets larger cells
   while (ncell[0] * ncell[1] * ncell[2] > 8 * (bigint) std::max(nall, 1) + 64)
     for (int a = 0; a < D; a++) ncell[a] = std::max<bigint>(1, ncell[a] / 2);
