@@ -4,7 +4,9 @@ A 2-rank run waits for its slower rank at every halo exchange and reduction, so 
 CPUs run at different speeds (a shared virtual machine: the host gives each virtual CPU its own
 share of time) the speed-up over 1 rank is at most 2 t_fast / t_slow, whatever the code does.  This
 script measures that: the same 1-rank run pinned to each CPU in turn (the child inherits the
-affinity), an unpinned 1-rank run and a 2-rank run, in rounds, alternating the order.
+affinity), an unpinned 1-rank run and a 2-rank run, in rounds, alternating the order.  (The bound
+holds only while the speeds hold; on a shared host they change between runs, so a round's
+2 t_fast / t_slow is an indication, not a limit.)
 
     .venv/bin/python benchmarks/core_speed.py [--rounds 5] [--steps 600] [--n 9] [--scheme verlet]
                                               [--out results/core_speed.json]

@@ -80,7 +80,7 @@ void FixPfsphState::init()
                "configuration was built; particles cannot be added to or removed from a pfsph body",
                natoms_built, atom->natoms);
   // the correction data of the ghosts, once, at the first run (the bonds' own search finds the
-  // neighbours of the reference configuration: find_candidates)
+  // neighbours of the reference configuration: find_partners)
   comm_forward = built_ ? 3 : std::max(3, layout::correction_size(settings_.dim));
 }
 

@@ -168,7 +168,7 @@ class FixPfsphState : public Fix {
     int j;
   };
   void build_bonds();
-  template <int D> void find_candidates(double support);
+  template <int D> void find_partners(double support);
   template <int D> void check_volumes();
   template <int D> void build_bonds_t();
   template <int D> void check_geometry() const;

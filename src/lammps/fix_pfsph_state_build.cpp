@@ -103,7 +103,7 @@ template <int D> void FixPfsphState::check_geometry() const
    being built, so the build's peak memory is the store's.
 ------------------------------------------------------------------------- */
 
-template <int D> void FixPfsphState::find_candidates(double support)
+template <int D> void FixPfsphState::find_partners(double support)
 {
   double **x = atom->x;
   const tagint *tag = atom->tag;
@@ -251,7 +251,7 @@ template <int D> void FixPfsphState::build_bonds_t()
   }
 
   // 1. the bonds inside the support, in the reference configuration, as the rows of the store
-  find_candidates<D>(support);
+  find_partners<D>(support);
   check_volumes<D>();
   const int maxall = maxpartner;
   bigint count[2] = {0, 0};    // bonds, bonds to images

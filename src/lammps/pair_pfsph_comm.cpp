@@ -40,9 +40,13 @@ Segments segments(Comm_ mode, int D, bool d2, double *pv, double *pw, double *wf
     case Comm_::DISPLACEMENT_PRESSURE: return {{{uvec[0], 3, D}, {pv + layout::kSlotPressure, sv, 1}}, 2};
     case Comm_::VELOCITY_PRESSURE: return {{{pv, sv, D}, {pv + layout::kSlotPressure, sv, 1}}, d2 ? 2 : 1};
     case Comm_::STRESS_ONLY: return {{{pw, sw, D * D}}, 1};
-    case Comm_::STRESS_LAPLACIAN:
-      return {{{pw, sw, D * D}, {pw + layout::kSlotW, sw, D}, {pw + layout::kSlotSwitch, sw, 1}, {wf, sf, D * D}},
-              d2 ? 4 : 2};
+    case Comm_::STRESS_LAPLACIAN: {
+      // the two exchanges it replaces, one after the other
+      Segments out = segments(Comm_::STRESS_ONLY, D, d2, pv, pw, wf, uvec, v);
+      const Segments lap = segments(Comm_::LAPLACIAN, D, d2, pv, pw, wf, uvec, v);
+      for (int k = 0; k < lap.n; k++) out.s[out.n++] = lap.s[k];
+      return out;
+    }
     default: return {{}, 0};
   }
 }
