@@ -5,9 +5,13 @@
  * Every double is an integer mantissa m (53 bits) times 2^e, so a sum of doubles is exactly an
  * integer times 2^-1074.  Each quantity is accumulated exactly in a long fixed-point number of
  * 32-bit digits held in 64-bit limbs (kLimbs of them cover every finite double with room for
- * carries), and integer addition does not depend on the order.  A term goes first into a 64-bit
- * bin of its binade (its signed mantissa, one integer add); the bins move into the limbs every few
- * hundred records, each touching three limbs.
+ * carries), and integer addition does not depend on the order.  The terms of a quantity are taken
+ * in chunks: with 2^e <= the chunk's largest |term| < 2^(e+1), every term of at least 2^(e-97) is
+ * an integer multiple of 2^L, L = e - 149, below 2^(L+150), and splits exactly into three integer
+ * digits of 50 bits (floating-point operations that are exact here, in vector registers: no
+ * branch, no table); their three 64-bit sums go into the limbs once per chunk.  The rare smaller
+ * terms, and chunks at the ends of the exponent range, go into a 64-bit bin of their binade (their
+ * signed mantissa, one integer add), moved into the limbs after the chunk.
  * Across ranks the normalised limbs (carries propagated, every limb but the last in [0, 2^32))
  * are summed as 64-bit integers, in one reduction of limbs() (the caller's; this core has no
  * MPI), and finish() rounds the exact sums to double once, the same way on every rank. */
@@ -38,51 +42,15 @@ class ExactSum {
   // the sums of nitems records of n_ values (terms[stride * i + k] belongs to quantity k; the
   // stride is n_ unless given, and may be larger to leave values of a record out), computed
   // on nth threads, replacing the previous ones; the buffers are kept between calls, and the
-  // result does not depend on how the records are split among the threads.
-  // Each term is first added, as a signed 53-bit integer mantissa, to a 64-bit bin of its
-  // quantity and binade (no shift, no branch); every kFlush records the touched bins are moved
-  // into the limbs, before a bin could overflow (kFlush 2^53 < 2^63).
+  // result does not depend on how the records are split among the threads
   void add_all(const double *terms, int nitems, int nth, int stride = 0)
   {
     if (stride < n_) stride = n_;
-    const size_t w = (size_t) n_ * kLimbs;
-    const size_t wb = (size_t) n_ * kStride;
-    if (nth < 1) nth = 1;
-    if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' bins
-    if (acc_.size() < w * nth) acc_.resize(w * nth);
-    if (bins_.size() < wb * nth) {
-      bins_.assign(wb * nth, 0);
-      touched_.assign((size_t) n_ * nth, 0);
-    }
-    std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
-#pragma omp parallel num_threads(nth) if (nth > 1)
-    {
-#ifdef _OPENMP
-      const int t = omp_get_thread_num();
-      const int nt = omp_get_num_threads();
-#else
-      const int t = 0, nt = 1;
-#endif
-      int64_t *mine = &acc_[w * t];
-      int64_t *bins = &bins_[wb * t];
-      uint32_t *touched = &touched_[(size_t) n_ * t];
-      // the same static split as an omp for: contiguous blocks in thread order
-      const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
-      for (int start = lo; start < hi; start += kFlush) {
-        const int end = std::min(hi, start + kFlush);
-        for (int i = start; i < end; i++) {
-          const double *rec = &terms[(size_t) stride * i];
-          for (int k = 0; k < n_; k++) bin(&bins[(size_t) k * kStride], touched[k], rec[k]);
-        }
-        for (int k = 0; k < n_; k++) {
-          flush(&bins[(size_t) k * kStride], touched[k], &mine[(size_t) k * kLimbs]);
-          touched[k] = 0;
-        }
-      }
-    }
-    for (int t = 1; t < nth; t++)
-      for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
+    add(terms, 1, stride, nitems, nth);
   }
+
+  // the same from columns: quantity k's nitems values are cols[ld * k + i]
+  void add_columns(const double *cols, size_t ld, int nitems, int nth) { add(cols, ld, 1, nitems, nth); }
 
   // the local sums only (no communication; the unit tests use it)
   void local(double *out)
@@ -117,16 +85,161 @@ class ExactSum {
   // a bin per binade: bin p holds mantissas of weight 2^(p - 1074); 2046 of them hold every
   // finite double, bin 2046 takes inf/nan (ignored, as by deposit)
   static constexpr int kBins = 2048;
-  // the bins of one quantity are kStride apart: not a multiple of 4 KiB, so that the bins the
-  // quantities of one record use do not alias in the store buffer (which slows this loop 2x)
-  static constexpr int kStride = kBins + 40;
-  static constexpr int kBlock = 64;     // bins per bit of the touched mask (32 bits cover them)
-  static constexpr int kFlush = 512;    // records between flushes: |bin| <= 512 (2^53 - 1) < 2^62
+  static constexpr int kBlock = 64;                       // bins per bit of the touched mask (32 bits cover them)
+  static constexpr int kChunk = 1024;                     // values per chunk: |bin| <= 1024 (2^53 - 1) < 2^63
+  static constexpr double kMagic = 6755399441055744.0;    // 1.5 2^52
 
   int n_;
-  std::vector<int64_t> acc_;         // nth slices of n_ kLimbs limbs; slice 0 holds the sums
-  std::vector<int64_t> bins_;        // nth slices of n_ sets of bins, zero between calls
-  std::vector<uint32_t> touched_;    // nth slices of n_ masks of the blocks of bins in use
+  std::vector<int64_t> acc_;     // nth slices of n_ kLimbs limbs; slice 0 holds the sums
+  std::vector<int64_t> bins_;    // nth sets of bins (scratch), zero between chunks
+
+  // quantity k's value of item i is x[ld * k + step * i]
+  void add(const double *x, size_t ld, size_t step, int nitems, int nth)
+  {
+    const size_t w = (size_t) n_ * kLimbs;
+    const size_t wb = kBins;
+    if (nth < 1) nth = 1;
+    if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' buffers
+    if (acc_.size() < w * nth) acc_.resize(w * nth);
+    if (bins_.size() < wb * nth) bins_.assign(wb * nth, 0);
+    std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
+    // thread t of nt takes a contiguous block, as omp's static split would
+    auto block = [&](int t, int nt) {
+      const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
+      for (int k = 0; k < n_; k++)
+        add_quantity(x + ld * k + step * lo, step, hi - lo, &acc_[w * t + (size_t) k * kLimbs], &bins_[wb * t]);
+    };
+    if (nth == 1) {
+      block(0, 1);    // (no parallel region: even with one thread it costs a call into the runtime)
+    } else {
+#pragma omp parallel num_threads(nth)
+      {
+#ifdef _OPENMP
+        block(omp_get_thread_num(), omp_get_num_threads());
+#else
+        block(0, 1);
+#endif
+      }
+    }
+    for (int t = 1; t < nth; t++)
+      for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
+  }
+
+  // the n values x[step * i] of one quantity into its limbs a, chunk by chunk (bins: scratch,
+  // zero before and after)
+  static void add_quantity(const double *x, size_t step, int n, int64_t *a, int64_t *bins)
+  {
+    for (int c0 = 0; c0 < n; c0 += kChunk) {
+      const int c = std::min(n - c0, kChunk);
+      if (step == 1) chunk(x + c0, 1, c, a, bins);
+      else chunk(x + step * c0, step, c, a, bins);
+    }
+  }
+
+  // the high 32 bits of |y|: ordered as |y| is, and the biased exponent in bits 20-30
+  static inline uint32_t high_abs(double y)
+  {
+    uint64_t bits;
+    std::memcpy(&bits, &y, sizeof(bits));
+    return (uint32_t) (bits >> 32) & 0x7fffffffu;
+  }
+  // 2^k for a normal double (-1022 <= k <= 1023)
+  static inline double pow2(int k)
+  {
+    const uint64_t bits = (uint64_t) (k + 1023) << 52;
+    double y;
+    std::memcpy(&y, &bits, sizeof(y));
+    return y;
+  }
+  static inline uint64_t bits_of(double y)
+  {
+    uint64_t bits;
+    std::memcpy(&bits, &y, sizeof(bits));
+    return bits;
+  }
+
+  // one chunk of c <= kChunk values.  With 2^e <= max |y| < 2^(e+1) and L = e - 149, a value with
+  // |y| >= 2^(L+52) is an integer Y times 2^L, |Y| < 2^150, and
+  //   Y = d2 2^100 + d1 2^50 + d0,  d2 = rint(Y 2^-100), d1 = rint((Y - d2 2^100) 2^-50)
+  // with |d2| <= 2^50 and |d1|, |d0| <= 2^49, every step exact in double (a remainder of rounding
+  // to a multiple of 2^50 or 2^100 keeps at most the 53 bits of Y).  rint(z) is (z + kMagic) - kMagic
+  // for |z| < 2^51 (kMagic = 1.5 2^52, round to nearest), whose bits less kMagic's are the integer,
+  // so the digit sums are wrapping sums of bits (exact: each is below kChunk 2^50 < 2^62).
+  // Smaller nonzero values go to the bins; so does the whole chunk at the ends of the exponent
+  // range (e < -850, e > 1000, inf, nan), where the scales below would leave the normal doubles.
+  // When no nonzero value is below 2^(e-47) (the usual case), L = e - 99 and two digits do.
+  template <typename Step> static void chunk(const double *x, Step step, int c, int64_t *a, int64_t *bins)
+  {
+    // the largest high word of |y|, and the smallest less one of a nonzero value (with bit 0 set
+    // when the low word is not zero: a zero wraps to the largest, a tiny subnormal stays nonzero)
+    uint32_t top = 0, bottom = UINT32_MAX;
+    for (int i = 0; i < c; i++) {
+      uint64_t bits;
+      std::memcpy(&bits, &x[step * i], sizeof(bits));
+      const uint32_t h = ((uint32_t) (bits >> 32) & 0x7fffffffu) | (uint32_t) ((uint32_t) bits != 0);
+      top = std::max(top, h);
+      bottom = std::min(bottom, h - 1u);
+    }
+    if (bottom == UINT32_MAX) return;    // all zero
+    bottom += 1u;
+    const int e = (int) (top >> 20) - 1023;
+    if (e < -850 || e > 1000) {
+      uint32_t touched = 0;
+      for (int i = 0; i < c; i++) bin(bins, touched, x[step * i]);
+      flush(bins, touched, a);
+      return;
+    }
+    if (e - ((int) (bottom >> 20) - 1023) <= 47) {
+      const int L = e - 99;
+      const double s1 = pow2(-L - 50), p1 = pow2(L + 50), s0 = pow2(-L);
+      uint64_t w1 = 0, w0 = 0;
+      for (int i = 0; i < c; i++) {
+        const double y = x[step * i];
+        const double z1 = y * s1 + kMagic;
+        const double r1 = y - (z1 - kMagic) * p1;
+        const double z0 = r1 * s0 + kMagic;
+        w1 += bits_of(z1);
+        w0 += bits_of(z0);
+      }
+      const uint64_t bias = (uint64_t) c * bits_of(kMagic);
+      deposit_at(a, (int64_t) (w0 - bias), L + 1074);
+      deposit_at(a, (int64_t) (w1 - bias), L + 1074 + 50);
+      return;
+    }
+    const int L = e - 149;
+    const double thr = pow2(L + 52);
+    const double s2 = pow2(-L - 100), p2 = pow2(L + 100);
+    const double s1 = pow2(-L - 50), p1 = pow2(L + 50);
+    const double s0 = pow2(-L);
+    uint64_t w2 = 0, w1 = 0, w0 = 0, small = 0;
+    for (int i = 0; i < c; i++) {
+      const double y = x[step * i];
+      const bool fast = std::fabs(y) >= thr;
+      small |= (uint64_t) (!fast && y != 0.0);
+      const double yf = fast ? y : 0.0;
+      const double z2 = yf * s2 + kMagic;
+      const double r2 = yf - (z2 - kMagic) * p2;
+      const double z1 = r2 * s1 + kMagic;
+      const double r1 = r2 - (z1 - kMagic) * p1;
+      const double z0 = r1 * s0 + kMagic;
+      w2 += bits_of(z2);
+      w1 += bits_of(z1);
+      w0 += bits_of(z0);
+    }
+    const uint64_t bias = (uint64_t) c * bits_of(kMagic);
+    const int pos = L + 1074;
+    deposit_at(a, (int64_t) (w0 - bias), pos);
+    deposit_at(a, (int64_t) (w1 - bias), pos + 50);
+    deposit_at(a, (int64_t) (w2 - bias), pos + 100);
+    if (small) {
+      uint32_t touched = 0;
+      for (int i = 0; i < c; i++) {
+        const double y = x[step * i];
+        if (std::fabs(y) < thr) bin(bins, touched, y);
+      }
+      flush(bins, touched, a);
+    }
+  }
 
   // y's signed mantissa into the bin of its binade, branch-free: y = +- mant 2^(pos - 1074)
   static inline void bin(int64_t *bins, uint32_t &touched, double y)

@@ -14,6 +14,8 @@
 
 #include <Eigen/Dense>
 
+#include <cmath>
+
 namespace pfsph {
 namespace projection {
 
@@ -36,53 +38,91 @@ namespace projection {
     return dim == 1 ? kUsed1 : (dim == 2 ? kUsed2 : kUsed3);
   }
 
+  // The roundings of these expressions are written out: fused(a, b, c) is a b + c with one
+  // rounding where the build has a fused multiply-add (the x86-64-v3 copy; docs/install.md) and
+  // with two where it has none, rounded(p) keeps a product rounded before it is added.  So
+  // they do not depend on what the compiler makes of the code around them (it contracts a b + c
+  // where it can, and where it does depends on inlining); they are the ones the compiler chose
+  // when this code was first written, so the trajectories kept their bits.
+  [[gnu::always_inline]] inline double fused(double a, double b, double c)
+  {
+#ifdef __FMA__
+    return std::fma(a, b, c);
+#else
+    return a * b + c;
+#endif
+  }
+  [[gnu::always_inline]] inline double rounded(double p)
+  {
+    asm("" : "+x"(p));
+    return p;
+  }
+
+  // x0^2 + x1^2 with both squares rounded (a two-wide vector product and its horizontal sum)
+  [[gnu::always_inline]] inline double pairwise_squares(double x0, double x1)
+  {
+    return rounded(x0 * x0) + rounded(x1 * x1);
+  }
+
   // the terms of one particle (mass m, volume V) at the lever arm xh (3, zero beyond dim), the
   // used_count(dim) of them that dimension needs, in the order of used_terms(dim); with t_share,
   // the particle's share of a torque target: the projected residual then has the torque sum
-  // t_share instead of zero.  (The 2D and 1D terms are the 3D expressions with the zero
-  // components left out, to the same bits.)
-  inline void terms_at(int dim, double V, double m, const double *xh, const double *f, const double *body,
-                       const double *t_share, double *term)
+  // t_share instead of zero.
+  [[gnu::always_inline]] inline void terms_at(int dim, double V, double m, const double *xh, const double *f,
+                                              const double *body, const double *t_share, double *term)
   {
+    const double x0 = xh[0], x1 = xh[1], x2 = xh[2];
+    term[0] = V;
     if (dim == 1) {
-      term[0] = V;
-      term[1] = f[0] - m * body[0];
+      term[1] = fused(-m, body[0], f[0]);
       return;
     }
     if (dim == 2) {
-      const double fx = f[0] - m * body[0], fy = f[1] - m * body[1];
-      const double t = xh[0] * fy - xh[1] * fx;
-      term[0] = V;
-      term[1] = V * xh[0];
-      term[2] = V * xh[1];
-      term[3] = V * (xh[0] * xh[0] + xh[1] * xh[1]);
+      const double fx = fused(-m, body[0], f[0]), fy = fused(-m, body[1], f[1]);
+      const double t = fused(x0, fy, -rounded(x1 * fx));
+      term[1] = V * x0;
+      term[2] = V * x1;
+      term[3] = V * fused(x0, x0, rounded(x1 * x1));
       term[4] = fx;
       term[5] = fy;
       term[6] = t_share ? t - t_share[2] : t;
       return;
     }
-    const Eigen::Vector3d x(xh[0], xh[1], xh[2]);
-    const Eigen::Vector3d fi(f[0] - m * body[0], f[1] - m * body[1], f[2] - m * body[2]);
-    const Eigen::Matrix3d K = V * (x.squaredNorm() * Eigen::Matrix3d::Identity() - x * x.transpose());
-    const Eigen::Vector3d t = x.cross(fi);
-    term[0] = V;
+    // M, c = V x, K = V (|x|^2 I - x x^T) (its upper triangle), f - m b and x cross (f - m b)
+    const double fi[3] = {fused(-m, body[0], f[0]), fused(-m, body[1], f[1]), fused(-m, body[2], f[2])};
+    const double n = fused(x2, x2, pairwise_squares(x0, x1));
+    const double n0 = rounded(n * 0.0);    // the off-diagonal of |x|^2 I, as the matrix expression has it
+    const double t[3] = {fused(x1, fi[2], -rounded(x2 * fi[1])), fused(x2, fi[0], -rounded(x0 * fi[2])),
+                         fused(x0, fi[1], -rounded(x1 * fi[0]))};
+    term[1] = V * x0;
+    term[2] = V * x1;
+    term[3] = V * x2;
+    term[4] = V * fused(-x0, x0, n);
+    term[5] = V * fused(-x0, x1, n0);
+    term[6] = V * fused(-x0, x2, n0);
+    term[7] = V * fused(-x1, x1, n);
+    term[8] = V * fused(-x1, x2, n0);
+    term[9] = V * fused(-x2, x2, n);
     for (int a = 0; a < 3; a++) {
-      term[1 + a] = V * x[a];
       term[10 + a] = fi[a];
       term[13 + a] = t_share ? t[a] - t_share[a] : t[a];
-      for (int b = a; b < 3; b++) term[4 + kUpper[a][b]] = K(a, b);
     }
   }
 
   // the terms of one particle and its lever arm (3, zero beyond dim); the lever arm is x, or
   // x + half_dt (v - vn) with end_of_step
-  inline void particle_terms(int dim, double V, double m, const double *x, const double *v, const double *vn,
-                             const double *f, const double *body, bool end_of_step, double half_dt, double *lever,
-                             double *term)
+  [[gnu::always_inline]] inline void particle_terms(int dim, double V, double m, const double *x, const double *v,
+                                                    const double *vn, const double *f, const double *body,
+                                                    bool end_of_step, double half_dt, double *lever, double *term)
   {
-    // (scalars, not an Eigen vector filled element by element: its packed reload stalls)
-    for (int a = 0; a < 3; a++) lever[a] = a < dim ? x[a] + (end_of_step ? half_dt * (v[a] - vn[a]) : 0.0) : 0.0;
-    terms_at(dim, V, m, lever, f, body, nullptr, term);
+    // x + dt/2 (v - v^n) (its third component's product rounded) or x + 0
+    double xh[3] = {0.0, 0.0, 0.0};
+    for (int a = 0; a < dim; a++)
+      xh[a] = !end_of_step ? x[a] + 0.0
+              : a < 2      ? fused(half_dt, v[a] - vn[a], x[a])
+                           : x[a] + rounded(half_dt * (v[a] - vn[a]));
+    for (int a = 0; a < 3; a++) lever[a] = xh[a];
+    terms_at(dim, V, m, xh, f, body, nullptr, term);
   }
 
   // rk3's last stage (docs/theory.md (49b)): the residual R(U2) at the end-of-step lever arm
@@ -90,9 +130,9 @@ namespace projection {
   // A = sum m x x v exactly: sum x^{n+1} x R(U2) = 3/(2 dt) (A^n - sum m x^{n+1} x (v^n/3 + 2/3 v2)),
   // x^n = x2 - dt (v^n + v1)/4.  Exact when nothing else (body force, force fixes, prescribed
   // velocities) changes A.
-  inline void rk3_last_stage_terms(int dim, double V, double m, const double *x2, const double *v2, const double *vn,
-                                   const double *v1, const double *f, const double *body, double dt, double *lever,
-                                   double *term)
+  [[gnu::noinline]] inline void rk3_last_stage_terms(int dim, double V, double m, const double *x2, const double *v2,
+                                                     const double *vn, const double *v1, const double *f,
+                                                     const double *body, double dt, double *lever, double *term)
   {
     Eigen::Vector3d xh(0.0, 0.0, 0.0), xn(0.0, 0.0, 0.0), w(0.0, 0.0, 0.0), u(0.0, 0.0, 0.0);
     for (int a = 0; a < dim; a++) {
@@ -138,14 +178,15 @@ namespace projection {
   }
 
   // f_a += V_a (lambda x xhat_a + beta) for the first dim components
-  inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam, const Eigen::Vector3d &beta,
-                      double *f)
+  [[gnu::always_inline]] inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam,
+                                             const Eigen::Vector3d &beta, double *f)
   {
-    // lambda x xhat + beta, as Eigen's cross writes it (the same bits)
+    // lambda x xhat + beta
     const double *x = lever;
-    const double corr[3] = {(lam[1] * x[2] - lam[2] * x[1]) + beta[0], (lam[2] * x[0] - lam[0] * x[2]) + beta[1],
-                            (lam[0] * x[1] - lam[1] * x[0]) + beta[2]};
-    for (int a = 0; a < dim; a++) f[a] += V * corr[a];
+    const double corr[3] = {fused(lam[1], x[2], -rounded(lam[2] * x[1])) + beta[0],
+                            fused(lam[2], x[0], -rounded(lam[0] * x[2])) + beta[1],
+                            fused(lam[0], x[1], -rounded(lam[1] * x[0])) + beta[2]};
+    for (int a = 0; a < dim; a++) f[a] = fused(V, corr[a], f[a]);
   }
 
 }    // namespace projection

@@ -170,6 +170,7 @@ class FixPfsphIntegrate : public Fix {
   // (48)), rk3's end-of-step position with the torque target of its exact step ((49b))
   enum { AT_X, RK2_END, RK3_LAST };
   void project(int mode);
+  template <int D> void project_t(int mode);
   bool rk3_exact_ = false;
   void set_timestep();
   void check_stability();

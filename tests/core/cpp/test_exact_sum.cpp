@@ -150,3 +150,58 @@ TEST(exact_sum_many_terms_in_one_binade)
   s.local(&out);
   CHECK(out == r);
 }
+
+TEST(exact_sum_columns_every_path_and_chunk_boundary)
+{
+  // chunks of 1024 values take one of four paths: two digits (a narrow range of exponents),
+  // three digits with the values below 2^(e-97) in the bins, all in the bins (exponents near
+  // the ends of the range), or nothing (all zero); the columns give the records' sums
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  std::uniform_int_distribution<int> wide(-120, 120);
+  auto draw = [&](int kind) {
+    const double y = n01(rng);
+    if (kind == 0) return std::ldexp(1.0 + 0.5 * std::fabs(y), 3) * (y < 0 ? -1 : 1);    // one binade
+    if (kind == 1) return std::ldexp(y, wide(rng));                                      // 240 binades
+    if (kind == 2) return std::ldexp(y, 1010 - 2030 * (int) (std::fabs(y) > 1.0));       // the top end
+    if (kind == 3) return std::ldexp(y, -900);                                           // the bottom end
+    return kind == 4 ? 0.0 : -0.0;
+  };
+  for (int n : {1, 1023, 1024, 1025, 3001}) {
+    const int q = 6;
+    std::vector<double> rec((size_t) q * n), col((size_t) q * n);
+    std::vector<std::vector<double>> by(q);
+    // (the large values of the wide kinds come in opposite pairs, shuffled: the small ones, which
+    // only the lower digits and the bins carry, then decide the sums)
+    std::vector<std::vector<double>> gen(q);
+    for (int k = 0; k < q; k++) {
+      for (int i = 0; i < n; i++) {
+        const double y = draw(k);
+        const bool pair = (k == 1 || k == 2) && std::fabs(y) > 1e10 && i + 1 < n;
+        gen[k].push_back(y);
+        if (pair) gen[k].push_back(-y), i++;
+      }
+      std::shuffle(gen[k].begin(), gen[k].end(), rng);
+    }
+    for (int i = 0; i < n; i++)
+      for (int k = 0; k < q; k++) {
+        const double y = gen[k][i];
+        rec[(size_t) q * i + k] = y;
+        col[(size_t) n * k + i] = y;
+        by[k].push_back(y);
+      }
+    for (int nth : {1, 3}) {
+      pfsph::ExactSum a(q), b(q);
+      a.add_all(rec.data(), n, nth);
+      b.add_columns(col.data(), n, n, nth);
+      double ra[q], rb[q];
+      a.local(ra);
+      b.local(rb);
+      for (int k = 0; k < q; k++) {
+        const double r = reference_sum(by[k]);
+        CHECK_MSG(ra[k] == r && rb[k] == r,
+                  "n " << n << " nth " << nth << " kind " << k << ": " << ra[k] << " " << rb[k] << " vs " << r);
+      }
+    }
+  }
+}
