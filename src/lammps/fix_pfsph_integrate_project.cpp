@@ -89,6 +89,8 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // (only the body's own axes: a 2D box is always periodic in z)
   const bool periodic = domain->xperiodic || (D > 1 && domain->yperiodic) || (D > 2 && domain->zperiodic);
   const int *type = atom->type;
+  // without a body force the mass is not needed: fused(-m, 0, f) is f for m = 0 as for any m
+  const bool has_body = body[0] != 0.0 || body[1] != 0.0 || body[2] != 0.0;
   const double *rho0 = pair->rho0_by_type().data();
   double **vst = vstage;
   double **lv = lever;
@@ -96,7 +98,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // be reloaded per particle)
   over_particles(nlocal, nth, [=](int lo, int hi) {
     for (int i = lo; i < hi; i++) {
-      const double m = vol[i] * rho0[type[i]];
+      const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
       if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
         cols[i] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
         continue;
