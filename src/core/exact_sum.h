@@ -52,9 +52,29 @@ class ExactSum {
   // the same from columns: quantity k's nitems values are cols[ld * k + i]
   void add_columns(const double *cols, size_t ld, int nitems, int nth) { add(cols, ld, 1, nitems, nth); }
 
+  // the sums built up block by block, each thread with its own accumulator: start(nth), then
+  // any number of add_block(cols, ld, n, t) from thread t < nth (quantity k's n values are
+  // cols[ld * k + i]), then limbs() or local(); the result does not depend on the blocks, the
+  // threads or their order
+  void start(int nth)
+  {
+    nth_ = std::max(nth, 1);
+    const size_t w = (size_t) n_ * kLimbs;
+    if (acc_.size() < w * nth_) acc_.resize(w * nth_);
+    if (bins_.size() < (size_t) kBins * nth_) bins_.assign((size_t) kBins * nth_, 0);
+    std::fill(acc_.begin(), acc_.begin() + w * nth_, 0);
+  }
+  void add_block(const double *cols, size_t ld, int n, int t)
+  {
+    int64_t *mine = &acc_[(size_t) n_ * kLimbs * t];
+    for (int k = 0; k < n_; k++)
+      add_quantity(cols + ld * k, 1, n, mine + (size_t) k * kLimbs, &bins_[(size_t) kBins * t]);
+  }
+
   // the local sums only (no communication; the unit tests use it)
   void local(double *out)
   {
+    gather_threads();
     for (int k = 0; k < n_; k++) {
       normalise(&acc_[(size_t) k * kLimbs]);
       out[k] = to_double(&acc_[(size_t) k * kLimbs]);
@@ -65,6 +85,7 @@ class ExactSum {
   // limb but the last in [0, 2^32), a sum over ranks cannot overflow
   const int64_t *limbs()
   {
+    gather_threads();
     for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs]);
     return acc_.data();
   }
@@ -90,6 +111,7 @@ class ExactSum {
   static constexpr double kMagic = 6755399441055744.0;    // 1.5 2^52
 
   int n_;
+  int nth_ = 1;                  // the accumulators in use (start), added up by gather_threads
   std::vector<int64_t> acc_;     // nth slices of n_ kLimbs limbs; slice 0 holds the sums
   std::vector<int64_t> bins_;    // nth sets of bins (scratch), zero between chunks
 
@@ -100,9 +122,7 @@ class ExactSum {
     const size_t wb = kBins;
     if (nth < 1) nth = 1;
     if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' buffers
-    if (acc_.size() < w * nth) acc_.resize(w * nth);
-    if (bins_.size() < wb * nth) bins_.assign(wb * nth, 0);
-    std::fill(acc_.begin(), acc_.begin() + w * nth, 0);
+    start(nth);
     // thread t of nt takes a contiguous block, as omp's static split would
     auto block = [&](int t, int nt) {
       const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
@@ -121,8 +141,15 @@ class ExactSum {
 #endif
       }
     }
-    for (int t = 1; t < nth; t++)
+  }
+
+  // the threads' accumulators added into the first
+  void gather_threads()
+  {
+    const size_t w = (size_t) n_ * kLimbs;
+    for (int t = 1; t < nth_; t++)
       for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
+    nth_ = 1;
   }
 
   // the n values x[step * i] of one quantity into its limbs a, chunk by chunk (bins: scratch,

@@ -106,7 +106,6 @@ class FixPfsphIntegrate : public Fix {
   int nmax_lever = 0;
   double **vstage = nullptr;    // rk3: the stage-1 velocity, within one final_integrate
   int nmax_stage = 0;
-  std::vector<double> terms;             // the projection's per-particle terms
   pfsph::ExactSum projection_sums{0};    // their exact global sums
   std::vector<int64_t> limb_sums;
 

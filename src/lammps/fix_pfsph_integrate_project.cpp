@@ -6,8 +6,9 @@
  * bitwise the same on any number of ranks and threads) and one MPI_Allreduce per call.  The lever
  * arm xhat is the current x (AT_X), rk2's end-of-step position x + dt/2 (v - v^n) (RK2_END), or
  * rk3's end-of-step position with the torque target that closes its step (RK3_LAST, (49b)); in a
- * periodic box from the unwrapped positions.  Its cost is three passes over the particles: their
- * terms (as columns, one per sum), the exact sums (src/core/exact_sum.h), the correction. */
+ * periodic box from the unwrapped positions.  Its cost is two passes over the particles: their
+ * terms, summed exactly block by block while the block's columns are in the cache
+ * (src/core/exact_sum.h), and the correction. */
 #include "fix_pfsph_integrate.h"
 
 #include "fix_pfsph_state.h"
@@ -40,11 +41,11 @@ void FixPfsphIntegrate::project(int mode)
 }
 
 namespace {
-// body(lo, hi) over [0, n), on nth threads in omp's static split, or called directly on one
+// body(t, lo, hi) for thread t of nth over [0, n) in omp's static split, or called directly on one
 template <typename Body> void over_particles(int n, int nth, Body body)
 {
   if (nth <= 1) {
-    body(0, n);
+    body(0, 0, n);
     return;
   }
 #pragma omp parallel num_threads(nth)
@@ -54,9 +55,11 @@ template <typename Body> void over_particles(int n, int nth, Body body)
 #else
     const int t = 0, nt = 1;
 #endif
-    body((int) ((int64_t) n * t / nt), (int) ((int64_t) n * (t + 1) / nt));
+    body(t, (int) ((int64_t) n * t / nt), (int) ((int64_t) n * (t + 1) / nt));
   }
 }
+// particles per block of terms: their columns stay in the first-level cache until summed
+constexpr int kBlock = 256;
 }    // namespace
 
 template <int D> void FixPfsphIntegrate::project_t(int mode)
@@ -81,9 +84,6 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // the other nsum as columns of ld values
   constexpr int nused = pr::used_count(D), nsum = nused - 1;
   if (projection_sums.n() != nsum) projection_sums = pfsph::ExactSum(nsum);
-  const size_t ld = (size_t) std::max(nlocal, 1);
-  terms.resize(ld * nsum);
-  double *cols = terms.data();
   const int nth = pair->nthreads();
   // the lever arms from the unwrapped positions (a body moving across a periodic face stays whole)
   // (only the body's own axes: a 2D box is always periodic in z)
@@ -96,21 +96,29 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   double **lv = lever;
   // (plain copies of the pointers for the loops: captured by reference, every one of them would
   // be reloaded per particle)
-  over_particles(nlocal, nth, [=](int lo, int hi) {
-    for (int i = lo; i < hi; i++) {
-      const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
-      if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
-        cols[i] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
-        continue;
+  pfsph::ExactSum &sums_of = projection_sums;
+  sums_of.start(nth);
+  over_particles(nlocal, nth, [=, &sums_of](int t, int lo, int hi) {
+    double cols[nsum * kBlock];    // this block's terms, one column per sum
+    for (int b0 = lo; b0 < hi; b0 += kBlock) {
+      const int nb = std::min(kBlock, hi - b0);
+      for (int j = 0; j < nb; j++) {
+        const int i = b0 + j;
+        const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
+        if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
+          cols[j] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
+          continue;
+        }
+        double xu[3];
+        if (periodic) state->unwrapped(i, xu);
+        const double *xi = periodic ? xu : x[i];
+        double term[pr::kTerms];
+        if (mode == RK3_LAST)
+          pr::rk3_last_stage_terms(D, vol[i], m, xi, v[i], vn[i], vst[i], f[i], body, 2.0 * half_dt, lv[i], term);
+        else pr::particle_terms(D, vol[i], m, xi, v[i], vn[i], f[i], body, end_of_step, half_dt, lv[i], term);
+        for (int k = 0; k < nsum; k++) cols[kBlock * k + j] = term[k + 1];
       }
-      double xu[3];
-      if (periodic) state->unwrapped(i, xu);
-      const double *xi = periodic ? xu : x[i];
-      double term[pr::kTerms];
-      if (mode == RK3_LAST)
-        pr::rk3_last_stage_terms(D, vol[i], m, xi, v[i], vn[i], vst[i], f[i], body, 2.0 * half_dt, lv[i], term);
-      else pr::particle_terms(D, vol[i], m, xi, v[i], vn[i], f[i], body, end_of_step, half_dt, lv[i], term);
-      for (int k = 0; k < nsum; k++) cols[ld * k + i] = term[k + 1];
+      sums_of.add_block(cols, kBlock, nb, t);
     }
   });
   if (!have_volume_sum_) {
@@ -121,7 +129,6 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
     vsum.finish(all_limbs, &volume_sum_);
     have_volume_sum_ = true;
   }
-  projection_sums.add_columns(cols, ld, nlocal, nth);
   const int64_t *limbs = projection_sums.limbs();
   limb_sums.resize(projection_sums.size());
   MPI_Allreduce(limbs, limb_sums.data(), (int) limb_sums.size(), MPI_INT64_T, MPI_SUM, world);
@@ -139,7 +146,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // number for all particles)
   const double zero[3] = {0.0, 0.0, 0.0};
   const double c1d = pr::fused(lam[1], zero[2], -pr::rounded(lam[2] * zero[1])) + beta[0];
-  over_particles(nlocal, nth, [=](int lo, int hi) {
+  over_particles(nlocal, nth, [=](int t, int lo, int hi) {
     double p = 0.0;
     for (int i = lo; i < hi; i++) {
       double *fi = f[i];
@@ -149,11 +156,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
       const double *vi = v[i];
       for (int a = 0; a < D; a++) p += vi[a] * (fi[a] - before[a]);
     }
-#ifdef _OPENMP
-    tp[nth > 1 ? omp_get_thread_num() : 0] = p;
-#else
-    tp[0] = p;
-#endif
+    tp[t] = p;
   });
   double p = 0.0;
   for (int t = 0; t < std::max(nth, 1); t++) p += tp[t];
