@@ -20,6 +20,7 @@
 #include "update.h"
 
 #include <algorithm>
+#include <type_traits>
 #include <vector>
 
 #ifdef _OPENMP
@@ -65,7 +66,6 @@ constexpr int kBlock = 256;
 template <int D> void FixPfsphIntegrate::project_t(int mode)
 {
   namespace pr = pfsph::projection;
-  const bool end_of_step = (mode == RK2_END);
   const int nlocal = atom->nlocal;
   double **x = atom->x;
   double **v = atom->v;
@@ -94,29 +94,48 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   const double *rho0 = pair->rho0_by_type().data();
   double **vst = vstage;
   double **lv = lever;
-  // (plain copies of the pointers for the loops: captured by reference, every one of them would
-  // be reloaded per particle)
+  // the terms of particles i0 .. i0 + nb - 1 into the block's columns, one loop for each kind of
+  // lever arm (P: unwrapped positions, MODE: AT_X, RK2_END or RK3_LAST), so that none of these
+  // tests, nor the call that unwraps, sits in the loops that do not need it
+  auto fill = [=](auto p_c, auto mode_c, int i0, int nb, double *cols) {
+    constexpr bool P = decltype(p_c)::value;
+    constexpr int MODE = decltype(mode_c)::value;
+    for (int j = 0; j < nb; j++) {
+      const int i = i0 + j;
+      const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
+      if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
+        cols[j] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
+      } else {
+        double xu[3];
+        if constexpr (P) state->unwrapped(i, xu);
+        const double *xi = P ? xu : x[i];
+        double term[pr::kTerms];
+        if constexpr (MODE == RK3_LAST)
+          pr::rk3_last_stage_terms(D, vol[i], m, xi, v[i], vn[i], vst[i], f[i], body, 2.0 * half_dt, lv[i], term);
+        else pr::particle_terms(D, vol[i], m, xi, v[i], vn[i], f[i], body, MODE == RK2_END, half_dt, lv[i], term);
+        for (int k = 0; k < nsum; k++) cols[kBlock * k + j] = term[k + 1];
+      }
+    }
+  };
+  using yes = std::true_type;
+  using no = std::false_type;
+  using at_x = std::integral_constant<int, AT_X>;
+  using rk2_end = std::integral_constant<int, RK2_END>;
+  using rk3_last = std::integral_constant<int, RK3_LAST>;
   pfsph::ExactSum &sums_of = projection_sums;
   sums_of.start(nth);
   over_particles(nlocal, nth, [=, &sums_of](int t, int lo, int hi) {
     double cols[nsum * kBlock];    // this block's terms, one column per sum
     for (int b0 = lo; b0 < hi; b0 += kBlock) {
       const int nb = std::min(kBlock, hi - b0);
-      for (int j = 0; j < nb; j++) {
-        const int i = b0 + j;
-        const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
-        if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
-          cols[j] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
-          continue;
-        }
-        double xu[3];
-        if (periodic) state->unwrapped(i, xu);
-        const double *xi = periodic ? xu : x[i];
-        double term[pr::kTerms];
-        if (mode == RK3_LAST)
-          pr::rk3_last_stage_terms(D, vol[i], m, xi, v[i], vn[i], vst[i], f[i], body, 2.0 * half_dt, lv[i], term);
-        else pr::particle_terms(D, vol[i], m, xi, v[i], vn[i], f[i], body, end_of_step, half_dt, lv[i], term);
-        for (int k = 0; k < nsum; k++) cols[kBlock * k + j] = term[k + 1];
+      if (periodic) {
+        if (mode == RK3_LAST) fill(yes(), rk3_last(), b0, nb, cols);
+        else if (mode == RK2_END) fill(yes(), rk2_end(), b0, nb, cols);
+        else fill(yes(), at_x(), b0, nb, cols);
+      } else {
+        if (mode == RK3_LAST) fill(no(), rk3_last(), b0, nb, cols);
+        else if (mode == RK2_END) fill(no(), rk2_end(), b0, nb, cols);
+        else fill(no(), at_x(), b0, nb, cols);
       }
       sums_of.add_block(cols, kBlock, nb, t);
     }
