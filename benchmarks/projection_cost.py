@@ -7,6 +7,7 @@
     shared VM the pairs scatter by tens of per cent; builds without the log line get only this).
 
     .venv/bin/python benchmarks/projection_cost.py [--plugin SO ...] [--pairs 7] [--schemes rk2 verlet]
+                                                   [--dims 1d 2d 3d] [--set nx=161 ny=17 ...]
                                                    [--out results/projection_cost.json]
 
 Decks (one rank, no dumps, Loop time):
@@ -62,12 +63,16 @@ def main(argv=None) -> int:
     ap.add_argument("--schemes", nargs="+", default=["rk2", "verlet"], choices=["rk2", "rk3", "verlet"])
     ap.add_argument("--dims", nargs="+", default=list(DECKS), choices=list(DECKS))
     ap.add_argument("--out", type=Path, default=B.results / "projection_cost.json")
+    ap.add_argument(
+        "--set", nargs="+", default=[], metavar="VAR=VALUE", help="deck variables to override (e.g. nx=161)"
+    )
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="pfsph_proj_"))
     pins = [_run.pin_plugin(tmp / f"plugin{k}", p, potentials=B.root / "potentials") for k, p in enumerate(a.plugin)]
     out = {"machine": B.machine(), "builds": [p.record() for p in pins], "pairs": a.pairs, "cases": []}
     for dim in a.dims:
         deck, base_vars = DECKS[dim]
+        base_vars = {**base_vars, **dict(kv.split("=", 1) for kv in a.set)}
         for scheme in a.schemes:
             times = [{"on": [], "off": []} for _ in pins]
             inside = [[] for _ in pins]
@@ -96,6 +101,8 @@ def main(argv=None) -> int:
                     "loop_time": times[b],
                     "share_pairs": shares,
                     "share_median": statistics.median(shares),
+                    # from the fastest run of each setting (the least disturbed on a shared machine)
+                    "share_minima": 1.0 - min(times[b]["off"]) / min(times[b]["on"]),
                     "share_inside": inside[b],
                     "share_inside_median": statistics.median(inside[b]) if inside[b] else None,
                     "ns_per_particle_step": {
@@ -108,7 +115,8 @@ def main(argv=None) -> int:
                     f"{dim} {scheme:6s} build {b} ({pin.md5[:8]}): projection "
                     + (f"{100 * ins:.1f} % of the loop timed inside; " if ins is not None else "")
                     + f"{100 * rec['share_median']:.1f} % from on/off pairs "
-                    f"({', '.join(f'{100 * s:.1f}' for s in shares)}); "
+                    f"({', '.join(f'{100 * s:.1f}' for s in shares)}), {100 * rec['share_minima']:.1f} % "
+                    "from their minima; "
                     f"{rec['ns_per_particle_step']['on']:.0f} / {rec['ns_per_particle_step']['off']:.0f} ns per "
                     "particle-step on / off",
                     flush=True,
