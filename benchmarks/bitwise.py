@@ -1,5 +1,6 @@
 """Bitwise fingerprints of trajectories: the hashes of the final x, v and F of every example deck
-at its test size (both formulations) and of the bending column for 200 steps (rk2 and rk3), on
+at its test size (both formulations), of the bending column for 200 steps (rk2 and rk3) and of
+the spinning cube under rk3 (the projection's exact last stage), on
 1 rank, 2 ranks and 1 rank x 2 OpenMP threads (pair_style pfsph/omp).
 
 A behaviour-preserving change must leave every hash unchanged.  Run it with the old and the new
@@ -56,6 +57,8 @@ def runs() -> list[tuple[str, str, dict]]:
         out.append((case, "disp", dict(small, **BASELINE)))
     out.append(("bending200", "pF-JST", dict(BENDING200)))
     out.append(("bending200", "pF-rk3", dict(BENDING200, scheme="rk3")))
+    # a free body under rk3: the projection's last stage with the torque target (RK3_LAST)
+    out.append(("spinning_cube", "pF-rk3", dict(SMALL["spinning_cube"], scheme="rk3")))
     return out
 
 

@@ -130,21 +130,27 @@ namespace projection {
   // A = sum m x x v exactly: sum x^{n+1} x R(U2) = 3/(2 dt) (A^n - sum m x^{n+1} x (v^n/3 + 2/3 v2)),
   // x^n = x2 - dt (v^n + v1)/4.  Exact when nothing else (body force, force fixes, prescribed
   // velocities) changes A.
-  [[gnu::noinline]] inline void rk3_last_stage_terms(int dim, double V, double m, const double *x2, const double *v2,
-                                                     const double *vn, const double *v1, const double *f,
-                                                     const double *body, double dt, double *lever, double *term)
+  inline void rk3_last_stage_terms(int dim, double V, double m, const double *x2, const double *v2, const double *vn,
+                                   const double *v1, const double *f, const double *body, double dt, double *lever,
+                                   double *term)
   {
-    Eigen::Vector3d xh(0.0, 0.0, 0.0), xn(0.0, 0.0, 0.0), w(0.0, 0.0, 0.0), u(0.0, 0.0, 0.0);
+    double xh[3] = {0.0, 0.0, 0.0}, xn[3] = {0.0, 0.0, 0.0}, w[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0};
     for (int a = 0; a < dim; a++) {
-      xh[a] = x2[a] + dt * (2.0 * v2[a] / 3.0 - (vn[a] + v1[a]) / 12.0);
-      xn[a] = x2[a] - 0.25 * dt * (vn[a] + v1[a]);
+      xh[a] = fused(dt, 2.0 * v2[a] / 3.0 - (vn[a] + v1[a]) / 12.0, x2[a]);
+      xn[a] = fused(-(0.25 * dt), vn[a] + v1[a], x2[a]);
       u[a] = vn[a];
-      w[a] = vn[a] / 3.0 + 2.0 / 3.0 * v2[a];
+      w[a] = fused(2.0 / 3.0, v2[a], vn[a] / 3.0);
     }
     for (int a = 0; a < 3; a++) lever[a] = xh[a];
-    const Eigen::Vector3d share = (1.5 * m / dt) * (xn.cross(u) - xh.cross(w));
-    const double t_share[3] = {share[0], share[1], share[2]};
-    terms_at(dim, V, m, lever, f, body, t_share, term);
+    // xn x u - xh x w (the first two components with the second product fused, the third with
+    // the first, as the vectorised Eigen expression had them)
+    const double c[3] = {fused(-xn[2], u[1], rounded(xn[1] * u[2])), fused(-xn[0], u[2], rounded(xn[2] * u[0])),
+                         fused(xn[0], u[1], -rounded(xn[1] * u[0]))};
+    const double d[3] = {fused(-xh[2], w[1], rounded(xh[1] * w[2])), fused(-xh[0], w[2], rounded(xh[2] * w[0])),
+                         fused(xh[0], w[1], -rounded(xh[1] * w[0]))};
+    const double k = 1.5 * m / dt;    // (the share kept rounded: terms_at subtracts it from the torque)
+    const double t_share[3] = {rounded(k * (c[0] - d[0])), rounded(k * (c[1] - d[1])), rounded(k * (c[2] - d[2]))};
+    terms_at(dim, V, m, xh, f, body, t_share, term);
   }
 
   // the multipliers from the global sums of the terms (used_count(dim) of them)

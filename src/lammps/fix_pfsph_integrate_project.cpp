@@ -89,7 +89,8 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // (only the body's own axes: a 2D box is always periodic in z)
   const bool periodic = domain->xperiodic || (D > 1 && domain->yperiodic) || (D > 2 && domain->zperiodic);
   const int *type = atom->type;
-  // without a body force the mass is not needed: fused(-m, 0, f) is f for m = 0 as for any m
+  // without a body force the terms need no mass (fused(-m, 0, f) is f for m = 0 as for any m),
+  // except rk3's last stage, whose torque target is the momentum's
   const bool has_body = body[0] != 0.0 || body[1] != 0.0 || body[2] != 0.0;
   const double *rho0 = pair->rho0_by_type().data();
   double **vst = vstage;
@@ -102,7 +103,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
     constexpr int MODE = decltype(mode_c)::value;
     for (int j = 0; j < nb; j++) {
       const int i = i0 + j;
-      const double m = has_body ? vol[i] * rho0[type[i]] : 0.0;
+      const double m = (has_body || MODE == RK3_LAST) ? vol[i] * rho0[type[i]] : 0.0;
       if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
         cols[j] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
       } else {
