@@ -127,8 +127,8 @@ if(PFSPH_ISA_VARIANTS AND PFSPH_HAVE_X86_64_V3 AND NOT PFSPH_NATIVE AND CMAKE_SY
   pfsph_plugin_target(pfsph_x86_64_v3)
   target_compile_options(pfsph_x86_64_v3 PRIVATE -march=x86-64-v3)
   # the projection's exact sums in 128-bit vectors (for both builds; the baseline has no wider
-  # ones): 256-bit floating point in that short loop, every stage, slowed the whole step (a 1D
-  # bar's run took 1.31 x as long with the projection on, 1.07 x with this; benchmarks/RESULTS.md)
+  # ones): 256-bit floating point in that short loop, every stage, slowed the whole step (the 1D
+  # bar: 242 ns per particle-step with it, 214 without; benchmarks/results/projection_cost_width.json)
   set_source_files_properties(src/lammps/fix_pfsph_integrate_project.cpp PROPERTIES COMPILE_OPTIONS
                                                                              -mprefer-vector-width=128)
   target_compile_definitions(pfsph_x86_64_v3 PRIVATE PFSPH_ISA_VARIANT="x86-64-v3")

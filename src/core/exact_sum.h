@@ -49,9 +49,6 @@ class ExactSum {
     add(terms, 1, stride, nitems, nth);
   }
 
-  // the same from columns: quantity k's nitems values are cols[ld * k + i]
-  void add_columns(const double *cols, size_t ld, int nitems, int nth) { add(cols, ld, 1, nitems, nth); }
-
   // the sums built up block by block, each thread with its own accumulator: start(nth), then
   // any number of add_block(cols, ld, n, t) from thread t < nth (quantity k's n values are
   // cols[ld * k + i]), then limbs() or local(); the result does not depend on the blocks, the

@@ -58,7 +58,7 @@ namespace projection {
     return p;
   }
 
-  // x0^2 + x1^2 with both squares rounded (a two-wide vector product and its horizontal sum)
+  // x0^2 + x1^2 with both squares rounded before they are added
   [[gnu::always_inline]] inline double pairwise_squares(double x0, double x1)
   {
     return rounded(x0 * x0) + rounded(x1 * x1);

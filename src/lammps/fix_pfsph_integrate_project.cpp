@@ -81,7 +81,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   }
   // only the sums this dimension's solve reads (a 2D or 1D body pays for 7 or 2, not 16); the
   // body's volume (term 0) does not change, so its sum is taken once per run, and the stage sums
-  // the other nsum as columns of ld values
+  // the other nsum
   constexpr int nused = pr::used_count(D), nsum = nused - 1;
   if (projection_sums.n() != nsum) projection_sums = pfsph::ExactSum(nsum);
   const int nth = pair->nthreads();

@@ -151,11 +151,12 @@ TEST(exact_sum_many_terms_in_one_binade)
   CHECK(out == r);
 }
 
-TEST(exact_sum_columns_every_path_and_chunk_boundary)
+TEST(exact_sum_blocks_every_path_and_chunk_boundary)
 {
   // chunks of 1024 values take one of four paths: two digits (a narrow range of exponents),
   // three digits with the values below 2^(e-97) in the bins, all in the bins (exponents near
-  // the ends of the range), or nothing (all zero); the columns give the records' sums
+  // the ends of the range), or nothing (all zero); blocks of columns on several thread
+  // accumulators give the records' sums
   std::mt19937 rng(5);
   std::normal_distribution<double> n01;
   std::uniform_int_distribution<int> wide(-120, 120);
@@ -193,7 +194,15 @@ TEST(exact_sum_columns_every_path_and_chunk_boundary)
     for (int nth : {1, 3}) {
       pfsph::ExactSum a(q), b(q);
       a.add_all(rec.data(), n, nth);
-      b.add_columns(col.data(), n, n, nth);
+      // the columns in blocks of 100 values, spread over nth thread accumulators
+      b.start(nth);
+      for (int i0 = 0, blk = 0; i0 < n; i0 += 100, blk++) {
+        std::vector<double> part((size_t) q * 100);
+        const int nb = std::min(100, n - i0);
+        for (int k = 0; k < q; k++)
+          for (int j = 0; j < nb; j++) part[(size_t) 100 * k + j] = col[(size_t) n * k + i0 + j];
+        b.add_block(part.data(), 100, nb, blk % nth);
+      }
       double ra[q], rb[q];
       a.local(ra);
       b.local(rb);
