@@ -46,7 +46,26 @@ class ExactSum {
   void add_all(const double *terms, int nitems, int nth, int stride = 0)
   {
     if (stride < n_) stride = n_;
-    add(terms, 1, stride, nitems, nth);
+    if (nth < 1) nth = 1;
+    if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' buffers
+    start(nth);
+    // thread t of nt takes a contiguous block, as omp's static split would
+    auto block = [&](int t, int nt) {
+      const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
+      add_into(t, terms + (size_t) stride * lo, 1, stride, hi - lo);
+    };
+    if (nth == 1) {
+      block(0, 1);    // (no parallel region: even with one thread it costs a call into the runtime)
+    } else {
+#pragma omp parallel num_threads(nth)
+      {
+#ifdef _OPENMP
+        block(omp_get_thread_num(), omp_get_num_threads());
+#else
+        block(0, 1);
+#endif
+      }
+    }
   }
 
   // the sums built up block by block, each thread with its own accumulator: start(nth), then
@@ -61,12 +80,7 @@ class ExactSum {
     if (bins_.size() < (size_t) kBins * nth_) bins_.assign((size_t) kBins * nth_, 0);
     std::fill(acc_.begin(), acc_.begin() + w * nth_, 0);
   }
-  void add_block(const double *cols, size_t ld, int n, int t)
-  {
-    int64_t *mine = &acc_[(size_t) n_ * kLimbs * t];
-    for (int k = 0; k < n_; k++)
-      add_quantity(cols + ld * k, 1, n, mine + (size_t) k * kLimbs, &bins_[(size_t) kBins * t]);
-  }
+  void add_block(const double *cols, size_t ld, int n, int t) { add_into(t, cols, ld, 1, n); }
 
   // the local sums only (no communication; the unit tests use it)
   void local(double *out)
@@ -112,32 +126,12 @@ class ExactSum {
   std::vector<int64_t> acc_;     // nth slices of n_ kLimbs limbs; slice 0 holds the sums
   std::vector<int64_t> bins_;    // nth sets of bins (scratch), zero between chunks
 
-  // quantity k's value of item i is x[ld * k + step * i]
-  void add(const double *x, size_t ld, size_t step, int nitems, int nth)
+  // n items into thread t's accumulator: quantity k's value of item i is x[ld * k + step * i]
+  void add_into(int t, const double *x, size_t ld, size_t step, int n)
   {
-    const size_t w = (size_t) n_ * kLimbs;
-    const size_t wb = kBins;
-    if (nth < 1) nth = 1;
-    if (nth > 1 && nitems < 64 * nth) nth = 1;    // not worth the threads' buffers
-    start(nth);
-    // thread t of nt takes a contiguous block, as omp's static split would
-    auto block = [&](int t, int nt) {
-      const int lo = (int) ((int64_t) nitems * t / nt), hi = (int) ((int64_t) nitems * (t + 1) / nt);
-      for (int k = 0; k < n_; k++)
-        add_quantity(x + ld * k + step * lo, step, hi - lo, &acc_[w * t + (size_t) k * kLimbs], &bins_[wb * t]);
-    };
-    if (nth == 1) {
-      block(0, 1);    // (no parallel region: even with one thread it costs a call into the runtime)
-    } else {
-#pragma omp parallel num_threads(nth)
-      {
-#ifdef _OPENMP
-        block(omp_get_thread_num(), omp_get_num_threads());
-#else
-        block(0, 1);
-#endif
-      }
-    }
+    int64_t *mine = &acc_[(size_t) n_ * kLimbs * t];
+    for (int k = 0; k < n_; k++)
+      add_quantity(x + ld * k, step, n, mine + (size_t) k * kLimbs, &bins_[(size_t) kBins * t]);
   }
 
   // the threads' accumulators added into the first

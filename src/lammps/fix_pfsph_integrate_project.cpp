@@ -74,7 +74,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   const double *vol = state->volume();
   const double half_dt = 0.5 * update->dt;
   const double *body = settings_.body;
-  if (atom->nmax > nmax_lever) {
+  if (D > 1 && atom->nmax > nmax_lever) {    // (a 1D body's correction needs no lever arms)
     nmax_lever = atom->nmax;
     memory->destroy(lever);
     memory->create(lever, nmax_lever, 3, "pfsph:lever");
