@@ -114,27 +114,43 @@ option(PFSPH_NATIVE "compile pfsphplugin.so for the build machine's CPU (-march=
 if(PFSPH_NATIVE)
   target_compile_options(pfsphplugin PRIVATE -march=native)
 endif()
-# Vector code for everyone (docs/install.md): a second copy of the whole plugin for x86-64-v3
-# (AVX2, FMA, Eigen's 256-bit packets), pfsph-x86-64-v3.so beside pfsphplugin.so.  The plugin
-# LAMMPS loads hands its styles over to that copy when the CPU has x86-64-v3 (unless
-# PFSPH_ISA=baseline); the name does not end in plugin.so, so LAMMPS never loads it by itself.
+# Vector code for everyone (docs/install.md): copies of the whole plugin for two x86-64 levels
+# beside pfsphplugin.so, pfsph-x86-64-v3.so (AVX2, FMA, Eigen's 256-bit packets) and
+# pfsph-x86-64-v4.so (AVX-512 instructions, tuned like Intel's AVX-512 server cores, whose
+# tuning keeps 256-bit vectors: as fast as -march=native on such a CPU, benchmarks/RESULTS.md).
+# The plugin LAMMPS loads hands its styles over to the highest copy the CPU runs (unless
+# PFSPH_ISA says otherwise); the names do not end in plugin.so, so LAMMPS never loads them itself.
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-march=x86-64-v3 PFSPH_HAVE_X86_64_V3)
-option(PFSPH_ISA_VARIANTS "build the x86-64-v3 copy of the plugin that CPUs with AVX2 and FMA run" ON)
+check_cxx_compiler_flag(-march=x86-64-v4 PFSPH_HAVE_X86_64_V4)
+option(PFSPH_ISA_VARIANTS "build the x86-64-v3 and x86-64-v4 copies of the plugin (CPUs with AVX2 and FMA, or AVX-512)" ON)
 set(PFSPH_VARIANT_TARGETS "")
-if(PFSPH_ISA_VARIANTS AND PFSPH_HAVE_X86_64_V3 AND NOT PFSPH_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  add_library(pfsph_x86_64_v3 MODULE ${PFSPH_PLUGIN_SOURCES})
-  pfsph_plugin_target(pfsph_x86_64_v3)
-  target_compile_options(pfsph_x86_64_v3 PRIVATE -march=x86-64-v3)
-  # the projection's exact sums in 128-bit vectors (for both builds; the baseline has no wider
+if(PFSPH_ISA_VARIANTS AND NOT PFSPH_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  # the projection's exact sums in 128-bit vectors (for every build; the baseline has no wider
   # ones): 256-bit floating point in that short loop, every stage, slowed the whole step (the 1D
   # bar: 242 ns per particle-step with it, 214 without; benchmarks/results/projection_cost_width.json)
   set_source_files_properties(src/lammps/fix_pfsph_integrate_project.cpp PROPERTIES COMPILE_OPTIONS
                                                                              -mprefer-vector-width=128)
-  target_compile_definitions(pfsph_x86_64_v3 PRIVATE PFSPH_ISA_VARIANT="x86-64-v3")
-  set_target_properties(pfsph_x86_64_v3 PROPERTIES OUTPUT_NAME "pfsph-x86-64-v3")
-  target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_ISA_VARIANTS)
-  list(APPEND PFSPH_VARIANT_TARGETS pfsph_x86_64_v3)
+  foreach(level v3 v4)
+    string(TOUPPER ${level} _L)
+    if(NOT PFSPH_HAVE_X86_64_${_L})
+      continue()
+    endif()
+    set(_t pfsph_x86_64_${level})
+    add_library(${_t} MODULE ${PFSPH_PLUGIN_SOURCES})
+    pfsph_plugin_target(${_t})
+    target_compile_options(${_t} PRIVATE -march=x86-64-${level})
+    if(level STREQUAL "v4")
+      target_compile_options(${_t} PRIVATE -mtune=skylake-avx512)
+    endif()
+    target_compile_definitions(${_t} PRIVATE PFSPH_ISA_VARIANT="x86-64-${level}")
+    set_target_properties(${_t} PROPERTIES OUTPUT_NAME "pfsph-x86-64-${level}")
+    target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_ISA_${_L})
+    list(APPEND PFSPH_VARIANT_TARGETS ${_t})
+  endforeach()
+  if(PFSPH_VARIANT_TARGETS)
+    target_compile_definitions(pfsphplugin PRIVATE PFSPH_HAVE_ISA_VARIANTS)
+  endif()
 endif()
 
 # a tiny C API over the LAMMPS-free core, for unit tests of kernels and materials through ctypes

@@ -2,10 +2,11 @@
  * pfsphplugin.so (through LAMMPS_PLUGIN_PATH, which the lammps.plugins entry point of the
  * Python package fills in).
  *
- * pfsphplugin.so is built for the baseline x86-64 (SSE2).  Beside it, pfsph-x86-64-v3.so is the
- * same plugin built for x86-64-v3 (AVX2, FMA); on a CPU that has x86-64-v3 the baseline hands
- * the registration over to it, so that LAMMPS creates the styles of the faster copy
- * (docs/install.md, "Vector code").  PFSPH_ISA=baseline keeps the baseline. */
+ * pfsphplugin.so is built for the baseline x86-64 (SSE2).  Beside it, pfsph-x86-64-v3.so and
+ * pfsph-x86-64-v4.so are the same plugin built for x86-64-v3 (AVX2, FMA) and x86-64-v4 (AVX-512);
+ * the baseline hands the registration over to the highest copy the CPU runs, so that LAMMPS
+ * creates the styles of the faster copy (docs/install.md, "Vector code").  PFSPH_ISA=baseline
+ * keeps the baseline, PFSPH_ISA=x86-64-v3 stops at x86-64-v3. */
 #include "lammpsplugin_abi.h"
 
 #include "command_pfsph_set.h"
@@ -81,32 +82,19 @@ void add(lammpsplugin_regfunc reg, void *lmp, void *handle, const char *style, c
 }    // namespace
 
 #ifdef PFSPH_HAVE_ISA_VARIANTS
-// the x86-64-v3 copy beside this file takes over the registration when the CPU runs it; false:
-// register this build's styles (PFSPH_ISA=baseline, an older CPU, or the copy is missing)
-bool hand_over_to_variant(void *lmp, void *regfunc)
+namespace {
+// load pfsph-<level>.so from beside this file and let it register its styles; false (with a
+// WARNING) if it is missing or cannot be loaded
+bool register_variant(void *lmp, void *regfunc, const char *level, bool root)
 {
-  const char *want = std::getenv("PFSPH_ISA");
-  auto *l = (LAMMPS *) lmp;
-  const bool root = l->comm->me == 0;
-  if (want && *want && std::strcmp(want, "auto") != 0) {
-    if (std::strcmp(want, "baseline") == 0) return false;
-    if (std::strcmp(want, "x86-64-v3") != 0 && root)
-      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline or x86-64-v3; using auto\n", want);
-  }
-  __builtin_cpu_init();
-  if (!__builtin_cpu_supports("x86-64-v3")) {
-    if (want && std::strcmp(want, "x86-64-v3") == 0 && root)
-      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v3, but this CPU lacks it; using the baseline build\n");
-    return false;
-  }
   Dl_info info;
-  if (!dladdr((void *) &hand_over_to_variant, &info) || !info.dli_fname) return false;
+  if (!dladdr((void *) &register_variant, &info) || !info.dli_fname) return false;
   std::string path = info.dli_fname;
-  path = path.substr(0, path.find_last_of('/') + 1) + "pfsph-x86-64-v3.so";
+  path = path.substr(0, path.find_last_of('/') + 1) + "pfsph-" + level + ".so";
   void *variant = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!variant) {
     const char *why = dlerror();
-    if (root) utils::logmesg(l, "pfsph: WARNING: could not load {} ({}); using the baseline build\n", path, why);
+    if (root) utils::logmesg((LAMMPS *) lmp, "pfsph: WARNING: could not load {} ({})\n", path, why);
     return false;
   }
   auto init = (void (*)(void *, void *, void *)) dlsym(variant, "lammpsplugin_init");
@@ -116,6 +104,50 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
   }
   init(lmp, variant, regfunc);
   return true;
+}
+}    // namespace
+
+// the highest copy beside this file that the CPU runs (and PFSPH_ISA allows) takes over the
+// registration; false: register this build's styles (PFSPH_ISA=baseline, an older CPU, or no
+// copy could be loaded)
+bool hand_over_to_variant(void *lmp, void *regfunc)
+{
+  const char *want = std::getenv("PFSPH_ISA");
+  auto *l = (LAMMPS *) lmp;
+  const bool root = l->comm->me == 0;
+  // the levels built beside this file that PFSPH_ISA allows
+#ifdef PFSPH_HAVE_ISA_V3
+  bool v3 = true;
+#else
+  bool v3 = false;
+#endif
+#ifdef PFSPH_HAVE_ISA_V4
+  bool v4 = true;
+#else
+  bool v4 = false;
+#endif
+  if (want && *want && std::strcmp(want, "auto") != 0) {
+    if (std::strcmp(want, "baseline") == 0) return false;
+    if (std::strcmp(want, "x86-64-v3") == 0) v4 = false;
+    else if (std::strcmp(want, "x86-64-v4") != 0 && root)
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline, x86-64-v3 or x86-64-v4; using auto\n",
+                     want);
+  }
+  __builtin_cpu_init();
+  const bool cpu_v3 = __builtin_cpu_supports("x86-64-v3"), cpu_v4 = __builtin_cpu_supports("x86-64-v4");
+  if (want && root) {
+    if (std::strcmp(want, "x86-64-v4") == 0 && !cpu_v4)
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v4, but this CPU lacks it; using {}\n",
+                     v3 && cpu_v3 ? "x86-64-v3" : "the baseline build");
+    if (std::strcmp(want, "x86-64-v3") == 0 && !cpu_v3)
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v3, but this CPU lacks it; using the baseline build\n");
+  }
+  if (v4 && cpu_v4 && register_variant(lmp, regfunc, "x86-64-v4", root)) return true;
+  if (v3 && cpu_v3 && register_variant(lmp, regfunc, "x86-64-v3", root)) return true;
+  if ((v3 && cpu_v3) || (v4 && cpu_v4)) {
+    if (root) utils::logmesg(l, "pfsph: WARNING: no faster copy could be loaded; using the baseline build\n");
+  }
+  return false;
 }
 #endif
 
