@@ -17,12 +17,22 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
 
 using namespace LAMMPS_NS;
 
 ComputePfsphGlobal::ComputePfsphGlobal(LAMMPS *lmp, int narg, char **arg) : Compute(lmp, narg, arg)
 {
-  if (narg != 3) error->all(FLERR, "compute pfsph/global: unknown keyword {}", arg[3]);
+  for (int iarg = 3; iarg < narg; iarg += 2) {
+    const std::string key = arg[iarg];
+    if (key != "detectors") error->all(FLERR, "compute pfsph/global: unknown keyword {}", key);
+    if (iarg + 1 >= narg) error->all(FLERR, "compute pfsph/global: {} needs a value (yes or no)", key);
+    const std::string val = arg[iarg + 1];
+    if (val == "yes") detectors_ = true;
+    else if (val == "no") detectors_ = false;
+    else error->all(FLERR, "compute pfsph/global: detectors must be yes or no, got {}", val);
+  }
   vector_flag = 1;
   size_vector = 19;
   extvector = 0;
@@ -107,7 +117,25 @@ void ComputePfsphGlobal::compute_vector()
   for (int a = 0; a < 6; a++) vector[3 + a] = all[2 + a];
   vector[9] = minall;
 
-  // pressure-oscillation and hourglass detectors (docs/theory.md (66)-(69))
+  // pressure-oscillation and hourglass detectors (docs/theory.md (66)-(69)): one pass over the
+  // bonds, skipped with 'detectors no' (their elements are then NaN)
+  if (detectors_) detector_elements(nlocal);
+  else
+    for (int k = 10; k < 14; k++) vector[k] = std::numeric_limits<double>::quiet_NaN();
+
+  // the energy balance of the whole body since the first run (fix pfsph/integrate)
+  double b[8] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2], 0.0, 0.0};
+  if (integrate) integrate->balance(b);
+  vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, force fixes, input between runs
+  vector[15] = b[3];                  // energy removed by D4
+  vector[16] = b[4];                  // energy removed by D2
+  vector[17] = b[2];                  // work of the angular-momentum projection
+  vector[18] = vector[2] + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
+}
+
+// elements [11]-[14]: the detectors' bond pass and their global sums
+void ComputePfsphGlobal::detector_elements(int nlocal)
+{
   if (atom->nmax > nmax) {
     nmax = atom->nmax;
     memory->destroy(det);
@@ -132,13 +160,4 @@ void ComputePfsphGlobal::compute_vector()
   double a2[4];
   MPI_Allreduce(s.second, a2, 4, MPI_DOUBLE, MPI_SUM, world);
   dt::finish(a1, pmaxall, a2, vector + 10);
-
-  // the energy balance of the whole body since the first run (fix pfsph/integrate)
-  double b[8] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2], 0.0, 0.0};
-  if (integrate) integrate->balance(b);
-  vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, force fixes, input between runs
-  vector[15] = b[3];                  // energy removed by D4
-  vector[16] = b[4];                  // energy removed by D2
-  vector[17] = b[2];                  // work of the angular-momentum projection
-  vector[18] = vector[2] + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
 }

@@ -2,7 +2,9 @@
  *
  *   compute ID group pfsph/global
  *
- * Global vector of 14: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
+ *   compute ID group pfsph/global detectors no    (elements [11]-[14] NaN, no bond pass)
+ *
+ * Global vector of 19: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
  * [3] total energy, [4-6] linear momentum sum m v, [7-9] angular momentum sum m x cross v
  * (about the origin), [10] min J = det F, and the detectors of docs/theory.md (66)-(69):
  * [11] eta_p = |p - S(p)|_V / |p - pbar|_V, the pressure roughness against its Shepard average
@@ -38,7 +40,9 @@ class ComputePfsphGlobal : public Compute {
   class FixPfsphIntegrate *integrate = nullptr;
   double **det = nullptr;
   int nmax = 0;
+  bool detectors_ = true;    // keyword detectors: elements [11]-[14] (a bond pass per evaluation)
   void totals(double *sum, double &minJ);
+  void detector_elements(int nlocal);
 };
 
 }    // namespace LAMMPS_NS

@@ -55,10 +55,13 @@ template <int D> void PairPfsph::detectors_t(double **out)
    spectral estimates behind the stability limits (docs/theory.md §8): the largest angular
    frequency of the undamped elastic operator linearised about the reference configuration, and
    the largest damping rate of D4 per unit kappa4.  Power iterations with the mass-weighted
-   Rayleigh quotient from a start vector fixed by the reference positions (not the atom IDs, which
-   create_atoms numbers by the decomposition); the global sums are exact, so the numbers are the
-   same on any number of ranks.  Computed once (the reference operators are
-   fixed) and again only after the materials change.
+   Rayleigh quotient from a start vector fixed by each particle's reference lattice index, (X0 -
+   the body's lowest X0) / dx rounded (not the atom IDs, which create_atoms numbers by the
+   decomposition, and not the bits of X0: 40 iterations converge to about 1 %, so a start vector
+   that changed with the last bit of a position, as LAMMPS's shift balancer or a translation by
+   1e-15 change it, moved the limits by up to 1 % and could flip the choice of kappa4 or dt); the
+   global sums are exact, so the numbers are the same on any number of ranks.  Computed once (the reference operators
+are fixed) and again only after the materials change.
 ------------------------------------------------------------------------- */
 
 namespace {
@@ -66,14 +69,14 @@ constexpr int kPowerIterations = 40;
 // the strain amplitude of the probe deformation: small enough for the linear response
 constexpr double kProbeStrain = 1.0e-6;
 
-// a deterministic start value in [-1, 1] from the bits of a reference position and a component
-double start_value(const double *X0, int a)
+// a deterministic start value in [-1, 1] from a particle's reference lattice index (X0 - lo) / dx,
+// rounded, and a component
+double start_value(const double *X0, const double *lo, double dx, int a)
 {
   uint64_t x = (uint64_t) (a + 1) * 0xBF58476D1CE4E5B9ULL;
   for (int c = 0; c < 3; c++) {
-    uint64_t bits;
-    std::memcpy(&bits, &X0[c], sizeof(bits));
-    x = (x ^ bits) * 0x9E3779B97F4A7C15ULL;
+    const uint64_t k = (uint64_t) std::llround((X0[c] - lo[c]) / dx);
+    x = (x ^ k) * 0x9E3779B97F4A7C15ULL;
     x ^= x >> 32;
   }
   x ^= x >> 31;
@@ -139,10 +142,16 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
   double mtot, unused;
   rayleigh(mtot, unused);
   mtot /= D;
+  // the body's lowest reference coordinates, the origin of the lattice indices of the start vector
+  double **X0 = state_->x0();
+  double lo[3] = {1.0e300, 1.0e300, 1.0e300}, loall[3];
+  for (int i = 0; i < nlocal; i++)
+    for (int c = 0; c < 3; c++) lo[c] = std::min(lo[c], X0[i][c]);
+  MPI_Allreduce(lo, loall, 3, MPI_DOUBLE, MPI_MIN, world);
   Spectrum sp;
   for (int op = 0; op < 2; op++) {
     for (int i = 0; i < nlocal; i++)
-      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(state_->x0()[i], c);
+      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(X0[i], loall, dx_, c);
     double lambda = 0.0;
     for (int it = 0; it < kPowerIterations; it++) {
       double uu, uku;

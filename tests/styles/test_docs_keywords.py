@@ -334,6 +334,8 @@ SPECS = [
         "compute_pfsph_global.md",
         "compute_pfsph_global.cpp",
         r"\bComputePfsphGlobal::ComputePfsphGlobal\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
         command=r"^compute\s+\S+\s+\S+\s+pfsph/global\b",
     ),
     Spec(

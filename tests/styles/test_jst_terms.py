@@ -244,6 +244,31 @@ def test_each_scheme_is_stable_at_its_largest_stable_cfl(scheme):
     assert 0.0 < 1.0 - E[-1] / E[0] < 0.3  # removes energy, and not all of it
 
 
+def test_the_stability_estimate_does_not_depend_on_where_the_body_sits():
+    """The largest stable cfl (f_ID[5]) comes from power iterations that converge to about 1 %;
+    their start vector is fixed by the particles' lattice indices, so a body moved by an ulp (as
+    LAMMPS's shift balancer moves it), by 1e-9 or by a third of a metre gets the same limit, to
+    the round-off of its operators.  (With a start vector from the bits of X0 these moved by up
+    to 0.9 % and could flip the choice of kappa4 or dt.)"""
+    from lammps import lammps
+
+    def largest(shift):
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        lmp.commands_string(COLUMN)
+        if shift:
+            lmp.command(f"displace_atoms all move {shift!r} 0 0 units box")
+        lmp.command("fix step all pfsph/integrate")
+        lmp.command("run 0 post no")
+        out = lmp.extract_fix("step", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 4)
+        lmp.close()
+        return out
+
+    ref = largest(0.0)
+    assert 0.5 < ref < 1.2, ref
+    for shift in (1e-16, 1e-15, 1e-9, 0.37):
+        assert largest(shift) == pytest.approx(ref, rel=1e-9), shift
+
+
 def _switches(lmp, what="sensor"):
     lmp.command(f"compute sw all pfsph/atom {what} x0")
     lmp.command("run 0 post no")
