@@ -68,3 +68,24 @@ def test_smooth_pressure_reads_small(lmp):
     d = detectors(lmp)
     assert d[11] < 0.05, d[11]
     assert d[10] < 0.3, d[10]
+
+
+def test_detectors_no_skips_only_the_detectors(lmp):
+    """`detectors no`: elements 11-14 are NaN, every other element is the full compute's, bit for
+    bit (a body set moving with a velocity field that strains it, after some steps)."""
+    block(lmp, 0.0)
+    lmp.commands_string("""
+compute light all pfsph/global detectors no
+variable vx atom 2.0*(z-0.35)
+variable vz atom 1.0*(x-0.35)
+velocity all set v_vx 0 v_vz
+run 20 post no
+""")
+    full = np.array([lmp.extract_compute("e", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)[k] for k in range(19)])
+    light = np.array([lmp.extract_compute("light", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)[k] for k in range(19)])
+    det = slice(10, 14)
+    assert np.all(np.isfinite(full)) and np.any(full[det] != 0.0)
+    assert np.all(np.isnan(light[det]))
+    keep = np.r_[0:10, 14:19]
+    assert np.array_equal(full[keep], light[keep])
+    assert full[0] > 0.0  # it moves
