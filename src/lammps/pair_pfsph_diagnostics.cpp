@@ -55,13 +55,13 @@ template <int D> void PairPfsph::detectors_t(double **out)
    spectral estimates behind the stability limits (docs/theory.md §8): the largest angular
    frequency of the undamped elastic operator linearised about the reference configuration, and
    the largest damping rate of D4 per unit kappa4.  Power iterations with the mass-weighted
-   Rayleigh quotient from a start vector fixed by each particle's reference lattice index, (X0 -
-   the body's lowest X0) / dx rounded (not the atom IDs, which create_atoms numbers by the
-   decomposition, and not the bits of X0: 40 iterations converge to about 1 %, so a start vector
+   Rayleigh quotient from a start vector fixed by each particle's reference lattice index,
+   (X0 - the body's lowest X0) / dx rounded: not the atom IDs, which create_atoms numbers by the
+   decomposition, and not the bits of X0 (40 iterations converge to about 1 %, so a start vector
    that changed with the last bit of a position, as LAMMPS's shift balancer or a translation by
-   1e-15 change it, moved the limits by up to 1 % and could flip the choice of kappa4 or dt); the
-   global sums are exact, so the numbers are the same on any number of ranks.  Computed once (the reference operators
-are fixed) and again only after the materials change.
+   1e-15 change it, moved the limits by up to 1 % and could flip the choice of kappa4 or dt).
+   The global sums are exact, so the numbers are the same on any number of ranks.  Computed once
+   (the reference operators are fixed) and again only after the materials change.
 ------------------------------------------------------------------------- */
 
 namespace {
