@@ -151,12 +151,9 @@ void ComputePfsphGlobal::detector_elements(int nlocal)
   MPI_Allreduce(&s.pmax, &pmaxall, 1, MPI_DOUBLE, MPI_MAX, world);
   const double pbar = a1[0] > 0.0 ? a1[1] / a1[0] : 0.0;
   // lattice indices counted from the body's lowest reference coordinate
-  double **X0 = state->x0();
-  double lo[3] = {1e300, 1e300, 1e300}, loall[3];
-  for (int i = 0; i < nlocal; i++)
-    for (int a = 0; a < 3; a++) lo[a] = std::min(lo[a], X0[i][a]);
-  MPI_Allreduce(lo, loall, 3, MPI_DOUBLE, MPI_MIN, world);
-  dt::second_sums(nlocal, pair->dim(), atom->mask, groupbit, vol, det, X0, loall, pair->dx(), pbar, s);
+  double lo[3];
+  state->lowest_x0(lo);
+  dt::second_sums(nlocal, pair->dim(), atom->mask, groupbit, vol, det, state->x0(), lo, pair->dx(), pbar, s);
   double a2[4];
   MPI_Allreduce(s.second, a2, 4, MPI_DOUBLE, MPI_SUM, world);
   dt::finish(a1, pmaxall, a2, vector + 10);

@@ -129,6 +129,14 @@ void FixPfsphState::volume_range(double &vmin, double &vmax)
   vmin = gall[1];
 }
 
+void FixPfsphState::lowest_x0(double *lo) const
+{
+  double mine[3] = {1.0e300, 1.0e300, 1.0e300};
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int a = 0; a < 3; a++) mine[a] = std::min(mine[a], X0[i][a]);
+  MPI_Allreduce(mine, lo, 3, MPI_DOUBLE, MPI_MIN, world);
+}
+
 /* ----------------------------------------------------------------------
    the settings of the build; the bonds of a built body carry image codes of the planes they
    were built with and operators of its h, so these cannot change (also after read_restart)

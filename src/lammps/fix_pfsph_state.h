@@ -67,6 +67,9 @@ class FixPfsphState : public Fix {
   double particle_volume(int i) const;
   // smallest and largest reference volume of all particles (an error names a particle with V <= 0)
   void volume_range(double &vmin, double &vmax);
+  // the body's lowest reference coordinate on each axis (collective): the origin of its
+  // reference lattice indices (X0 - lo) / dx
+  void lowest_x0(double *lo) const;
   // the settings of the build; once built, they must be the ones the bonds were built with
   void configure(const BuildSettings &s);
 

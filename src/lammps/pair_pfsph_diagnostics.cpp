@@ -142,16 +142,14 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
   double mtot, unused;
   rayleigh(mtot, unused);
   mtot /= D;
-  // the body's lowest reference coordinates, the origin of the lattice indices of the start vector
+  // the origin of the lattice indices of the start vector
   double **X0 = state_->x0();
-  double lo[3] = {1.0e300, 1.0e300, 1.0e300}, loall[3];
-  for (int i = 0; i < nlocal; i++)
-    for (int c = 0; c < 3; c++) lo[c] = std::min(lo[c], X0[i][c]);
-  MPI_Allreduce(lo, loall, 3, MPI_DOUBLE, MPI_MIN, world);
+  double lo[3];
+  state_->lowest_x0(lo);
   Spectrum sp;
   for (int op = 0; op < 2; op++) {
     for (int i = 0; i < nlocal; i++)
-      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(X0[i], loall, dx_, c);
+      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(X0[i], lo, dx_, c);
     double lambda = 0.0;
     for (int it = 0; it < kPowerIterations; it++) {
       double uu, uku;
