@@ -219,6 +219,17 @@ void FixPfsphState::map_partners()
     MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, world);
     tagint pair[2] = {bad_i, bad_j};
     MPI_Bcast(pair, 2, MPI_LMP_TAGINT, first, world);
+    // particles that crossed a fixed ('f') boundary were dropped at this reneighbouring: LAMMPS
+    // has not counted them yet (its lost-atoms check comes at the next thermo output)
+    bigint here = nlocal, now = 0;
+    MPI_Allreduce(&here, &now, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+    if (now < atom->natoms)
+      error->all(FLERR,
+                 "pfsph: {} particle(s) left the simulation box by step {} (LAMMPS drops atoms that "
+                 "cross a fixed boundary 'f'), and {} bond partner(s) are gone with them: particle "
+                 "{} lost its partner {}. Use a shrink-wrapped boundary ('s' or 'm') or a box "
+                 "that holds the body's whole motion",
+                 atom->natoms - now, update->ntimestep, nall, pair[0], pair[1]);
     error->all(FLERR,
                "pfsph: {} bond partner(s) missing at step {}: particle {} lost its partner {}. "
                "The partner is farther away than the ghost cutoff ({:.6g}); increase it with "

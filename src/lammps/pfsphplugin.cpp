@@ -24,6 +24,7 @@
 #include "utils.h"
 
 #include <dlfcn.h>
+#include <strings.h>
 
 #include <cstdlib>
 #include <cstring>
@@ -126,20 +127,21 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
 #else
   bool v4 = false;
 #endif
-  if (want && *want && std::strcmp(want, "auto") != 0) {
-    if (std::strcmp(want, "baseline") == 0) return false;
-    if (std::strcmp(want, "x86-64-v3") == 0) v4 = false;
-    else if (std::strcmp(want, "x86-64-v4") != 0 && root)
+  // (the value in any case: PFSPH_ISA=X86-64-V3 is x86-64-v3)
+  if (want && *want && strcasecmp(want, "auto") != 0) {
+    if (strcasecmp(want, "baseline") == 0) return false;
+    if (strcasecmp(want, "x86-64-v3") == 0) v4 = false;
+    else if (strcasecmp(want, "x86-64-v4") != 0 && root)
       utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline, x86-64-v3 or x86-64-v4; using auto\n",
                      want);
   }
   __builtin_cpu_init();
   const bool cpu_v3 = __builtin_cpu_supports("x86-64-v3"), cpu_v4 = __builtin_cpu_supports("x86-64-v4");
   if (want && root) {
-    if (std::strcmp(want, "x86-64-v4") == 0 && !cpu_v4)
+    if (strcasecmp(want, "x86-64-v4") == 0 && !cpu_v4)
       utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v4, but this CPU lacks it; using {}\n",
                      v3 && cpu_v3 ? "x86-64-v3" : "the baseline build");
-    if (std::strcmp(want, "x86-64-v3") == 0 && !cpu_v3)
+    if (strcasecmp(want, "x86-64-v3") == 0 && !cpu_v3)
       utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA=x86-64-v3, but this CPU lacks it; using the baseline build\n");
   }
   if (v4 && cpu_v4 && register_variant(lmp, regfunc, "x86-64-v4", root)) return true;

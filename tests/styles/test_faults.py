@@ -5,6 +5,7 @@
 * a timestep above the stability limit -> WARNING with the limit and the largest stable step;
 * a bond partner lost because the ghost cutoff is too small, on 2 ranks -> the partner-missing
   ERROR, every rank stops (no hang);
+* particles dropped by a fixed ('f') boundary -> an ERROR that says so (not the ghost-cutoff advice);
 * singular correction matrices (isolated particles) -> ERROR with the particle IDs, also on 2 ranks.
 
 Never a signal, a hang or a NaN in the thermo output.
@@ -184,6 +185,40 @@ def test_partner_missing_is_cured_by_stretch(tmp_path):
     rc, out = run_lmp(deck, np=2, cwd=tmp_path, timeout=60)
     assert "bond partner(s) missing" not in out, out[-3000:]
     assert rc == 0 and not error_lines(out), out[-3000:]
+
+
+LEAVES_BOX = (
+    BASE.replace("boundary        s s s", "boundary        f f f")
+    .replace(
+        "create_box      1 body",
+        "region          box block -0.05 0.55 -0.05 0.45 -0.05 0.45 units box\ncreate_box      1 box",
+    )
+    .replace("pair_style      pfsph hratio 1.3", "pair_style      pfsph hratio 1.3 stretch 3")
+    .replace(
+        "region          base block INF 0.05 INF INF INF INF units box\ngroup           base region base\n"
+        "velocity        all set 0 0 -1 units box\nfix             clamp base pfsph/velocity 0 0 0",
+        "region          r block 0.35 INF INF INF INF INF units box\ngroup           r region r\n"
+        "fix             out r pfsph/velocity 50 0 0",
+    )
+    .replace("run             5", "thermo          1\nrun             200")
+)
+
+
+@pytest.mark.parametrize("np_", [1, pytest.param(2, marks=pytest.mark.mpi)])
+def test_particles_leaving_a_fixed_box_are_named_as_the_cause(tmp_path, np_):
+    """A face of the block pulled at 50 m/s through the x face of a fixed ('f') box 0.15 m away:
+    LAMMPS drops the particles that cross it.  The error must say that particles left the box (how
+    many, at which step) and point to 's'/'m' boundaries, not to the ghost cutoff (whose advice
+    would not help: `stretch 3` is ample here)."""
+    assert "pfsph/velocity 50 0 0" in LEAVES_BOX and "f f f" in LEAVES_BOX
+    rc, out = run_lmp(LEAVES_BOX, np=np_, cwd=tmp_path, timeout=60)
+    text = "\n".join(_clean_failure(rc, out))
+    m = re.search(r"pfsph: (\d+) particle\(s\) left the simulation box by step (\d+)", text)
+    assert m, text
+    # the 5 x 5 face at X = 0.4 (and no more) has crossed X = 0.55 when the error stops the run
+    assert int(m.group(1)) == 25 and int(m.group(2)) >= 1, text
+    assert "boundary 'f'" in text and "'s' or 'm'" in text
+    assert "ghost cutoff" not in text
 
 
 ISOLATED = (

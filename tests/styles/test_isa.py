@@ -93,6 +93,9 @@ def test_the_highest_copy_runs_by_default_and_the_others_on_request(tmp_path):
     assert "pair pfsph: baseline x86-64 build" in out, out[-2000:]
     out, _ = _run(tmp_path, "asked", {"PFSPH_ISA": "x86-64-v3"})
     assert "pair pfsph: x86-64-v3 build" in out, out[-2000:]
+    # the value in any case
+    out, _ = _run(tmp_path, "upper", {"PFSPH_ISA": "BaseLine"})
+    assert "pair pfsph: baseline x86-64 build" in out and "WARNING" not in out, out[-2000:]
 
 
 @needs_v4
