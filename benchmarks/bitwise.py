@@ -1,6 +1,7 @@
 """Bitwise fingerprints of trajectories: the hashes of the final x, v and F of every example deck
-at its test size (both formulations), of the bending column for 200 steps (rk2 and rk3) and of
-the spinning cube under rk3 (the projection's exact last stage), on
+at its test size (both formulations), of the bending column for 0.04 s (leapfrog and rk3), of
+the punch at the example's resolution (5 mm of travel), and of the spinning cube under rk3 (the
+projection's exact last stage), on
 1 rank, 2 ranks and 1 rank x 2 OpenMP threads (pair_style pfsph/omp).
 
 A behaviour-preserving change must leave every hash unchanged.  Run it with the old and the new
@@ -10,8 +11,16 @@ build (each installed in its own virtual environment) and compare:
     python benchmarks/bitwise.py --venv .venv --out new.json
     python benchmarks/bitwise.py --compare old.json new.json
 
-Rows are matched by reference position (create_atoms numbers atoms by owning rank, so IDs differ
-between decompositions); each hash is the SHA-256 of the float64 bytes of the array in that order.
+Rows are matched by reference position; each hash is the SHA-256 of the float64 bytes of the
+array in that order.
+
+The runs on 2 ranks split the box along its last axis (z in 3D, y in 2D: `processors 1 1 *` or
+`processors 1 * 1` ahead of the deck).  create_atoms numbers the atoms of each rank after those
+of the ranks before it, looping over that axis outermost, so this split gives every atom the ID
+it has on one rank; the bond sums run in ID order, so a rank-invariant build then gives the same
+hashes on 1 rank, 2 ranks and 2 threads.  Every record is checked for that (the list of runs
+whose three configurations disagree is printed, and makes the exit status 1), besides the
+comparison of two records.
 """
 
 from __future__ import annotations
@@ -33,10 +42,17 @@ from pfsph.io import loops, read_dump
 from pfsph.run import MPI_ENV, run
 
 EXAMPLES = Bench.of(__file__).examples
-# 200 steps of the 3969-particle column: dt = 0.3 * 1.3 * 0.125 / c_p = 2.0136e-4 s
+# 0.0402 s of the 3969-particle column (200 steps of rk2 at cfl 0.3 when it was the default; 80 of
+# the leapfrog, 120 of rk3 now)
 BENDING200 = {"n": 9, "tend": 0.0402, "tdump": 1.0}
+# the punch at the example's resolution (25 x 9, split in y on 2 ranks), the example's 5 mm of
+# travel: its symmetry plane, sticking punch and clamped base
+PUNCH9 = {"ny": 9, "tend": 5e-4, "tdump": 1.0}
+# the example deck of each run name that is not an example's own
+DECK_OF = {"bending200": "bending", "punch9": "punch"}
 
 WRAPPER = """\
+processors      {grid}
 include         {deck}
 compute         bitref all pfsph/atom x0 y0 z0
 run             0 post no
@@ -57,6 +73,7 @@ def runs() -> list[tuple[str, str, dict]]:
         out.append((case, "disp", dict(small, **BASELINE)))
     out.append(("bending200", "pF-JST", dict(BENDING200)))
     out.append(("bending200", "pF-rk3", dict(BENDING200, scheme="rk3")))
+    out.append(("punch9", "pF-JST", dict(PUNCH9)))
     # a free body under rk3: the projection's last stage with the torque target (RK3_LAST)
     out.append(("spinning_cube", "pF-rk3", dict(SMALL["spinning_cube"], scheme="rk3")))
     return out
@@ -79,10 +96,13 @@ def read_final(path: Path) -> dict:
 
 def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> dict:
     ranks, threads = CONFIGS[config]
-    deck_case = "bending" if case == "bending200" else case
+    deck_case = DECK_OF.get(case, case)
     with tempfile.TemporaryDirectory(prefix="pfsph_bitwise_") as wd:
         wd = Path(wd)
-        deck = WRAPPER.format(deck=EXAMPLES / deck_case / f"in.{deck_case}")
+        path = EXAMPLES / deck_case / f"in.{deck_case}"
+        # split along the axis create_atoms loops over outermost (the IDs of one rank)
+        grid = "1 * 1" if "dimension       2" in path.read_text() else "1 1 *"
+        deck = WRAPPER.format(grid=grid, deck=path)
         rc = run(
             deck,
             np=ranks,
@@ -100,6 +120,25 @@ def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> 
         if rc != 0 or not (wd / "final.dump").exists():
             return {"error": f"rc {rc}: " + "\n".join(ln for ln in log.splitlines() if "ERROR" in ln)[-500:]}
         return read_final(wd / "final.dump") | {"steps": max(lp.steps for lp in loops(log))}
+
+
+def variant_mismatches(rec: dict) -> list[str]:
+    """The runs (case/method) whose configurations (1 rank, 2 ranks, 2 threads) do not share
+    their hashes of x, v and F."""
+    groups: dict[str, list[tuple]] = {}
+    for key, r in rec.items():
+        run_, _, _cfg = key.rpartition("/")
+        groups.setdefault(run_, []).append(tuple(r.get(k) for k in ("x", "v", "F")))
+    return sorted(k for k, hashes in groups.items() if len(set(hashes)) > 1)
+
+
+def report_invariance(rec: dict, name: str) -> bool:
+    bad = variant_mismatches(rec)
+    nruns = len({k.rpartition("/")[0] for k in rec})
+    print(f"{name}: {nruns - len(bad)} of {nruns} runs identical on 1 rank, 2 ranks and 2 threads")
+    for k in bad:
+        print(f"  differs between {', '.join(sorted(CONFIGS))}: {k}")
+    return not bad
 
 
 def main() -> int:
@@ -125,7 +164,8 @@ def main() -> int:
             f"{len(old) - len(bad)} of {len(old)} runs bitwise identical"
             + (f"; only in NEW: {missing}" if missing else "")
         )
-        return 1 if bad else 0
+        invariant = report_invariance(new, str(a.compare[1]))
+        return 1 if bad or not invariant else 0
     jobs = [(c, m, v, cfg) for c, m, v in runs() for cfg in CONFIGS]
     with ThreadPoolExecutor(a.j) as ex:
         res = list(ex.map(lambda j: one(a.venv.resolve() if a.venv else None, *j), jobs))
@@ -138,7 +178,8 @@ def main() -> int:
         print(text)
     for k, r in errors.items():
         print(f"{k}: {r['error']}", file=sys.stderr)
-    return 1 if errors else 0
+    invariant = report_invariance(out, str(a.out) if a.out else "this build")
+    return 1 if errors or not invariant else 0
 
 
 if __name__ == "__main__":
