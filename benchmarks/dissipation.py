@@ -92,6 +92,14 @@ CANDIDATES = {
     "lf-cfl05-k32-diff": _cand("verlet", "0.5", "0.03125", DIFF),
     "rk3-k32-diff": _cand("rk3", "0.75", "0.03125", DIFF),
     "rk3-k0": _cand("rk3", "0.75", "0", NOD2),
+    # leapfrog with more D2 at fronts: kappa2 0.6 / 1, or the difference sensor's threshold halved
+    "lf-k32-diff-k2-0.6": _cand("verlet", "0.75", "0.03125", ("0.6", "difference", "0.1")),
+    "lf-k32-diff-k2-1": _cand("verlet", "0.75", "0.03125", ("1", "difference", "0.1")),
+    "lf-k32-diff-s0.05": _cand("verlet", "0.75", "0.03125", ("0.3", "difference", "0.05")),
+    "lf-k32-diff-k2-1.5": _cand("verlet", "0.75", "0.03125", ("1.5", "difference", "0.1")),
+    "lf-k32-diff-k2-2": _cand("verlet", "0.75", "0.03125", ("2", "difference", "0.1")),
+    "lf-k32-diff-s0.07": _cand("verlet", "0.75", "0.03125", ("0.3", "difference", "0.07")),
+    "lf-k32-diff-k2-0.6-s0.07": _cand("verlet", "0.75", "0.03125", ("0.6", "difference", "0.07")),
     "disp-lf": _cand("verlet", "0.75", "0", NOD2, "disp"),
     "disp-lf-cfl03": _cand("verlet", "0.3", "0", NOD2, "disp"),
 }
@@ -151,7 +159,9 @@ TARGETS = {
     "bending": "energy loss <= 6 %, mean eta_p <= 0.20, min J >= 0.93, bulk pressure error <= 0.17 (against both references)",
     "tensile": "roughness ratio <= 0.6 and energy loss <= 40 %",
     "rod1d": "tip-u RMS <= 1.0 % at N = 200, overshoot <= 10 % at 200 and 400",
-    "cube": "orders >= 1.9 (17 -> 33; e_v and e_P at T/8 and 3T/8) and e_v(T/8) <= 0.015 at 9^3",
+    "cube": "orders >= 1.9 (17 -> 33; e_v and e_P at T/8 and 3T/8) and e_v(T/8) <= 0.015 at 9^3 on the "
+    "issue's scale, the exact largest |v| at T/8 (the tables divide by the amplitude, sqrt 2 times that: "
+    "e_v(T/8) <= 0.0106 in them)",
     "spinning": "|E(end)/E0 - 1| <= 1 % and L drift <= 1e-12",
     "punch": "travel reached >= 8.4 mm",
     "twisting": "completes 0.3 s",
@@ -590,10 +600,16 @@ def postprocess(recs: list[dict], cfgs: dict) -> None:
     tensile roughness ratios, cube orders."""
     for r in recs:
         if r["case"] == "bending" and r.get("role") == "candidate":
+            # recomputed where both dumps are at hand; otherwise the value computed when they were
+            # is kept (run folders are not versioned: a fresh checkout has none of them)
+            prev = r.get("bulk_pressure_error") or {}
             r["bulk_pressure_error"] = {}
             for ref in REFS:
                 rr = find(recs, "bending", ref, role="reference")
-                if rr is None:
+                have = rr is not None and all((B.root / x["run_folder"] / "dump.bending").exists() for x in (r, rr))
+                if not have and prev.get(ref):
+                    r["bulk_pressure_error"][ref] = prev[ref]
+                elif rr is None:
                     r["bulk_pressure_error"][ref] = {"error": "no reference run"}
                 elif not r.get("completed") and not (B.root / r["run_folder"] / "dump.bending").exists():
                     r["bulk_pressure_error"][ref] = None
@@ -679,7 +695,8 @@ def targets(recs: list[dict], cfgs: dict) -> dict:
             o = r33.get("orders") or {}
             vals = [o.get(q) for q in ("e_v_T8", "e_P_T8", "e_v_3T8", "e_P_3T8")]
             if all(v is not None for v in vals) and r9.get("e_v_T8") is not None:
-                res["cube"] = bool(min(vals) >= 1.9 and r9["e_v_T8"] <= 0.015)
+                # the target's scale is the exact |v| at T/8, amplitude / sqrt 2 (LowDispersionCube.errors)
+                res["cube"] = bool(min(vals) >= 1.9 and r9["e_v_T8"] * math.sqrt(2.0) <= 0.015)
             else:
                 res["cube"] = False
         r = get("spinning", c)
