@@ -22,14 +22,22 @@ inline int default_scheme(bool pF)
   return scheme::VERLET;
 }
 
+// D2's coefficient with the leapfrog: 1.5 halves the rod's front overshoot against 0.3 (8.0 % /
+// 9.6 % at 200 / 400 particles, against 16.0 % / 18.0 %) and leaves the smooth cases (bending,
+// twisting, spinning) as they were, where the sensor keeps D2 off (docs/choosing_settings.md)
+constexpr double kLeapfrogKappa2 = 1.5;
+// D2's coefficient with rk3 (its study candidate; not re-tuned with the leapfrog's)
+constexpr double kRk3Kappa2 = 0.3;
+
 inline Defaults defaults(bool pF, int kind)
 {
   if (!pF) return {scheme::kDefaultCfl[kind], 0.0, 0.0, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
   switch (kind) {
     case scheme::RK2: return {scheme::kDefaultCfl[kind], 1.0 / 8.0, 1.0, jst::PEAK, jst::kSensorDefault};
     case scheme::RK3:
-      return {scheme::kDefaultCfl[kind], 1.0 / 32.0, 0.3, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
-    default: return {scheme::kDefaultCfl[kind], 1.0 / 32.0, 0.3, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
+      return {scheme::kDefaultCfl[kind], 1.0 / 32.0, kRk3Kappa2, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
+    default:
+      return {scheme::kDefaultCfl[kind], 1.0 / 32.0, kLeapfrogKappa2, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
   }
 }
 

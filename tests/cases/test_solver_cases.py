@@ -24,11 +24,14 @@ def run_rod(tmp_path: Path, **vars) -> dict:
 
 
 def test_rod1d_defaults_meet_the_targets(tmp_path):
-    """200 particles, 4 periods, default settings: tip-u RMS <= 1.1 % of the amplitude and the
-    period within 0.5 % (benchmarks/RESULTS.md, rod1d); the run is stable (no growth of the tip signal)."""
+    """200 particles, 4 periods, default settings: tip-u RMS <= 1.1 % of the amplitude, the
+    velocity overshoot at the fronts <= 10 % of v0 (8.0 % measured; 16 % with the former default
+    kappa2 0.3) and the period within 0.5 % (benchmarks/RESULTS.md, rod1d); the run is stable (no
+    growth of the tip signal)."""
     r = run_rod(tmp_path)
     assert r["t"][-1] >= 4 * Rod().period * 0.999
     assert r["rms"] <= 0.011, r
+    assert 0.0 < r["overshoot"] <= 0.10, r
     assert abs(r["period_error"]) <= 0.005, r
     # the last period's tip amplitude is not larger than the first's: no instability
     T = Rod().period

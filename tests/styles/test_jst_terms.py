@@ -299,23 +299,33 @@ def test_difference_sensor_is_off_on_the_smooth_bending_column():
 
 def test_difference_sensor_switches_on_at_the_rod_front(tmp_path, monkeypatch):
     """The rod's velocity front (docs/theory.md (70)-(72)) at t = T/8, half-way along the rod: the
-    switch reaches its cap (the stability cap of (56c)) at the front and is 0 on the smooth
-    fields well behind it and ahead of its smeared tail; it rises continuously (smoothstep), so
-    values strictly between 0 and the cap exist."""
+    switch reaches its cap (the stability cap of (56c)) at the front and is 0 ahead of its smeared
+    tail and nearly everywhere well behind it (at most 5 % of the particles there); it rises continuously (smoothstep), so
+    values strictly between 0 and the cap exist.  The cap is inversely proportional to kappa2
+    (dt kappa2 c h eps 2 sum V w <= 0.75), so D2's strength at the front, kappa2 times the switch,
+    is what does not depend on kappa2: 0.23 here for 0.3 and 1.5 alike."""
     from lammps import lammps
 
     monkeypatch.chdir(tmp_path)
     lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite", "-var", "periods", "0.125"])
     lmp.file(str(EXAMPLES / "rod1d" / "in.rod1d"))
     a = _switches(lmp)
+    kappa2 = lmp.extract_fix("step", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 3)  # f_step[4], kappa2 in use
     lmp.close()
+    assert kappa2 > 0.0
     sw, X = a[:, 0], a[:, 1]
     front = 0.5  # c T / 8 = L / 2 from the clamp at X = 0
     near = np.abs(X - front) < 0.05
     interior = (X > 0.05) & (X < 0.95)  # the cap is larger at the ends, which have fewer bonds
-    assert sw[near].max() == pytest.approx(sw[interior].max(), rel=1e-12) and sw[near].max() > 0.5
+    assert sw[near].max() == pytest.approx(sw[interior].max(), rel=1e-12)
+    assert kappa2 * sw[near].max() > 0.2, (kappa2, sw[near].max())
     behind = (X > 0.05) & (X < front - 0.15)
     ahead = X > front + 0.3
-    assert np.all(sw[behind] == 0.0), (X[behind][sw[behind] > 0], sw[behind][sw[behind] > 0])
+    # behind the front the exact field is uniform, but the front leaves dispersive ripples there:
+    # with kappa2 1.5 they switch D2 on at 1 of its 60 particles (X = 0.32, 0.09), with 0.3 at none
+    assert np.count_nonzero(sw[behind]) <= 0.05 * np.count_nonzero(behind), (
+        X[behind][sw[behind] > 0],
+        sw[behind][sw[behind] > 0],
+    )
     assert np.all(sw[ahead] == 0.0), (X[ahead][sw[ahead] > 0], sw[ahead][sw[ahead] > 0])
     assert np.any((sw > 0.0) & (sw < 0.5 * sw[interior].max()))
