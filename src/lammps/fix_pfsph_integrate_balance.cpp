@@ -405,7 +405,15 @@ uint64_t FixPfsphIntegrate::state_hash()
 bool FixPfsphIntegrate::restore_kept_force()
 {
   if (scheme_ != pfsph::scheme::VERLET || fkeep_step_ != update->ntimestep) return false;
-  if (state_hash() != fkeep_hash_) return false;
+  if (state_hash() != fkeep_hash_) {
+    // the re-evaluated force takes v for the half-step velocity of its D4, D2 and F rate: the
+    // continuation leaves the uninterrupted trajectory by the dissipation's share of one kick
+    if (comm->me == 0)
+      utils::logmesg(lmp, "pfsph/integrate: x, v or F changed since the last run (a velocity, set, displace_atoms "
+                          "or balance command, or Python): the leapfrog force is evaluated again from this state, "
+                          "so the run does not continue the previous one bit for bit\n");
+    return false;
+  }
   double **f = atom->f;
   for (int i = 0; i < atom->nlocal; i++)
     for (int a = 0; a < 3; a++) f[i][a] = fkeep[i][a];

@@ -132,7 +132,7 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
     if (strcasecmp(want, "baseline") == 0) return false;
     if (strcasecmp(want, "x86-64-v3") == 0) v4 = false;
     else if (strcasecmp(want, "x86-64-v4") != 0 && root)
-      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA={} is not auto, baseline, x86-64-v3 or x86-64-v4; using auto\n",
+      utils::logmesg(l, "pfsph: WARNING: PFSPH_ISA='{}' is not auto, baseline, x86-64-v3 or x86-64-v4; using auto\n",
                      want);
   }
   __builtin_cpu_init();

@@ -386,6 +386,25 @@ def test_velocity_between_runs_is_not_undone_by_the_kept_force():
     lmp.close()
 
 
+def test_a_changed_state_between_runs_is_logged(tmp_path):
+    """When the leapfrog cannot take its kept force back (something moved x, v or F between the
+    runs: here displace_atoms by 1e-12 m, as LAMMPS's shift balancer moves positions by an ulp),
+    the log says that the run does not continue the previous one bit for bit; a plain run after
+    run says nothing."""
+    from test_bad_settings import BASE
+
+    from conftest import run_lmp
+
+    deck = BASE.replace("run             5", "run 5\nrun 5\ndisplace_atoms all move 1e-12 0 0 units box\nrun 5\nrun 5")
+    assert deck.count("run 5") == 4
+    rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
+    assert rc == 0, out[-3000:]
+    msg = "pfsph/integrate: x, v or F changed since the last run"
+    assert out.count(msg) == 1, out[-3000:]
+    # at the set-up of the third run: after two runs' Loop time lines, before the third's
+    assert out[: out.index(msg)].count("Loop time") == 2, out[-3000:]
+
+
 @pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
 @pytest.mark.parametrize("angmom", ["no", "yes"])
 def test_the_work_of_lammps_force_fixes_is_external_work(scheme, angmom):

@@ -110,7 +110,7 @@ def test_an_avx512_cpu_runs_the_x86_64_v4_copy(tmp_path):
 @needs_variant
 def test_an_unknown_isa_value_warns_and_picks_automatically(tmp_path):
     out, _ = _run(tmp_path, "bogus", {"PFSPH_ISA": "avx9000"})
-    assert "PFSPH_ISA=avx9000 is not auto, baseline, x86-64-v3 or x86-64-v4" in out, out[-2000:]
+    assert "PFSPH_ISA='avx9000' is not auto, baseline, x86-64-v3 or x86-64-v4" in out, out[-2000:]
     assert f"pair pfsph: {AUTO} build" in out
 
 
