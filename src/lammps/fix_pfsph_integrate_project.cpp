@@ -167,16 +167,27 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   const double zero[3] = {0.0, 0.0, 0.0};
   const double c1d = pr::fused(lam[1], zero[2], -pr::rounded(lam[2] * zero[1])) + beta[0];
   over_particles(nlocal, nth, [=](int t, int lo, int hi) {
-    double p = 0.0;
-    for (int i = lo; i < hi; i++) {
+    // the correction of one particle, returning its power v . (its change of f)
+    auto one = [&](int i) {
       double *fi = f[i];
       const double before[3] = {fi[0], fi[1], fi[2]};
       if constexpr (D == 1) fi[0] = pr::fused(vol[i], c1d, fi[0]);
       else pr::correct(D, vol[i], lv[i], lam, beta, fi);
       const double *vi = v[i];
-      for (int a = 0; a < D; a++) p += vi[a] * (fi[a] - before[a]);
+      double q = vi[0] * (fi[0] - before[0]);
+      for (int a = 1; a < D; a++) q += vi[a] * (fi[a] - before[a]);
+      return q;
+    };
+    // the power in two partial sums (pairs of particles): one sum carried through every
+    // particle would make the loop wait on its additions
+    double p0 = 0.0, p1 = 0.0;
+    int i = lo;
+    for (; i + 1 < hi; i += 2) {
+      p0 += one(i);
+      p1 += one(i + 1);
     }
-    tp[t] = p;
+    if (i < hi) p0 += one(i);
+    tp[t] = p0 + p1;
   });
   double p = 0.0;
   for (int t = 0; t < std::max(nth, 1); t++) p += tp[t];
