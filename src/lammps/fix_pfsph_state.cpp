@@ -12,6 +12,7 @@
 #include "force.h"
 #include "memory.h"
 #include "update.h"
+#include "utils.h"
 
 #include <cmath>
 #include <cstdint>
@@ -223,13 +224,43 @@ void FixPfsphState::map_partners()
     // has not counted them yet (its lost-atoms check comes at the next thermo output)
     bigint here = nlocal, now = 0;
     MPI_Allreduce(&here, &now, 1, MPI_LMP_BIGINT, MPI_SUM, world);
-    if (now < atom->natoms)
+    if (now < atom->natoms) {
+      // the fixed face the lost particles crossed: the one towards which the particles that lost
+      // partners lie, from the body's centroid (sums over the owned particles: those particles,
+      // and all)
+      double mine_sums[8] = {}, sums[8] = {};
+      for (int i = 0; i < nlocal; i++) {
+        bool lost = false;
+        for (int k = 0; k < npartner_[i] && !lost; k++) lost = plocal[i][k] < 0;
+        for (int a = 0; a < 3; a++) {
+          mine_sums[a] += atom->x[i][a];
+          if (lost) mine_sums[4 + a] += atom->x[i][a];
+        }
+        mine_sums[3] += 1.0;
+        if (lost) mine_sums[7] += 1.0;
+      }
+      MPI_Allreduce(mine_sums, sums, 8, MPI_DOUBLE, MPI_SUM, world);
+      int face = -1;
+      double most = 0.0;
+      for (int d = 0; d < domain->dimension; d++) {
+        const double offset = sums[4 + d] / sums[7] - sums[d] / sums[3];
+        for (int side = 0; side < 2; side++) {
+          if (domain->boundary[d][side] != 1) continue;    // 1: fixed ('f')
+          const double toward = (side ? offset : -offset) / (domain->boxhi[d] - domain->boxlo[d]);
+          if (toward > most) face = 2 * d + side, most = toward;
+        }
+      }
+      const std::string where = face < 0 ? std::string()
+                                         : fmt::format(", which crossed the {} {} face of the box ({} = {:.6g})",
+                                                       face % 2 ? "upper" : "lower", "xyz"[face / 2], "xyz"[face / 2],
+                                                       face % 2 ? domain->boxhi[face / 2] : domain->boxlo[face / 2]);
       error->all(FLERR,
                  "pfsph: {} particle(s) left the simulation box by step {} (LAMMPS drops atoms that "
                  "cross a fixed boundary 'f'), and {} bond partner(s) are gone with them: particle "
-                 "{} lost its partner {}. Use a shrink-wrapped boundary ('s' or 'm') or a box "
+                 "{} lost its partner {}{}. Use a shrink-wrapped boundary ('s' or 'm') or a box "
                  "that holds the body's whole motion",
-                 atom->natoms - now, update->ntimestep, nall, pair[0], pair[1]);
+                 atom->natoms - now, update->ntimestep, nall, pair[0], pair[1], where);
+    }
     error->all(FLERR,
                "pfsph: {} bond partner(s) missing at step {}: particle {} lost its partner {}. "
                "The partner is farther away than the ghost cutoff ({:.6g}); increase it with "

@@ -208,8 +208,8 @@ LEAVES_BOX = (
 def test_particles_leaving_a_fixed_box_are_named_as_the_cause(tmp_path, np_):
     """A face of the block pulled at 50 m/s through the x face of a fixed ('f') box 0.15 m away:
     LAMMPS drops the particles that cross it.  The error must say that particles left the box (how
-    many, at which step) and point to 's'/'m' boundaries, not to the ghost cutoff (whose advice
-    would not help: `stretch 3` is ample here)."""
+    many, at which step, through which face) and point to 's'/'m' boundaries, not to the ghost
+    cutoff (whose advice would not help: `stretch 3` is ample here)."""
     assert "pfsph/velocity 50 0 0" in LEAVES_BOX and "f f f" in LEAVES_BOX
     rc, out = run_lmp(LEAVES_BOX, np=np_, cwd=tmp_path, timeout=60)
     text = "\n".join(_clean_failure(rc, out))
@@ -219,6 +219,8 @@ def test_particles_leaving_a_fixed_box_are_named_as_the_cause(tmp_path, np_):
     assert int(m.group(1)) == 25 and int(m.group(2)) >= 1, text
     assert "boundary 'f'" in text and "'s' or 'm'" in text
     assert "ghost cutoff" not in text
+    # and the face they crossed: the upper x face at 0.55 (not the nearer y and z faces at -0.05)
+    assert "which crossed the upper x face of the box (x = 0.55)" in text, text
 
 
 ISOLATED = (
