@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import re
 import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
@@ -101,7 +102,7 @@ def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> 
         wd = Path(wd)
         path = EXAMPLES / deck_case / f"in.{deck_case}"
         # split along the axis create_atoms loops over outermost (the IDs of one rank)
-        grid = "1 * 1" if "dimension       2" in path.read_text() else "1 1 *"
+        grid = "1 * 1" if re.search(r"^dimension\s+2\b", path.read_text(), re.M) else "1 1 *"
         deck = WRAPPER.format(grid=grid, deck=path)
         rc = run(
             deck,

@@ -300,8 +300,8 @@ def test_difference_sensor_is_off_on_the_smooth_bending_column():
 def test_difference_sensor_switches_on_at_the_rod_front(tmp_path, monkeypatch):
     """The rod's velocity front (docs/theory.md (70)-(72)) at t = T/8, half-way along the rod: the
     switch reaches its cap (the stability cap of (56c)) at the front and is 0 ahead of its smeared
-    tail and nearly everywhere well behind it (at most 5 % of the particles there); it rises continuously (smoothstep), so
-    values strictly between 0 and the cap exist.  The cap is inversely proportional to kappa2
+    tail and nearly everywhere well behind it (at most 5 % of the particles there); it rises
+    continuously (smoothstep), so values strictly between 0 and the cap exist.  The cap is inversely proportional to kappa2
     (dt kappa2 c h eps 2 sum V w <= 0.75), so D2's strength at the front, kappa2 times the switch,
     is what does not depend on kappa2: 0.23 here for 0.3 and 1.5 alike."""
     from lammps import lammps
