@@ -19,6 +19,7 @@
 #include "kernel.h"
 #include "layout.h"
 #include "material.h"
+#include "operators.h"
 
 #include <Eigen/Dense>
 
@@ -163,7 +164,7 @@ template <int D> void bond_record(const WendlandC2 &kernel, const Vec<D> &Xi, co
   b[2 * D] = Vj * lam_ab;
   b[2 * D + 1] = Vj * lam_ba;
   b[2 * D + 2] = Vj * 2.0 * std::fabs(kv.dw_r);
-  for (int a = 0; a < D; a++) b[2 * D + 3 + a] = -r[a];    // X_b' - X_a
+  bond_vector<D>(Xi, Xj, &b[2 * D + 3]);    // X_b' - X_a
 }
 
 }    // namespace pfsph

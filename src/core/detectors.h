@@ -38,10 +38,11 @@ namespace detectors {
       const double w0 = vol[i] * w00;
       const double pi_i = pv[layout::kStrideV * i + layout::kSlotPressure];
       double wsum = w0, psm = w0 * pi_i, hg = 0.0;
-      const double *bx = b.C[i];
       const int *pj = b.plocal[i], *pc = b.pcode[i];
       const int np = b.npartner[i];
-      for (int k = 0; k < np; k++, bx += b.nc) {
+      for (int k = 0; k < np; k++) {
+        double ctmp[D + 1];
+        const double *bx = bond_c<D>(b, img, i, k, ctmp);
         const int j = pj[k];
         const int code = pc[k];
         const double *s = img.sign(code);

@@ -233,10 +233,10 @@ struct Evaluation {
     for (int a = 0; a < D; a++) vi[a] = pvi[a];
     const double theta_i = jst2 ? pwi[layout::kSlotSwitch] : 0.0;
     const double rho_i = mat[type[i]].rho0();
-    const double *ba = b.A[i], *bb = b.B[i], *bc = b.C[i];
+    const double *ba = b.A[i], *bb = b.B[i];
     const int *pj = b.plocal[i], *pc = b.pcode[i];
     const int np = b.npartner[i];
-    for (int k = 0; k < np; k++, ba += b.na, bb += b.nb, bc += b.nc) {
+    for (int k = 0; k < np; k++, ba += b.na, bb += b.nb) {
       __builtin_prefetch(bb + kPrefetch);
       __builtin_prefetch(pj + k + kPrefetch / 2);
       const int j = pj[k];
@@ -251,6 +251,8 @@ struct Evaluation {
         const double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
         if (eps > 0.0) {
           const double *t = IMG ? images->geom(pc[k]) : ones;
+          double ctmp[D + 1];
+          const double *bc = bond_c<D>(b, *images, i, k, ctmp);
           const double wgt = eps * bc[0] * 0.5 * (rho_i + mat[type[j]].rho0());
           jst::d2_bond<D, IMG>(d2, wdx, wgt, pv + layout::kStrideV * j, wf + layout::kStrideF * j, bc + 1, vi, s, t);
         }

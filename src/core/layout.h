@@ -58,6 +58,18 @@ namespace layout {
     c[2 * D + 2] = x[0];
   }
 
+  // the stream A and B records -> the first 2D + 2 values of the canonical record (those it has
+  // before the stream C part)
+  inline void join_streams_ab(int D, const double *a, const double *b, double *c)
+  {
+    for (int d = 0; d < D; d++) {
+      c[d] = a[d];
+      c[D + d] = b[d];
+    }
+    c[2 * D] = a[D];
+    c[2 * D + 1] = b[D];
+  }
+
   /* ---- per-particle fields of an evaluation (owned + ghosts), flat, laid out for the pass that
    * reads them from the partners:
    *   pv[kStrideV i]: v (3), hydrostatic pressure                              (first pass)

@@ -42,9 +42,35 @@ struct BondStreams {
   int *const *pcode = nullptr;
   double *const *A = nullptr;    // V_b G_ab, V_b Lambda_ab
   double *const *B = nullptr;    // V_b T G_b'a, V_b Lambda_b'a
-  double *const *C = nullptr;    // V_b 2 |W'| / r, X_b' - X_a
+  double *const *C = nullptr;    // V_b 2 |W'| / r, X_b' - X_a (nc = D + 1), or V_b 2 |W'| / r only
+  // (nc = 1): then X_b' - X_a comes from the reference positions X0 of the owned and ghost
+  // particles (rows of 3; bond_c)
+  double *const *X0 = nullptr;
   int na = 0, nb = 0, nc = 0;
 };
+
+// the reference bond vector X_b' - X_a from the reference positions of a and of the image b'
+// (as the bond build stores it, docs/theory.md (36))
+template <int D> inline void bond_vector(const Vec<D> &Xa, const Vec<D> &Xb, double *dX)
+{
+  const Vec<D> r = Xa - Xb;
+  for (int a = 0; a < D; a++) dX[a] = -r[a];
+}
+
+// stream C of bond k of owned particle i (D + 1 values: V_b 2 |W'| / r, X_b' - X_a): the stored
+// record, or, where the store keeps the D2 weight only (nc = 1), the weight and the bond vector
+// from the reference positions, written to tmp; img: the mirror images (X' = T X + o, as the
+// build has it; the partner itself, code 0, at its own X0)
+template <int D> inline const double *bond_c(const BondStreams &b, const MirrorImages &img, int i, int k, double *tmp)
+{
+  const double *c = b.C[i] + (size_t) k * b.nc;
+  if (b.nc != 1) return c;
+  tmp[0] = c[0];
+  const double *Xj = b.X0[b.plocal[i][k]];
+  const int code = b.pcode[i][k];
+  bond_vector<D>(vec_of<D>(b.X0[i]), code ? img.position<D>(Xj, code) : vec_of<D>(Xj), tmp + 1);
+  return tmp;
+}
 
 // the value of component a of the image: S_a x, or x itself without mirror planes
 template <bool IMG> inline double image_value(const double *s, int a, double x)

@@ -45,6 +45,9 @@ FixPfsphState::FixPfsphState(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg,
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
   atom->add_callback(Atom::RESTART);
+  // the ghosts' X0, from which derived bond vectors are recomputed (derive_bond_geometry)
+  comm_border = 3;
+  atom->add_callback(Atom::BORDER);
   for (int i = 0; i < atom->nlocal; i++) init_atom(i);
   update_maxexchange();
 }
@@ -53,6 +56,7 @@ FixPfsphState::~FixPfsphState()
 {
   atom->delete_callback(id, Atom::GROW);
   atom->delete_callback(id, Atom::RESTART);
+  atom->delete_callback(id, Atom::BORDER);
   memory->destroy(X0);
   memory->destroy(vol);
   memory->destroy(F);
@@ -94,12 +98,14 @@ void FixPfsphState::setup_post_neighbor()
   if (!built_) build_bonds();
   compact_bonds();
   map_partners();
+  if (derive_pending_) derive_bond_geometry();
 }
 
 void FixPfsphState::post_neighbor()
 {
   compact_bonds();
   map_partners();
+  if (derive_pending_) derive_bond_geometry();
 }
 
 /* ----------------------------------------------------------------------
@@ -364,7 +370,7 @@ int FixPfsphState::pack_exchange(int i, double *buf)
   int m = pack_reference(i, buf);
   for (int a = 0; a < 3; a++) buf[m++] = vn[i][a];
   for (int a = 0; a < 9; a++) buf[m++] = Fn[i][a];
-  return m + pack_bonds(i, &buf[m]);
+  return m + pack_bonds(i, &buf[m], false);
 }
 
 int FixPfsphState::unpack_exchange(int nlocal, double *buf)
@@ -372,7 +378,7 @@ int FixPfsphState::unpack_exchange(int nlocal, double *buf)
   int m = unpack_reference(nlocal, buf);
   for (int a = 0; a < 3; a++) vn[nlocal][a] = buf[m++];
   for (int a = 0; a < 9; a++) Fn[nlocal][a] = buf[m++];
-  m += unpack_bonds(nlocal, &buf[m]);
+  m += unpack_bonds(nlocal, &buf[m], false);
   for (int a = 0; a < 9; a++) dF[nlocal][a] = 0.0;
   return m;
 }
@@ -386,7 +392,7 @@ int FixPfsphState::pack_restart(int i, double *buf)
 {
   int m = 1;
   m += pack_reference(i, &buf[m]);
-  m += pack_bonds(i, &buf[m]);
+  m += pack_bonds(i, &buf[m], true);
   // other fixes skip this record by its leading count
   buf[0] = m;
   return m;
@@ -402,7 +408,7 @@ void FixPfsphState::unpack_restart(int nlocal, int nth)
   m++;
   const double *buf = extra[nlocal];
   m += unpack_reference(nlocal, &buf[m]);
-  m += unpack_bonds(nlocal, &buf[m]);
+  m += unpack_bonds(nlocal, &buf[m], true);
   if (m - start != count)
     error->one(FLERR, "fix PFSPH_STATE: corrupt restart record of particle {} ({} values, expected {})",
                atom->tag[nlocal], m - start, count);
@@ -478,17 +484,43 @@ void FixPfsphState::restart(char *buf)
 
 int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
+  if (comm_x0_) return pack_border(n, list_, buf);
   int m = 0;
   for (int ii = 0; ii < n; ii++)
-    for (int a = 0; a < comm_width_; a++) buf[m++] = comm_x0_ ? X0[list_[ii]][a] : corr[list_[ii]][a];
+    for (int a = 0; a < comm_width_; a++) buf[m++] = corr[list_[ii]][a];
   return m;
 }
 
 void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
 {
+  if (comm_x0_) {
+    unpack_border(n, first, buf);
+    return;
+  }
   int m = 0;
   for (int i = first; i < first + n; i++)
-    for (int a = 0; a < comm_width_; a++) (comm_x0_ ? X0[i] : corr[i])[a] = buf[m++];
+    for (int a = 0; a < comm_width_; a++) corr[i][a] = buf[m++];
+}
+
+/* ----------------------------------------------------------------------
+   the ghosts' reference positions (with every new set of ghosts, and by forward communication
+   after a build): derived bond vectors are recomputed from them
+------------------------------------------------------------------------- */
+
+int FixPfsphState::pack_border(int n, int *list_, double *buf)
+{
+  int m = 0;
+  for (int ii = 0; ii < n; ii++)
+    for (int a = 0; a < 3; a++) buf[m++] = X0[list_[ii]][a];
+  return m;
+}
+
+int FixPfsphState::unpack_border(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++)
+    for (int a = 0; a < 3; a++) X0[i][a] = buf[m++];
+  return m;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -60,6 +60,8 @@ class FixPfsphState : public Fix {
   void restart(char *) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
+  int pack_border(int, int *, double *) override;
+  int unpack_border(int, int, double *) override;
   double memory_usage() override;
 
   // reference densities by type: the volumes are V = m / rho0 from then on
@@ -141,6 +143,16 @@ class FixPfsphState : public Fix {
   std::vector<tagint *> partner_;
   std::vector<int *> pcode_;
   std::vector<double *> bondA, bondB, bondC;
+  // stream C keeps the D2 weight only, and the reference bond vector is derived from the X0 of
+  // the owned and ghost particles (which travel with the ghosts: pack_border), when that gives
+  // every stored vector to the bit, as in a body that does not reach across a periodic boundary
+  // (derive_bond_geometry, checked after every build and restart read)
+  bool derived_c_ = false;
+  bool derive_pending_ = false;
+  void derive_bond_geometry();
+  void use_derived_vectors();
+  void bond_vector_of(int i, int k, int j, double *dX) const;
+  int exchange_bond_width() const;
   std::vector<int *> plocal;
   double **corr = nullptr;    // per-particle correction data during the build (owned + ghosts)
 
@@ -159,8 +171,8 @@ class FixPfsphState : public Fix {
   void map_partners();
   int pack_reference(int i, double *buf) const;
   int unpack_reference(int i, const double *buf);
-  int pack_bonds(int i, double *buf) const;
-  int unpack_bonds(int i, const double *buf);
+  int pack_bonds(int i, double *buf, bool restart) const;
+  int unpack_bonds(int i, const double *buf, bool restart);
   void get_bond(int i, int k, double *canonical) const;
   void set_bond(int i, int k, const double *canonical);
   void check_configuration(const BuildSettings &s) const;

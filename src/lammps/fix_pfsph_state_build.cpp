@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -163,9 +164,23 @@ template <int D> void FixPfsphState::find_partners(double support)
             }
   };
 
-  // 1. the count of each row, and the store for them
+  // 1. the count of each row, and the store for them.  With it, whether the reference bond
+  // vectors can be derived from X0 (derive_bond_geometry): then the store is made without them,
+  // so that they never take memory
   std::vector<int> count(std::max(nlocal, 1), 0);
-  for (int i = 0; i < nlocal; i++) visit(i, [&](int, int) { count[i]++; });
+  int same = 1;
+  for (int i = 0; i < nlocal; i++)
+    visit(i, [&](int j, int code) {
+      count[i]++;
+      if (!same) return;
+      double stored[3], derived[3];
+      pfsph::bond_vector<D>(pfsph::vec_of<D>(x[i]), images_.position<D>(x[j], code), stored);
+      pfsph::bond_vector<D>(pfsph::vec_of<D>(X0[i]), code ? images_.position<D>(X0[j], code) : pfsph::vec_of<D>(X0[j]),
+                            derived);
+      same = std::memcmp(stored, derived, D * sizeof(double)) == 0;
+    });
+  int derive = 0;
+  MPI_Allreduce(&same, &derive, 1, MPI_INT, MPI_MIN, world);
   int maxp = 0;
   bigint total = 0;
   for (int i = 0; i < nlocal; i++) {
@@ -175,6 +190,8 @@ template <int D> void FixPfsphState::find_partners(double support)
   int maxall = 0;
   MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
   allocate_bonds(std::max(maxall, 1), D);
+  derive_pending_ = false;    // (decided here)
+  if (derive) use_derived_vectors();
   reserve_pool(total);
   for (int i = 0; i < nlocal; i++) append_row(i, count[i]);
 
@@ -244,11 +261,15 @@ template <int D> void FixPfsphState::build_bonds_t()
   auto pos = [&](int i) { return pfsph::vec_of<D>(x[i]); };
   check_geometry<D>();
 
-  // reference state of the owned particles
+  // reference state of the owned particles, and the ghosts' X0
   for (int i = 0; i < nlocal; i++) {
     unwrapped(i, X0[i]);
     vol[i] = particle_volume(i);
   }
+  comm_x0_ = true;
+  comm_width_ = 3;
+  comm->forward_comm(this, 3);
+  comm_x0_ = false;
 
   // 1. the bonds inside the support, in the reference configuration, as the rows of the store
   find_partners<D>(support);

@@ -9,6 +9,7 @@
 #include "layout.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "error.h"
 #include "memory.h"
 
@@ -18,6 +19,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 #include <vector>
 
 using namespace LAMMPS_NS;
@@ -32,6 +34,10 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
   dim_ = dim_new;
   nbv = layout::bond_width(dim_);
   na = nb = nc = layout::stream_width(dim_);
+  // stream C is stored whole until derive_bond_geometry has checked that its bond vectors can be
+  // derived
+  derived_c_ = false;
+  derive_pending_ = true;
   for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) std::vector<double>().swap(*v);
   std::vector<tagint>().swap(pool_tag_);
   std::vector<int>().swap(pool_code_);
@@ -78,7 +84,7 @@ void FixPfsphState::bind_row(int i)
   plocal[i] = any ? &pool_local_[o] : nullptr;
   bondA[i] = any ? &pool_A_[o * na] : nullptr;
   bondB[i] = any ? &pool_B_[o * nb] : nullptr;
-  bondC[i] = any ? &pool_C_[o * nc] : nullptr;
+  bondC[i] = any && nc ? &pool_C_[o * nc] : nullptr;
 }
 
 void FixPfsphState::bind_rows()
@@ -212,7 +218,14 @@ void FixPfsphState::rewrite_rows(bigint live)
 
 void FixPfsphState::update_maxexchange()
 {
-  maxexchange = layout::kAtomExchange + 1 + maxpartner * (layout::kBondHeader + nbv);
+  maxexchange = layout::kAtomExchange + 1 + maxpartner * (layout::kBondHeader + exchange_bond_width());
+}
+
+// the values of a bond in an exchange buffer: the canonical record, without its reference bond
+// vector (its last dim values) when that is derived (both ends of an exchange are in the same mode)
+int FixPfsphState::exchange_bond_width() const
+{
+  return derived_c_ ? nbv - dim_ : nbv;
 }
 
 pfsph::BondStreams FixPfsphState::bonds() const
@@ -224,10 +237,86 @@ pfsph::BondStreams FixPfsphState::bonds() const
   b.A = bondA.data();
   b.B = bondB.data();
   b.C = bondC.data();
+  b.X0 = X0;
   b.na = na;
   b.nb = nb;
   b.nc = nc;
   return b;
+}
+
+/* ----------------------------------------------------------------------
+   the reference bond vectors derived from the reference positions: after a build or a restart
+   read (at the next partner mapping), every stored X_b' - X_a is compared with the one
+   bond_vector gives from X0 of the particle and of its partner (the ghosts' X0 by forward
+   communication here, and with every new set of ghosts later: pack_border).  If every bond of
+   every rank agrees to the bit, stream C keeps the D2 weight only and the vectors are recomputed
+   where they are read (the D2 terms, the detectors, restart files); otherwise (a body bonded
+   across a periodic boundary, whose ghosts' X0 are those of their owners) it stays whole.
+   Collective.
+------------------------------------------------------------------------- */
+
+void FixPfsphState::derive_bond_geometry()
+{
+  derive_pending_ = false;
+  if (!built_ || derived_c_) return;
+  comm_x0_ = true;
+  comm_width_ = 3;
+  comm->forward_comm(this, 3);
+  comm_x0_ = false;
+  int same = 1;
+  double dX[3];
+  for (int i = 0; i < atom->nlocal && same; i++)
+    for (int k = 0; k < npartner_[i] && same; k++) {
+      const int j = plocal[i][k];
+      if (j < 0) {
+        same = 0;
+        break;
+      }
+      bond_vector_of(i, k, j, dX);
+      same = std::memcmp(dX, &bondC[i][k * nc + 1], dim_ * sizeof(double)) == 0;
+    }
+  int all = 0;
+  MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, world);
+  if (!all) return;
+  // the weights alone, record by record in place (each moves to a lower or the same index); the
+  // pool keeps the others' capacity (reserve_pool grows them together)
+  const bigint records = (bigint) pool_tag_.size();
+  for (bigint r = 0; r < records; r++) pool_C_[r] = pool_C_[r * nc];
+  pool_C_.resize(records);
+  pool_C_.shrink_to_fit();
+  advise_huge_pages(pool_C_.data(), pool_C_.size() * sizeof(double));
+  use_derived_vectors();
+  bind_rows();
+}
+
+// from now on stream C holds the D2 weights only (the pool is empty or already of that width)
+void FixPfsphState::use_derived_vectors()
+{
+  nc = 1;
+  derived_c_ = true;
+  derive_pending_ = false;
+  update_maxexchange();
+  if (comm->me == 0)
+    utils::logmesg(lmp,
+                   "pfsph: the reference bond vectors are recomputed from the reference positions ({} bytes "
+                   "per bond not stored)\n",
+                   (int) (dim_ * sizeof(double)));
+}
+
+// X_b' - X_a of bond k of owned particle i with its partner at local index j (any copy of it:
+// every copy has the partner's X0), dim values
+void FixPfsphState::bond_vector_of(int i, int k, int j, double *dX) const
+{
+  // (the same expressions as pfsph::bond_c's)
+  const int code = pcode_[i][k];
+  auto at = [&](auto dim_c) {
+    constexpr int D = decltype(dim_c)::value;
+    pfsph::bond_vector<D>(pfsph::vec_of<D>(X0[i]), code ? images_.position<D>(X0[j], code) : pfsph::vec_of<D>(X0[j]),
+                          dX);
+  };
+  if (dim_ == 1) at(std::integral_constant<int, 1>());
+  else if (dim_ == 2) at(std::integral_constant<int, 2>());
+  else at(std::integral_constant<int, 3>());
 }
 
 /* ----------------------------------------------------------------------
@@ -296,33 +385,58 @@ void FixPfsphState::copy_arrays(int i, int j, int /*delflag*/)
    one bond in the canonical order <-> the three storage streams (layout.h)
 ------------------------------------------------------------------------- */
 
+// the canonical record of bond k of owned particle i; a derived bond vector comes from the
+// partner's copy that the atom map finds (restart files are written after the ghosts were
+// rebuilt, when the local indices of the partners may be those of the last reneighbouring)
 void FixPfsphState::get_bond(int i, int k, double *c) const
 {
-  layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc], c);
+  if (!derived_c_) {
+    layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc], c);
+    return;
+  }
+  const int j = atom->map(partner_[i][k]);
+  if (j < 0)
+    error->one(FLERR, "fix PFSPH_STATE: particle {} cannot find its partner {} to write its bond", atom->tag[i],
+               partner_[i][k]);
+  double x[4];
+  x[0] = bondC[i][k];
+  bond_vector_of(i, k, j, x + 1);
+  layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], x, c);
 }
 
+// the canonical record into the streams (without its bond vector when that is derived)
 void FixPfsphState::set_bond(int i, int k, const double *c)
 {
-  layout::split_bond(dim_, c, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc]);
+  double x[4];
+  layout::split_bond(dim_, c, &bondA[i][k * na], &bondB[i][k * nb], derived_c_ ? x : &bondC[i][k * nc]);
+  if (derived_c_) bondC[i][k] = x[0];
 }
 
-// a particle's bonds, as exchange buffers and restart records carry them:
-// npartner, then per bond the partner tag, the image code and the canonical record
-int FixPfsphState::pack_bonds(int i, double *buf) const
+// a particle's bonds, as exchange buffers and restart records carry them: npartner, then per
+// bond the partner tag, the image code and the canonical record (in an exchange buffer without
+// its stream C part when that is derived: exchange_bond_width)
+int FixPfsphState::pack_bonds(int i, double *buf, bool restart) const
 {
   int m = 0;
   const int np = npartner_[i];
+  const int width = restart ? nbv : exchange_bond_width();
   buf[m++] = ubuf(np).d;
   for (int k = 0; k < np; k++) {
     buf[m++] = ubuf(partner_[i][k]).d;
     buf[m++] = ubuf(pcode_[i][k]).d;
-    get_bond(i, k, &buf[m]);
-    m += nbv;
+    if (width == nbv) {
+      get_bond(i, k, &buf[m]);
+    } else {
+      // the canonical record up to its D2 weight (layout.h)
+      layout::join_streams_ab(dim_, &bondA[i][k * na], &bondB[i][k * nb], &buf[m]);
+      buf[m + width - 1] = bondC[i][k];
+    }
+    m += width;
   }
   return m;
 }
 
-int FixPfsphState::unpack_bonds(int i, const double *buf)
+int FixPfsphState::unpack_bonds(int i, const double *buf, bool restart)
 {
   int m = 0;
   const int np = (int) ubuf(buf[m++]).i;
@@ -331,12 +445,15 @@ int FixPfsphState::unpack_bonds(int i, const double *buf)
                "fix PFSPH_STATE: the record of particle {} has {} partners, more than the {} of the "
                "restart header",
                atom->tag[i], np, maxpartner);
+  const int width = restart ? nbv : exchange_bond_width();
+  double c[layout::bond_width(3)] = {};
   append_row(i, np);
   for (int k = 0; k < np; k++) {
     partner_[i][k] = (tagint) ubuf(buf[m++]).i;
     pcode_[i][k] = (int) ubuf(buf[m++]).i;
-    set_bond(i, k, &buf[m]);
-    m += nbv;
+    std::copy(&buf[m], &buf[m] + width, c);
+    set_bond(i, k, c);
+    m += width;
     plocal[i][k] = -1;
   }
   return m;

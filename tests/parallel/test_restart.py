@@ -84,6 +84,9 @@ def _continue(run, np_write, np_read, **extra):
     out = second["out"]
     # the state comes from the file: the bonds are not rebuilt, the run continues at step N
     assert "reference bonds built" not in out
+    # every bond vector in the file (written from the reference positions,
+    # docs/fix_pfsph_state.md) are those recomputed after the read, to the bit
+    assert out.count("pfsph: the reference bond vectors are recomputed") == 1
     th = read_thermo(out)[-1]
     assert th["Step"][0] == NFIRST and th["Step"][-1] == NFIRST + NSECOND
     return second
