@@ -17,24 +17,34 @@ from pfsph.io import error_lines, read_dump
 
 DERIVED = "pfsph: the reference bond vectors are recomputed from the reference positions"
 
-# a 16 x 4 x 4 bar struck at its left end (3 m/s against the rest) and drifting along x at
-# 1.5 m/s in a fixed box, so that about half of it crosses x = 1.95 (the middle of the box: the
-# 2-rank cut) in the run
-STRUCK_BAR = """
+
+def _bar(boundary: str, box_hi: int, bar_hi: float) -> str:
+    """A 4 x 4 rubber-like bar along x (spacing 0.1 m) from x = 0 to bar_hi lattice spacings, in a
+    box from -1 (0 when periodic along x) to box_hi spacings."""
+    lo = 0 if boundary.startswith("p") else -1
+    return f"""
 units           si
 dimension       3
-boundary        f f f
+boundary        {boundary}
 atom_modify     map array
 lattice         sc 0.1
-region          box block -1 40 -1 4 -1 4
+region          box block {lo} {box_hi} -1 4 -1 4
 create_box      1 box
-region          bar block 0 15.5 0 3.5 0 3.5
+region          bar block 0 {bar_hi} 0 3.5 0 3.5
 create_atoms    1 region bar
 mass            1 1.0
 pair_style      pfsph hratio 1.3
 pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3
 neighbor        0.03 bin
-neigh_modify    every 1 delay 0 check yes
+"""
+
+
+# a 16 x 4 x 4 bar struck at its left end (3 m/s against the rest) and drifting along x at
+# 1.5 m/s in a fixed box, so that about half of it crosses x = 1.95 (the middle of the box: the
+# 2-rank cut) in the run
+STRUCK_BAR = (
+    _bar("f f f", 40, 15.5)
+    + """neigh_modify    every 1 delay 0 check yes
 region          left block INF 0.5 INF INF INF INF
 group           left region left
 velocity        all set 1.5 0 0 units box
@@ -46,6 +56,7 @@ thermo_style    custom step c_smax
 run             300
 write_dump      all custom final.dump id x y z vx vy vz fx fy fz f_PFSPH_STATE[*] modify sort id format float %.17g
 """
+)
 
 
 @pytest.mark.mpi
@@ -74,27 +85,14 @@ def test_a_body_bonded_across_a_periodic_boundary_keeps_the_block(tmp_path):
     """A bar filling a box periodic along x is bonded to itself across the face: its ghosts' X0
     are those of their owners, the recomputed bond vectors would differ, and they are kept (no
     message).  The same bar in a shrink-wrapped box recomputes them."""
-    periodic = """
-units           si
-dimension       3
-boundary        p s s
-atom_modify     map array
-lattice         sc 0.1
-region          box block 0 10 -1 4 -1 4
-create_box      1 box
-region          bar block 0 9.99 0 3.5 0 3.5
-create_atoms    1 region bar
-mass            1 1.0
-pair_style      pfsph hratio 1.3
-pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3
-neighbor        0.03 bin
-velocity        all set 0 1 0 units box
+    run = """velocity        all set 0 1 0 units box
 fix             step all pfsph/integrate angmom no
 run             10
 """
+    periodic = _bar("p s s", 10, 9.99) + run
     rc, out = run_lmp(periodic, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert DERIVED not in out
-    rc, out = run_lmp(periodic.replace("boundary        p s s", "boundary        s s s"), cwd=tmp_path, timeout=60)
+    rc, out = run_lmp(_bar("s s s", 10, 9.99) + run, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert out.count(DERIVED) == 1
