@@ -198,6 +198,7 @@ void FixPfsphState::map_partners()
 {
   if (!built_) return;
   bond_epoch_++;
+  mapped_ = {atom->nlocal, atom->nghost, border_epoch_};
   const int nlocal = atom->nlocal;
   const tagint *tag = atom->tag;
   int nmissing = 0;
@@ -484,7 +485,7 @@ void FixPfsphState::restart(char *buf)
 
 int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
-  if (comm_x0_) return pack_border(n, list_, buf);
+  if (comm_x0_) return pack_x0(n, list_, buf);
   int m = 0;
   for (int ii = 0; ii < n; ii++)
     for (int a = 0; a < comm_width_; a++) buf[m++] = corr[list_[ii]][a];
@@ -494,7 +495,7 @@ int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_f
 void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
 {
   if (comm_x0_) {
-    unpack_border(n, first, buf);
+    unpack_x0(n, first, buf);
     return;
   }
   int m = 0;
@@ -509,18 +510,38 @@ void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
 
 int FixPfsphState::pack_border(int n, int *list_, double *buf)
 {
+  border_epoch_++;    // new ghosts: the partners' local indices are those of the last mapping
+  return pack_x0(n, list_, buf);
+}
+
+int FixPfsphState::unpack_border(int n, int first, double *buf)
+{
+  border_epoch_++;
+  return unpack_x0(n, first, buf);
+}
+
+int FixPfsphState::pack_x0(int n, const int *list_, double *buf) const
+{
   int m = 0;
   for (int ii = 0; ii < n; ii++)
     for (int a = 0; a < 3; a++) buf[m++] = X0[list_[ii]][a];
   return m;
 }
 
-int FixPfsphState::unpack_border(int n, int first, double *buf)
+int FixPfsphState::unpack_x0(int n, int first, const double *buf)
 {
   int m = 0;
   for (int i = first; i < first + n; i++)
     for (int a = 0; a < 3; a++) X0[i][a] = buf[m++];
   return m;
+}
+
+// true if the partners' local indices still point at the current owned and ghost particles:
+// no exchange (which clears the ghosts) or new ghosts since the last mapping, as between runs
+// after displace_atoms, balance, change_box or write_restart (local)
+bool FixPfsphState::partners_current() const
+{
+  return mapped_.nlocal == atom->nlocal && mapped_.nghost == atom->nghost && mapped_.border_epoch == border_epoch_;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -76,6 +76,7 @@ class FixPfsphState : public Fix {
   void configure(const BuildSettings &s);
 
   bool built() const { return built_; }
+  bool partners_current() const;
   int dim() const { return dim_; }
   // incremented whenever the partners' local indices are remapped (reneighbouring, build)
   long bond_epoch() const { return bond_epoch_; }
@@ -147,6 +148,15 @@ class FixPfsphState : public Fix {
   // the owned and ghost particles (which travel with the ghosts: pack_border), when that gives
   // every stored vector to the bit, as in a body that does not reach across a periodic boundary
   // (derive_bond_geometry, checked after every build and restart read)
+  // the particles the partners' local indices were mapped to (map_partners): counts, and
+  // border_epoch_ (new ghosts) at that time
+  struct Mapped {
+    int nlocal = -1, nghost = -1;
+    long border_epoch = -1;
+  } mapped_;
+  long border_epoch_ = 0;
+  int pack_x0(int n, const int *list_, double *buf) const;
+  int unpack_x0(int n, int first, const double *buf);
   bool derived_c_ = false;
   bool derive_pending_ = false;
   void derive_bond_geometry();

@@ -17,8 +17,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <vector>
 
@@ -263,21 +265,31 @@ void FixPfsphState::derive_bond_geometry()
   comm_width_ = 3;
   comm->forward_comm(this, 3);
   comm_x0_ = false;
-  int same = 1;
+  // (a restart file written in this mode holds NaN where a partner was not at hand: those count
+  // as agreeing, and must be recomputed)
+  int flags[2] = {1, 0}, all[2];    // every vector agrees; NaN vectors seen (as -1 for MIN)
   double dX[3];
-  for (int i = 0; i < atom->nlocal && same; i++)
-    for (int k = 0; k < npartner_[i] && same; k++) {
+  for (int i = 0; i < atom->nlocal && flags[0]; i++)
+    for (int k = 0; k < npartner_[i] && flags[0]; k++) {
       const int j = plocal[i][k];
       if (j < 0) {
-        same = 0;
+        flags[0] = 0;
         break;
       }
+      const double *stored = &bondC[i][k * nc + 1];
+      if (std::isnan(stored[0])) {
+        flags[1] = -1;
+        continue;
+      }
       bond_vector_of(i, k, j, dX);
-      same = std::memcmp(dX, &bondC[i][k * nc + 1], dim_ * sizeof(double)) == 0;
+      flags[0] = std::memcmp(dX, stored, dim_ * sizeof(double)) == 0;
     }
-  int all = 0;
-  MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, world);
-  if (!all) return;
+  MPI_Allreduce(flags, all, 2, MPI_INT, MPI_MIN, world);
+  if (!all[0] && all[1] < 0)
+    error->all(FLERR, "fix PFSPH_STATE: the restart file leaves reference bond vectors to be recomputed from the "
+                      "reference positions, and here they do not agree with the file's others (was the box made "
+                      "periodic?); write the restart file again after a run, or without 'noinit'");
+  if (!all[0]) return;
   // the weights alone, record by record in place (each moves to a lower or the same index); the
   // pool keeps the others' capacity (reserve_pool grows them together)
   const bigint records = (bigint) pool_tag_.size();
@@ -394,13 +406,15 @@ void FixPfsphState::get_bond(int i, int k, double *c) const
     layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], &bondC[i][k * nc], c);
     return;
   }
+  // (a partner that is not here, after a command that moved particles between ranks and cleared
+  // the ghosts, before 'write_restart noinit': NaN, which the reading side recomputes, as it does
+  // every derived vector; derive_bond_geometry)
   const int j = atom->map(partner_[i][k]);
-  if (j < 0)
-    error->one(FLERR, "fix PFSPH_STATE: particle {} cannot find its partner {} to write its bond", atom->tag[i],
-               partner_[i][k]);
   double x[4];
   x[0] = bondC[i][k];
-  bond_vector_of(i, k, j, x + 1);
+  if (j >= 0) bond_vector_of(i, k, j, x + 1);
+  else
+    for (int a = 0; a < dim_; a++) x[1 + a] = std::numeric_limits<double>::quiet_NaN();
   layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], x, c);
 }
 

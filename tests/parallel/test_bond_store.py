@@ -96,3 +96,61 @@ run             10
     rc, out = run_lmp(_bar("s s s", 10, 9.99) + run, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert out.count(DERIVED) == 1
+
+
+# the struck bar of 150 steps on 2 ranks, then a command that moves the particles between the
+# ranks outside a run (LAMMPS clears the ghosts; the next run rebuilds them)
+MOVED = STRUCK_BAR.replace("create_box", "processors 2 1 1\ncreate_box").split("run             300")[0] + (
+    "compute         d all pfsph/atom hourglass psmooth\nrun             150\nbalance         1.0 x 0.3\n"
+)
+READ_BACK = """units           si
+read_restart    state.restart
+pair_style      pfsph hratio 1.3
+pair_coeff      * * neohookean rho 1000 E 1e6 nu 0.3
+neighbor        0.03 bin
+neigh_modify    every 1 delay 0 check yes
+fix             step all pfsph/integrate
+run             100
+write_dump      all custom final.dump id x y z vx vy vz fx fy fz f_PFSPH_STATE[*] modify sort id format float %.17g
+"""
+
+
+@pytest.mark.mpi
+def test_a_restart_written_without_the_ghosts_reads_back(tmp_path):
+    """`write_restart noinit` after `balance` between runs: the ghosts are gone, so the bonds to
+    particles of the other rank are written without their (recomputed) vectors, and the reading
+    side recomputes them. The continuation is the one from a file written with the ghosts
+    rebuilt (plain write_restart)."""
+    finals = []
+    for opt in ("noinit", ""):
+        wd = tmp_path / (opt or "init")
+        wd.mkdir()
+        rc, out = run_lmp(MOVED + f"write_restart   state.restart {opt}\n", np=2, cwd=wd, timeout=120)
+        assert rc == 0 and not error_lines(out), out[-3000:]
+        rc, out = run_lmp(READ_BACK, np=2, cwd=wd, timeout=120)
+        assert rc == 0 and not error_lines(out), out[-3000:]
+        assert out.count(DERIVED) == 1, out[-3000:]
+        finals.append(read_dump(wd / "final.dump")[0].sorted("id"))
+    for c in ["x", "vx", "fx", "f_PFSPH_STATE[1]"]:
+        assert np.array_equal(finals[0].col(c), finals[1].col(c)), c
+
+
+@pytest.mark.mpi
+def test_the_detectors_after_particles_moved_between_runs_say_what_to_do(tmp_path):
+    """Between runs, after `balance` moved particles between the ranks, the detectors would read
+    the last run's ghosts: an ERROR that names the remedy, and after `run 0 post no` they work and
+    give the values of the same state without the balance."""
+    dump = "write_dump      all custom d.dump id c_d[*] modify sort id format float %.17g\n"
+    rc, out = run_lmp(MOVED + dump, np=2, cwd=tmp_path, timeout=120)
+    assert rc != 0 or error_lines(out)
+    assert "do 'run 0 post no' before evaluating them" in out, out[-3000:]
+    values = []
+    for extra in ("run             0 post no\n", None):
+        wd = tmp_path / ("balanced" if extra else "plain")
+        wd.mkdir()
+        deck = MOVED + extra if extra else MOVED.replace("balance         1.0 x 0.3\n", "")
+        rc, out = run_lmp(deck + dump, np=2, cwd=wd, timeout=120)
+        assert rc == 0 and not error_lines(out), out[-3000:]
+        values.append(read_dump(wd / "d.dump")[0].sorted("id"))
+    for c in ["c_d[1]", "c_d[2]"]:
+        assert np.array_equal(values[0].col(c), values[1].col(c)), c
