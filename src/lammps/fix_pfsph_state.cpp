@@ -308,8 +308,10 @@ bool FixPfsphState::bonded_across_periodic_boundary()
     const int nlocal = atom->nlocal;
     for (int i = 0; i < nlocal && !loc; i++)
       for (int k = 0; k < npartner_[i] && !loc; k++) {
+        // (an owned partner too: once the body has moved, the bond whose reference positions are
+        // a box length apart can join two particles that are both owned here)
         const int j = plocal[i][k];
-        if (j < nlocal || pcode_[i][k] != 0) continue;
+        if (j < 0 || pcode_[i][k] != 0) continue;
         for (int a = 0; a < 3; a++)
           if (periodic[a] && std::fabs((X0[j][a] - X0[i][a]) - (x[j][a] - x[i][a])) > 0.5 * domain->prd[a]) loc = 1;
       }

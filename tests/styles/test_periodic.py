@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _physics_helpers import RHO, atom_view, cp_of, lame, new_lmp
+from _physics_helpers import RHO, atom_view, cp_of, lame, new_lmp, order_by_tag
 
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
@@ -142,3 +142,44 @@ def test_angmom_yes_on_a_periodically_connected_body_is_an_error(tmp_path, monke
     with pytest.raises(Exception) as exc:
         _wave(3, 12, "angmom yes")
     assert "angmom yes: the body is connected across a periodic boundary" in str(exc.value)
+
+
+def test_a_periodically_connected_body_stays_without_the_projection_in_later_runs():
+    """A struck bar filling a box periodic along x and drifting along it: after the first run
+    particles have crossed the face, and the bond whose reference positions are a box length
+    apart can join two particles owned by the same rank. The second run must still see that the
+    body is connected across the boundary (before: it switched the projection back on), so that
+    300 steps in one run and in two runs of 150 are the same bits."""
+    deck = """
+units si
+dimension 3
+boundary p f f
+atom_modify map array
+lattice sc 0.1
+region box block 0 16 -1 4 -1 4
+create_box 1 box
+region bar block 0 15.99 0 3.5 0 3.5
+create_atoms 1 region bar
+mass 1 1.0
+pair_style pfsph hratio 1.3
+pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
+neighbor 0.03 bin
+neigh_modify every 1 delay 0 check yes
+region left block INF 0.05 INF INF INF INF units box
+group left region left
+velocity all set 1.5 0 0 units box
+velocity left set -1.5 0 0 units box
+fix step all pfsph/integrate
+"""
+    states = []
+    for runs in (["run 300"], ["run 150", "run 150"]):
+        lmp = new_lmp()
+        lmp.commands_string(deck)
+        for r in runs:
+            lmp.command(r)
+        order = order_by_tag(lmp)
+        states.append(np.hstack([np.array(atom_view(lmp, "x"))[order], np.array(atom_view(lmp, "v"))[order]]))
+        img = np.array(lmp.numpy.extract_atom("image"))[order]
+        lmp.close()
+    assert np.any(img != 0)  # particles crossed the face
+    assert np.array_equal(states[0], states[1])
