@@ -277,8 +277,13 @@ void FixPfsphIntegrate::write_restart(FILE *fp)
   settle_setup_energy();
   double all[kWorks];
   sum_works(all);
-  // the state the per-atom forces of this file belong to (atom->f now)
-  const uint64_t restart_hash = state_hash();
+  // the state the per-atom forces of this file belong to: during a run (restart N) the force of
+  // this step and this state; between runs the kept force and the state it was kept with, so
+  // that a velocity, set or displace_atoms command since then makes the reading run evaluate the
+  // force again, as the next run here would (pack_restart)
+  const bool between_runs = update->whichflag == 0;
+  const uint64_t restart_hash = between_runs ? fkeep_hash_ : state_hash();
+  const double restart_step = between_runs ? (double) fkeep_step_ : (double) update->ntimestep;
   const double list[kRestartValues] = {all[0],
                                        all[1],
                                        all[2],
@@ -290,7 +295,7 @@ void FixPfsphIntegrate::write_restart(FILE *fp)
                                        all[5],
                                        E_last_,
                                        (double) step_last_,
-                                       (double) update->ntimestep,
+                                       restart_step,
                                        (double) (restart_hash >> 32),
                                        (double) (restart_hash & 0xffffffffULL),
                                        all[6],
@@ -445,7 +450,8 @@ int FixPfsphIntegrate::unpack_exchange(int nlocal, double *buf)
 int FixPfsphIntegrate::pack_restart(int i, double *buf)
 {
   buf[0] = kAtomRestart;
-  double **f = have_force_fixes_ ? fkeep : atom->f;
+  // (between runs the kept force: atom->f may be that of no evaluation, after read_restart)
+  double **f = have_force_fixes_ || update->whichflag == 0 ? fkeep : atom->f;
   for (int a = 0; a < 3; a++) buf[1 + a] = f[i][a];
   return kAtomRestart;
 }

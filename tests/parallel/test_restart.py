@@ -135,3 +135,54 @@ def test_restart_time_dependent_bc(restart_case):
     t_end = tf["Time"][-1]
     x0 = full["final"].col("c_s[1]")
     assert np.allclose(full["final"].col("vx")[x0 > 0.9], 1.5 + 0.5 * np.sin(60.0 * t_end), rtol=1e-12)
+
+
+_STRUCK = """units si
+dimension 3
+boundary f f f
+atom_modify map array
+lattice sc 0.1
+region box block -1 40 -1 4 -1 4
+create_box 1 box
+region bar block 0 15.5 0 3.5 0 3.5
+create_atoms 1 region bar
+mass 1 1.0
+"""
+_STYLES = """pair_style pfsph hratio 1.3
+pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
+neighbor 0.03 bin
+neigh_modify every 1 delay 0 check yes
+fix step all pfsph/integrate
+"""
+_DUMP = "write_dump all custom {} id x y z vx vy vz modify sort id format float %.17g\n"
+
+
+def test_a_restart_after_a_velocity_change_continues_as_the_run_would(tmp_path):
+    """docs/fix_pfsph_integrate.md, "Restart": between runs a restart file holds the leapfrog's
+    kept force with the state it was kept with. After a `velocity` command the reading run then
+    evaluates the force again, as the next run in the same process does (before: it took the
+    stale force back, 6e-3 relative in v after 150 steps). A file written right after
+    read_restart, with no run, continues the same way (before: it held no force at all)."""
+    start = _STRUCK + (
+        "region left block INF 0.05 INF INF INF INF units box\ngroup left region left\n"
+        "velocity all set 1.5 0 0 units box\nvelocity left set -1.5 0 0 units box\n"
+    )
+    decks = {
+        "a": start + _STYLES + "run 150\nvelocity left set -2.5 0 0 units box\nrun 150\n" + _DUMP.format("a.dump"),
+        "b1": start + _STYLES + "run 150\nvelocity left set -2.5 0 0 units box\nwrite_restart s1.restart\n",
+        "b2": "units si\nread_restart s1.restart\n" + _STYLES + "run 150\n" + _DUMP.format("b.dump"),
+        "c1": "units si\nread_restart s1.restart\n" + _STYLES + "write_restart s2.restart\n",
+        "c2": "units si\nread_restart s2.restart\n" + _STYLES + "run 150\n" + _DUMP.format("c.dump"),
+    }
+    outs = {}
+    for name, deck in decks.items():
+        (tmp_path / f"{name}.in").write_text(deck)
+        rc, out = run_lmp(tmp_path / f"{name}.in", cwd=tmp_path, timeout=60)
+        assert rc == 0 and not error_lines(out), out[-3000:]
+        outs[name] = out
+    msg = "pfsph/integrate: x, v or F changed since the last run"
+    assert all(msg in outs[k] for k in ("a", "b2", "c2"))
+    frames = {k: read_dump(tmp_path / f"{k}.dump")[0].sorted("id") for k in ("a", "b", "c")}
+    for c in ("x", "y", "z", "vx", "vy", "vz"):
+        assert np.array_equal(frames["a"].col(c), frames["b"].col(c)), c
+        assert np.array_equal(frames["a"].col(c), frames["c"].col(c)), c
