@@ -26,7 +26,8 @@ namespace layout {
    * a per-atom array of records of D+1 doubles:
    *   A: V_b G_ab, V_b Lambda_ab            (first JST pass, F rate)
    *   B: V_b T G_b'a, V_b Lambda_b'a        (flux loop)
-   *   C: V_b 2 |W'| / r, X_b' - X_a         (switched D2, detectors)                          */
+   *   C: V_b 2 |W'| / r, X_b' - X_a         (switched D2, detectors), or V_b 2 |W'| / r alone
+   *      where the state recomputes X_b' - X_a from the reference positions (operators.h bond_c) */
   constexpr int stream_width(int D)
   {
     return D + 1;

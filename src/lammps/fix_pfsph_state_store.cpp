@@ -428,7 +428,7 @@ void FixPfsphState::set_bond(int i, int k, const double *c)
 
 // a particle's bonds, as exchange buffers and restart records carry them: npartner, then per
 // bond the partner tag, the image code and the canonical record (in an exchange buffer without
-// its stream C part when that is derived: exchange_bond_width)
+// its reference bond vector when that is derived: exchange_bond_width)
 int FixPfsphState::pack_bonds(int i, double *buf, bool restart) const
 {
   int m = 0;
