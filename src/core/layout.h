@@ -46,19 +46,6 @@ namespace layout {
     x[0] = c[2 * D + 2];
   }
 
-  // the three stream records -> canonical record
-  inline void join_bond(int D, const double *a, const double *b, const double *x, double *c)
-  {
-    for (int d = 0; d < D; d++) {
-      c[d] = a[d];
-      c[D + d] = b[d];
-      c[2 * D + 3 + d] = x[1 + d];
-    }
-    c[2 * D] = a[D];
-    c[2 * D + 1] = b[D];
-    c[2 * D + 2] = x[0];
-  }
-
   // the stream A and B records -> the first 2D + 2 values of the canonical record (those it has
   // before the stream C part)
   inline void join_streams_ab(int D, const double *a, const double *b, double *c)
@@ -69,6 +56,14 @@ namespace layout {
     }
     c[2 * D] = a[D];
     c[2 * D + 1] = b[D];
+  }
+
+  // the three stream records -> canonical record
+  inline void join_bond(int D, const double *a, const double *b, const double *x, double *c)
+  {
+    join_streams_ab(D, a, b, c);
+    c[2 * D + 2] = x[0];
+    for (int d = 0; d < D; d++) c[2 * D + 3 + d] = x[1 + d];
   }
 
   /* ---- per-particle fields of an evaluation (owned + ghosts), flat, laid out for the pass that

@@ -57,18 +57,23 @@ template <int D> inline void bond_vector(const Vec<D> &Xa, const Vec<D> &Xb, dou
   for (int a = 0; a < D; a++) dX[a] = -r[a];
 }
 
+// the reference bond vector recomputed from the reference positions Xa of a and Xb of the partner
+// b (X' = T X + o for an image, as the build has it; the partner itself, code 0, at its own X0)
+template <int D>
+inline void derived_bond_vector(const MirrorImages &img, const double *Xa, const double *Xb, int code, double *dX)
+{
+  bond_vector<D>(vec_of<D>(Xa), code ? img.position<D>(Xb, code) : vec_of<D>(Xb), dX);
+}
+
 // stream C of bond k of owned particle i (D + 1 values: V_b 2 |W'| / r, X_b' - X_a): the stored
 // record, or, where the store keeps the D2 weight only (nc = 1), the weight and the bond vector
-// from the reference positions, written to tmp; img: the mirror images (X' = T X + o, as the
-// build has it; the partner itself, code 0, at its own X0)
+// from the reference positions (derived_bond_vector), written to tmp
 template <int D> inline const double *bond_c(const BondStreams &b, const MirrorImages &img, int i, int k, double *tmp)
 {
   const double *c = b.C[i] + (size_t) k * b.nc;
   if (b.nc != 1) return c;
   tmp[0] = c[0];
-  const double *Xj = b.X0[b.plocal[i][k]];
-  const int code = b.pcode[i][k];
-  bond_vector<D>(vec_of<D>(b.X0[i]), code ? img.position<D>(Xj, code) : vec_of<D>(Xj), tmp + 1);
+  derived_bond_vector<D>(img, b.X0[i], b.X0[b.plocal[i][k]], b.pcode[i][k], tmp + 1);
   return tmp;
 }
 

@@ -96,9 +96,7 @@ void FixPfsphState::init()
 void FixPfsphState::setup_post_neighbor()
 {
   if (!built_) build_bonds();
-  compact_bonds();
-  map_partners();
-  if (derive_pending_) derive_bond_geometry();
+  post_neighbor();
 }
 
 void FixPfsphState::post_neighbor()
@@ -299,10 +297,7 @@ bool FixPfsphState::bonded_across_periodic_boundary()
 {
   int loc = 0, all = 0;
   if (built_ && (domain->xperiodic || domain->yperiodic || domain->zperiodic)) {
-    comm_x0_ = true;
-    comm_width_ = 3;
-    comm->forward_comm(this, 3);
-    comm_x0_ = false;
+    forward_x0();
     const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
     double **x = atom->x;
     const int nlocal = atom->nlocal;
@@ -520,6 +515,15 @@ int FixPfsphState::unpack_border(int n, int first, double *buf)
 {
   border_epoch_++;
   return unpack_x0(n, first, buf);
+}
+
+// the owners' X0 to their ghosts (collective)
+void FixPfsphState::forward_x0()
+{
+  comm_x0_ = true;
+  comm_width_ = 3;
+  comm->forward_comm(this, 3);
+  comm_x0_ = false;
 }
 
 int FixPfsphState::pack_x0(int n, const int *list_, double *buf) const

@@ -144,10 +144,6 @@ class FixPfsphState : public Fix {
   std::vector<tagint *> partner_;
   std::vector<int *> pcode_;
   std::vector<double *> bondA, bondB, bondC;
-  // stream C keeps the D2 weight only, and the reference bond vector is derived from the X0 of
-  // the owned and ghost particles (which travel with the ghosts: pack_border), when that gives
-  // every stored vector to the bit, as in a body that does not reach across a periodic boundary
-  // (derive_bond_geometry, checked after every build and restart read)
   // the particles the partners' local indices were mapped to (map_partners): counts, and
   // border_epoch_ (new ghosts) at that time
   struct Mapped {
@@ -157,6 +153,11 @@ class FixPfsphState : public Fix {
   long border_epoch_ = 0;
   int pack_x0(int n, const int *list_, double *buf) const;
   int unpack_x0(int n, int first, const double *buf);
+  void forward_x0();
+  // stream C keeps the D2 weight only, and the reference bond vector is derived from the X0 of
+  // the owned and ghost particles (which travel with the ghosts: pack_border), when that gives
+  // every stored vector to the bit, as in a body that does not reach across a periodic boundary
+  // (derive_bond_geometry, checked after every build and restart read)
   bool derived_c_ = false;
   bool derive_pending_ = false;
   void derive_bond_geometry();

@@ -175,8 +175,7 @@ template <int D> void FixPfsphState::find_partners(double support)
       if (!same) return;
       double stored[3], derived[3];
       pfsph::bond_vector<D>(pfsph::vec_of<D>(x[i]), images_.position<D>(x[j], code), stored);
-      pfsph::bond_vector<D>(pfsph::vec_of<D>(X0[i]), code ? images_.position<D>(X0[j], code) : pfsph::vec_of<D>(X0[j]),
-                            derived);
+      pfsph::derived_bond_vector<D>(images_, X0[i], X0[j], code, derived);
       same = std::memcmp(stored, derived, D * sizeof(double)) == 0;
     });
   int derive = 0;
@@ -266,10 +265,7 @@ template <int D> void FixPfsphState::build_bonds_t()
     unwrapped(i, X0[i]);
     vol[i] = particle_volume(i);
   }
-  comm_x0_ = true;
-  comm_width_ = 3;
-  comm->forward_comm(this, 3);
-  comm_x0_ = false;
+  forward_x0();
 
   // 1. the bonds inside the support, in the reference configuration, as the rows of the store
   find_partners<D>(support);

@@ -21,7 +21,6 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
-#include <type_traits>
 #include <vector>
 
 using namespace LAMMPS_NS;
@@ -261,10 +260,7 @@ void FixPfsphState::derive_bond_geometry()
 {
   derive_pending_ = false;
   if (!built_ || derived_c_) return;
-  comm_x0_ = true;
-  comm_width_ = 3;
-  comm->forward_comm(this, 3);
-  comm_x0_ = false;
+  forward_x0();
   // (a restart file written in this mode holds NaN where a partner was not at hand: those count
   // as agreeing, and must be recomputed)
   int flags[2] = {1, 0}, all[2];    // every vector agrees; NaN vectors seen (as -1 for MIN)
@@ -319,16 +315,10 @@ void FixPfsphState::use_derived_vectors()
 // every copy has the partner's X0), dim values
 void FixPfsphState::bond_vector_of(int i, int k, int j, double *dX) const
 {
-  // (the same expressions as pfsph::bond_c's)
   const int code = pcode_[i][k];
-  auto at = [&](auto dim_c) {
-    constexpr int D = decltype(dim_c)::value;
-    pfsph::bond_vector<D>(pfsph::vec_of<D>(X0[i]), code ? images_.position<D>(X0[j], code) : pfsph::vec_of<D>(X0[j]),
-                          dX);
-  };
-  if (dim_ == 1) at(std::integral_constant<int, 1>());
-  else if (dim_ == 2) at(std::integral_constant<int, 2>());
-  else at(std::integral_constant<int, 3>());
+  if (dim_ == 1) pfsph::derived_bond_vector<1>(images_, X0[i], X0[j], code, dX);
+  else if (dim_ == 2) pfsph::derived_bond_vector<2>(images_, X0[i], X0[j], code, dX);
+  else pfsph::derived_bond_vector<3>(images_, X0[i], X0[j], code, dX);
 }
 
 /* ----------------------------------------------------------------------

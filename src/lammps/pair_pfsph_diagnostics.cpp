@@ -11,8 +11,8 @@
 #include "operators.h"
 
 #include "atom.h"
-#include "error.h"
 #include "comm.h"
+#include "error.h"
 #include "update.h"
 
 #include <cmath>
