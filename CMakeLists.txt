@@ -77,6 +77,7 @@ set(PFSPH_PLUGIN_SOURCES
   src/lammps/fix_pfsph_state.cpp
   src/lammps/fix_pfsph_state_build.cpp
   src/lammps/fix_pfsph_state_store.cpp
+  src/lammps/fix_pfsph_state_reverse.cpp
   src/lammps/pair_pfsph.cpp
   src/lammps/pair_pfsph_diagnostics.cpp
   src/lammps/pair_pfsph_comm.cpp

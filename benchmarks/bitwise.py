@@ -95,7 +95,7 @@ def read_final(path: Path) -> dict:
     return {k: hashlib.sha256(a.tobytes()).hexdigest()[:16] for k, a in arrays.items()} | {"natoms": n}
 
 
-def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> dict:
+def one(venv: Path | None, case: str, method: str, vars_: dict, config: str, store: str | None = None) -> dict:
     ranks, threads = CONFIGS[config]
     deck_case = DECK_OF.get(case, case)
     with tempfile.TemporaryDirectory(prefix="pfsph_bitwise_") as wd:
@@ -103,6 +103,11 @@ def one(venv: Path | None, case: str, method: str, vars_: dict, config: str) -> 
         path = EXAMPLES / deck_case / f"in.{deck_case}"
         # split along the axis create_atoms loops over outermost (the IDs of one rank)
         grid = "1 * 1" if re.search(r"^dimension\s+2\b", path.read_text(), re.M) else "1 1 *"
+        if store:
+            # the example's deck with 'store STORE' on its pair_style line
+            text = re.sub(r"^(pair_style\s+pfsph\S*[^#\n]*)", rf"\1 store {store}", path.read_text(), flags=re.M)
+            path = wd / f"in.{deck_case}"
+            path.write_text(text)
         deck = WRAPPER.format(grid=grid, deck=path)
         rc = run(
             deck,
@@ -153,6 +158,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, help="JSON file for the hashes")
     ap.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"), help="compare two hash files")
     ap.add_argument("-j", type=int, default=2, help="runs at a time")
+    ap.add_argument("--store", choices=["full", "lean"], help="pair_style pfsph store keyword (default: the decks')")
     a = ap.parse_args()
     if a.compare:
         old, new = (json.loads(p.read_text()) for p in a.compare)
@@ -169,7 +175,7 @@ def main() -> int:
         return 1 if bad or not invariant else 0
     jobs = [(c, m, v, cfg) for c, m, v in runs() for cfg in CONFIGS]
     with ThreadPoolExecutor(a.j) as ex:
-        res = list(ex.map(lambda j: one(a.venv.resolve() if a.venv else None, *j), jobs))
+        res = list(ex.map(lambda j: one(a.venv.resolve() if a.venv else None, *j, store=a.store), jobs))
     out = {f"{c}/{m}/{cfg}": r for (c, m, _, cfg), r in zip(jobs, res)}
     errors = {k: r for k, r in out.items() if "error" in r}
     text = json.dumps(out, indent=1, sort_keys=True)

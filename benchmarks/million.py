@@ -3,12 +3,13 @@ the same deck at 16^3 = 4096 particles in the same script (benchmarks/RESULTS.md
 24 GiB with the per-particle-step cost within 1.5x of the small case").
 
     .venv/bin/python benchmarks/million.py [--n 100] [--steps 20] [--small 16] [--small-steps 300]
-                                           [--plugin SO]
+                                           [--plugin SO] [--store full|lean]
 
 The deck is benchmarks/decks/million.in (a free, vibrating neo-Hookean block).  Runs the small
 block, then the big one, then the small one again (the cost of the small case is the mean of
 the two, which brackets any drift of the machine's load).  Writes results/million.json and
-copies the big run's log to results/million.log.  About 5 minutes on this machine.
+copies the big run's log to results/million.log (million_lean.json and .log with --store lean:
+pair_style pfsph store lean).  About 5 minutes on this machine.
 """
 
 from __future__ import annotations
@@ -25,9 +26,9 @@ B = Bench.of(__file__)
 MB = 1024.0 * 1024.0
 
 
-def run(n: int, steps: int, tag: str) -> dict:
+def run(n: int, steps: int, tag: str, store: str) -> dict:
     wd = B.work / f"million_{n}_{tag}"
-    rec = B.run_lmp(B.decks / "million.in", {"n": n, "nsteps": steps}, wd, timeout=3600)
+    rec = B.run_lmp(B.decks / "million.in", {"n": n, "nsteps": steps, "store": store}, wd, timeout=3600)
     rec["n"] = n
     rec["us_per_particle_step"] = us_per_particle_step(rec)
     if rec.get("memory_mb") and rec.get("atoms"):
@@ -47,20 +48,23 @@ def main(argv=None) -> int:
     ap.add_argument("--small", type=int, default=16)
     ap.add_argument("--small-steps", type=int, default=300)
     ap.add_argument("--plugin")
+    ap.add_argument("--store", choices=["full", "lean"], default="full")
     a = ap.parse_args(argv)
+    name = "million" if a.store == "full" else "million_lean"
     mach = B.machine()
     mach["pinned_plugin"] = B.pin_plugin(a.plugin)
-    s1 = run(a.small, a.small_steps, "before")
-    big = run(a.n, a.steps, "big")
+    s1 = run(a.small, a.small_steps, "before", a.store)
+    big = run(a.n, a.steps, "big", a.store)
     # the largest resident set of the runs so far (the big one): what the machine had to hold,
     # beyond LAMMPS's own count of its arrays
     peak_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024.0
-    s2 = run(a.small, a.small_steps, "after")
+    s2 = run(a.small, a.small_steps, "after", a.store)
     small_cost = 0.5 * (s1["us_per_particle_step"] + s2["us_per_particle_step"])
     ratio = big["us_per_particle_step"] / small_cost
     gib = (big.get("memory_mb") or [0, 0, 0])[1] / 1024.0
     out = {
-        "case": "million",
+        "case": name,
+        "store": a.store,
         "machine": mach,
         "particles": big.get("atoms"),
         "steps": big.get("steps"),
@@ -91,10 +95,10 @@ def main(argv=None) -> int:
         "runs": [s1, big, s2],
         "command": ".venv/bin/python benchmarks/million.py " + " ".join(argv or sys.argv[1:]),
     }
-    write_json(B.results / "million.json", out)
+    write_json(B.results / f"{name}.json", out)
     log = B.work / f"million_{a.n}_big" / "log.lammps"
     if log.exists():
-        shutil.copy(log, B.results / "million.log")
+        shutil.copy(log, B.results / f"{name}.log")
     print(
         f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
         f"{gib:.2f} GiB per rank ({out['bytes_per_particle']:.0f} bytes per particle; peak RSS "

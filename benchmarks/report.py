@@ -472,6 +472,14 @@ def main() -> int:
             f"particles of the same deck: ratio **{t['cost_within_1.5x']['value']:.2f}** | "
             f"{met(t['fits_24GiB']['met'] and t['cost_within_1.5x']['met'])} |"
         )
+    lean = load("million_lean.json")
+    if lean and lean.get("bytes_per_particle"):
+        tg.append(
+            f"| (no target) the same block under pair_style pfsph store lean | "
+            f"{(lean.get('memory_mb_per_rank') or 0) / 1024.0:.2f} GiB ({lean['bytes_per_particle']:.0f} bytes per "
+            f"particle, peak RSS {f(lean.get('peak_rss_bytes_per_particle'), '.0f')}); {lean['us_per_particle_step']:.3g} "
+            f"µs per particle-step, ratio {lean['cost_ratio_to_small']:.2f} to the small block | – |"
+        )
     tg.append("")
     text = "\n".join(head + tg + [notes] + body) + "\n"
     (BENCH / "RESULTS.md").write_text(text)

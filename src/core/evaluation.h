@@ -28,6 +28,10 @@ namespace pfsph {
 
 // software prefetch distance in the bond streams (doubles ahead of the record being read)
 constexpr int kPrefetch = 64;
+// bonds whose flux records are gathered from the partners' rows at a time (store lean), and the
+// prefetch distance in a partner's row (doubles: the next cache line)
+constexpr int kGather = 32;
+constexpr int kRowAhead = 8;
 // the difference sensor is evaluated where the compression share is at least this fraction of the
 // threshold (below it theta phi < sensor since theta <= 1: the switch is 0)
 constexpr double kPhiMargin = 0.99;
@@ -195,20 +199,31 @@ struct Evaluation {
   // first pass has grad v then), C only for the bonds D2 acts on
   template <int D, bool IMG> void flux_pass() const
   {
-    if (want_dF && !jst.d2()) flux_pass_t<D, IMG, true>();
-    else flux_pass_t<D, IMG, false>();
+    // (a store without stream B has no mirror images: BondStreams::rev)
+    if constexpr (!IMG) {
+      if (bonds.rev) {
+        if (want_dF && !jst.d2()) flux_pass_t<D, false, true, true>();
+        else flux_pass_t<D, false, false, true>();
+        return;
+      }
+    }
+    if (want_dF && !jst.d2()) flux_pass_t<D, IMG, true, false>();
+    else flux_pass_t<D, IMG, false, false>();
   }
   // SUM_DF: dF/dt summed in this loop (formulation pF without D2); otherwise the loop carries no
-  // F-rate accumulators (with D2 the first pass has grad v)
-  template <int D, bool IMG, bool SUM_DF> void flux_pass_t() const
+  // F-rate accumulators (with D2 the first pass has grad v).  REV: the store has no stream B
+  // (each bond's record is read from the partner's row, the particles in the order of their IDs)
+  template <int D, bool IMG, bool SUM_DF, bool REV> void flux_pass_t() const
   {
     const bool jst2 = jst.d2();
+    const int *order = REV ? bonds.order : nullptr;
     PFSPH_PARALLEL_FOR
-    for (int i = 0; i < nlocal; i++) {
+    for (int ii = 0; ii < nlocal; ii++) {
+      const int i = order ? order[ii] : ii;
       // D2 acts on a bond when either end has a switch; a particle with none on any of its
       // bonds takes the loop without the D2 terms (which would add exact zeros)
-      if (jst2 && d2_acts_at(i)) flux_particle<D, IMG, SUM_DF, true>(i);
-      else flux_particle<D, IMG, SUM_DF, false>(i);
+      if (jst2 && d2_acts_at(i)) flux_particle<D, IMG, SUM_DF, true, REV>(i);
+      else flux_particle<D, IMG, SUM_DF, false, REV>(i);
     }
   }
   bool d2_acts_at(int i) const
@@ -220,7 +235,7 @@ struct Evaluation {
       if (pw[layout::kStrideW * pj[k] + layout::kSlotSwitch] > 0.0) return true;
     return false;
   }
-  template <int D, bool IMG, bool SUM_DF, bool D2> void flux_particle(int i) const
+  template <int D, bool IMG, bool SUM_DF, bool D2, bool REV> void flux_particle(int i) const
   {
     const bool jst4 = jst.d4(), jst2 = D2;
     const bool sum_dF = SUM_DF;
@@ -236,15 +251,33 @@ struct Evaluation {
     const double *ba = b.A[i], *bb = b.B[i];
     const int *pj = b.plocal[i], *pc = b.pcode[i];
     const int np = b.npartner[i];
+    // (without a stream B, each bond's record is the partner's record of its bond back, in the
+    // partner's row: gathered kGather bonds at a time before they are used, so that the loads
+    // of a block are in flight together)
+    double gathered[kGather * (D + 1)];
     for (int k = 0; k < np; k++, ba += b.na, bb += b.nb) {
-      __builtin_prefetch(bb + kPrefetch);
-      __builtin_prefetch(pj + k + kPrefetch / 2);
       const int j = pj[k];
+      const double *bk = bb;
+      if constexpr (REV) {
+        const int kb = k % kGather;
+        if (kb == 0)
+          for (int g = k; g < std::min(np, k + kGather); g++) {
+            const double *r = reverse_record(b, i, g, pj[g]);
+            // (the partner's row is read in the order of its partners' IDs as the loop goes on:
+            // its next cache line is wanted by one of the next particles)
+            __builtin_prefetch(r + kRowAhead);
+            for (int a = 0; a <= D; a++) gathered[(g - k) * (D + 1) + a] = r[a];
+          }
+        bk = gathered + kb * (D + 1);
+      } else {
+        __builtin_prefetch(bb + kPrefetch);
+      }
+      __builtin_prefetch(pj + k + kPrefetch / 2);
       const double *s = IMG ? images->sign(pc[k]) : ones;
       const double *pwj = pw + layout::kStrideW * j;
-      flux::stress_bond<D, IMG>(R, pwj, bb, s);
+      flux::stress_bond<D, IMG>(R, pwj, bk, s);
       if (sum_dF) flux::defgrad_bond<D, IMG>(dFa, pv + layout::kStrideV * j, vi, ba, s);
-      if (jst4) jst::d4_bond<D, IMG>(d4, bb[D], pwj + layout::kSlotW, s);
+      if (jst4) jst::d4_bond<D, IMG>(d4, bk[D], pwj + layout::kSlotW, s);
       if (jst2) {
         // switched by the larger sensor of the pair: antisymmetric in a, b, so it conserves
         // linear momentum

@@ -216,7 +216,7 @@ namespace jst {
     const double *ba = b.A[i], *bb = b.B[i];
     for (int k = 0; k < b.npartner[i]; k++, ba += b.na, bb += b.nb) {
       row += std::fabs(ba[D]);
-      col += std::fabs(bb[D]);
+      col += std::fabs((b.rev ? reverse_record(b, i, k, b.plocal[i][k]) : bb)[D]);
       s += ba[D];
     }
     r[0] = std::max(r[0], row + std::fabs(s));

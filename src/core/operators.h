@@ -11,6 +11,9 @@
 
 #include <Eigen/Dense>
 
+#include <cstddef>
+#include <cstdint>
+
 namespace pfsph {
 
 template <int D> using RowMat = Eigen::Matrix<double, D, D, Eigen::RowMajor>;
@@ -47,7 +50,27 @@ struct BondStreams {
   // particles (rows of 3; bond_c)
   double *const *X0 = nullptr;
   int na = 0, nb = 0, nc = 0;
+  // where the store keeps no stream B (nb = 0, rev != nullptr): the record of bond (a, b) in it
+  // is, to the bit, the stream A record of b's bond back to a, number rev[off[a] + k] of b's row
+  // (reverse_record); the rows of the ghosts are copies of their owners' (ghostA, gstride
+  // values per ghost from local index nlocal on)
+  const std::uint16_t *rev = nullptr;
+  const std::int64_t *off = nullptr;
+  const double *ghostA = nullptr;
+  std::size_t gstride = 0;
+  int nlocal = 0;
+  // the owned particles in the order of their IDs (or nullptr: local order), the order of the
+  // flux loop without a stream B: each partner's row is then read front to back
+  const int *order = nullptr;
 };
+
+// the stream B record of bond k of owned particle i with its partner at local index j: stored,
+// or the partner's stream A record of its bond back to i (BondStreams::rev)
+inline const double *reverse_record(const BondStreams &b, int i, int k, int j)
+{
+  const std::size_t r = (std::size_t) b.rev[b.off[i] + k] * (std::size_t) b.na;
+  return (j < b.nlocal ? b.A[j] : b.ghostA + (std::size_t) (j - b.nlocal) * b.gstride) + r;
+}
 
 // the reference bond vector X_b' - X_a from the reference positions of a and of the image b'
 // (as the bond build stores it, docs/theory.md (36))

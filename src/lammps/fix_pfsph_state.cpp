@@ -86,7 +86,9 @@ void FixPfsphState::init()
                natoms_built, atom->natoms);
   // the correction data of the ghosts, once, at the first run (the bonds' own search finds the
   // neighbours of the reference configuration: find_partners)
+  // and, where the store may go without stream B, the ghosts' rows in chunks (communicate_rows)
   comm_forward = built_ ? 3 : std::max(3, layout::correction_size(settings_.dim));
+  if (settings_.lean || reverse_b_ || reverse_pending_) comm_forward = std::max(comm_forward, kRowChunk);
 }
 
 /* ----------------------------------------------------------------------
@@ -101,9 +103,22 @@ void FixPfsphState::setup_post_neighbor()
 
 void FixPfsphState::post_neighbor()
 {
+  if (reverse_b_) {
+    // without a stream B the rows are kept, and the flux loop goes, in the order of the IDs
+    // (BondStreams::order): each partner's row is then read front to back
+    const tagint *tag = atom->tag;
+    id_order_.resize(atom->nlocal);
+    for (int i = 0; i < atom->nlocal; i++) id_order_[i] = i;
+    std::sort(id_order_.begin(), id_order_.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
+  }
   compact_bonds();
   map_partners();
   if (derive_pending_) derive_bond_geometry();
+  if (reverse_pending_) derive_reverse_records();
+  if (reverse_b_ && !ghost_rows_current()) communicate_rows(RowComm::RECORDS);
+  if (reverse_b_ && settings_.lean) lean_ran_ = true;
+  if (!reverse_b_) std::vector<int>().swap(id_order_);
+  if (reverse_b_ && !settings_.lean) store_stream_b();
 }
 
 /* ----------------------------------------------------------------------
@@ -160,6 +175,9 @@ void FixPfsphState::configure(const BuildSettings &s)
   check_configuration(sorted);
   settings_ = sorted;
   images_ = img;
+  // (a change of the store between runs: to lean after a check, to full from the partners' rows,
+  // both at the next partner mapping)
+  if (s.lean && !reverse_b_) reverse_pending_ = true;
 }
 
 void FixPfsphState::check_configuration(const BuildSettings &s) const
@@ -458,12 +476,6 @@ void FixPfsphState::restart(char *buf)
   auto list = (double *) buf;
   int dim_r = (int) list[1];
   int maxp = (int) list[2];
-  allocate_bonds(maxp, dim_r > 0 ? dim_r : 3);
-  build_epoch_++;
-  built_ = (int) list[0];
-  h_built = list[4];
-  natoms_built = (bigint) list[5];
-  pressure_peak_ = list[6];
   planes_built.clear();
   const int nplanes = (int) list[7];
   for (int p = 0; p < nplanes; p++) {
@@ -472,6 +484,12 @@ void FixPfsphState::restart(char *buf)
       error->all(FLERR, "fix PFSPH_STATE: the restart file's bonds were built with an antisymmetric mirror plane, a "
                         "type that was removed (docs/fix_pfsph_symmetry.md); start the run again from its deck");
   }
+  allocate_bonds(maxp, dim_r > 0 ? dim_r : 3, !planes_built.empty());
+  build_epoch_++;
+  built_ = (int) list[0];
+  h_built = list[4];
+  natoms_built = (bigint) list[5];
+  pressure_peak_ = list[6];
   if (nbv != (int) list[3] && built_)
     error->all(FLERR, "fix PFSPH_STATE: restart file has {} values per bond, expected {}", (int) list[3], nbv);
 }
@@ -483,6 +501,7 @@ void FixPfsphState::restart(char *buf)
 int FixPfsphState::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
   if (comm_x0_) return pack_x0(n, list_, buf);
+  if (comm_rows_ != RowComm::NONE) return pack_rows(n, list_, buf);
   int m = 0;
   for (int ii = 0; ii < n; ii++)
     for (int a = 0; a < comm_width_; a++) buf[m++] = corr[list_[ii]][a];
@@ -493,6 +512,10 @@ void FixPfsphState::unpack_forward_comm(int n, int first, double *buf)
 {
   if (comm_x0_) {
     unpack_x0(n, first, buf);
+    return;
+  }
+  if (comm_rows_ != RowComm::NONE) {
+    unpack_rows(n, first, buf);
     return;
   }
   int m = 0;
@@ -557,7 +580,10 @@ double FixPfsphState::memory_usage()
   const double nmax = atom->nmax;
   double bytes = nmax * (3 + 1 + 9 + 3 + 9 + 9) * sizeof(double);
   bytes += nmax * (sizeof(int) + sizeof(bigint) + 6 * sizeof(void *));    // counts, offsets, row pointers
-  bytes += (double) pool_tag_.capacity() * (sizeof(tagint) + 2 * sizeof(int));
+  bytes += (double) pool_tag_.capacity() * sizeof(tagint) + (double) pool_local_.capacity() * sizeof(int);
+  bytes += (double) (pool_code_.capacity() + zero_codes_.capacity()) * sizeof(int);
+  bytes += (double) pool_rev_.capacity() * sizeof(std::uint16_t);
   bytes += (double) (pool_A_.capacity() + pool_B_.capacity() + pool_C_.capacity()) * sizeof(double);
+  bytes += (double) ghost_A_.capacity() * sizeof(double);
   return bytes;
 }

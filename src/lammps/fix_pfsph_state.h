@@ -25,6 +25,7 @@
 #include "operators.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -37,6 +38,7 @@ class FixPfsphState : public Fix {
     double h;                            // smoothing length: support 2h
     bool mixed;                          // mixed kernel and gradient correction, else gradient only
     std::vector<pfsph::Plane> planes;    // mirror planes
+    bool lean = false;                   // store lean: no stream B where it is the partners' stream A
   };
 
   FixPfsphState(class LAMMPS *, int, char **);
@@ -104,7 +106,7 @@ class FixPfsphState : public Fix {
   double **F_backup() const { return Fn; }
 
  private:
-  BuildSettings settings_{3, 0.0, true, {}};
+  BuildSettings settings_{3, 0.0, true, {}, false};
   std::vector<double> rho0_;
   pfsph::MirrorImages images_;
   int built_ = 0;
@@ -160,6 +162,41 @@ class FixPfsphState : public Fix {
   // (derive_bond_geometry, checked after every build and restart read)
   bool derived_c_ = false;
   bool derive_pending_ = false;
+  // no stream B (nb = 0): in a body without mirror planes or bonds across a periodic boundary,
+  // the record of bond (a, b) in it is, to the bit, b's stream A record of its bond back to a
+  // (checked when the bonds are built, and after read_restart).  pool_rev_ then holds, per bond,
+  // the position of that bond in b's row, and the ghosts get copies of their owners' stream A
+  // rows (ghost_A_) with every new set of ghosts, by forward communication in chunks
+  // (communicate_rows; the partner IDs too, ghost_tag_, where the positions are looked up)
+  bool reverse_b_ = false;
+  bool reverse_pending_ = false;
+  bool lean_ran_ = false;       // a run used the lean store
+  bool codes_stored_ = true;    // pool_code_ in use (mirror planes); else every code is 0
+  std::vector<int> zero_codes_;
+  std::vector<std::uint16_t> pool_rev_;
+  std::vector<int> id_order_;    // the owned particles by ID (set at every partner mapping)
+  std::vector<double> ghost_A_;
+  std::vector<tagint> ghost_tag_;
+  std::vector<int> ghost_np_;
+  struct RowsSent {
+    int nlocal = -1, nghost = -1;
+    long border_epoch = -1, build_epoch = -1;
+  } ghost_rows_;
+  enum class RowComm { NONE, TAGS, RECORDS };
+  RowComm comm_rows_ = RowComm::NONE;
+  int comm_chunk_ = 0;
+  static constexpr int kRowChunk = 64;    // values per particle in one forward communication
+  int rev_width() const { return reverse_b_ ? 1 : 0; }
+  void communicate_rows(RowComm what);
+  double row_value(int j, int e) const;
+  int pack_rows(int n, const int *list_, double *buf) const;
+  void unpack_rows(int n, int first, const double *buf);
+  bool ghost_rows_current() const;
+  bool find_reverse(bool check, bool &nan_seen, std::vector<std::uint16_t> &rev);
+  void derive_reverse_records();
+  void use_reverse_records();
+  void store_stream_b();
+  const double *reverse_of(int i, int k, int j) const;
   void derive_bond_geometry();
   void use_derived_vectors();
   void bond_vector_of(int i, int k, int j, double *dX) const;
@@ -169,7 +206,7 @@ class FixPfsphState : public Fix {
 
   void init_atom(int i);
   void update_maxexchange();
-  void allocate_bonds(int maxpartner_new, int dim_new);
+  void allocate_bonds(int maxpartner_new, int dim_new, bool with_codes);
   void reserve_pool(bigint nbonds);
   void bind_row(int i);
   void bind_rows();

@@ -21,7 +21,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -188,11 +190,19 @@ template <int D> void FixPfsphState::find_partners(double support)
   }
   int maxall = 0;
   MPI_Allreduce(&maxp, &maxall, 1, MPI_INT, MPI_MAX, world);
-  allocate_bonds(std::max(maxall, 1), D);
+  allocate_bonds(std::max(maxall, 1), D, images_.any());
   derive_pending_ = false;    // (decided here)
   if (derive) use_derived_vectors();
+  // without mirror planes or bonds across a periodic boundary, stream B is made only if the
+  // build finds a record that is not its partner's record back (build_bonds_t)
+  if (derive && reverse_pending_ && settings_.lean) nb = 0;
+  reverse_pending_ = false;
   reserve_pool(total);
-  for (int i = 0; i < nlocal; i++) append_row(i, count[i]);
+  // (without a stream B in the order of the IDs, the order the store keeps then: post_neighbor)
+  std::vector<int> rows(nlocal);
+  for (int i = 0; i < nlocal; i++) rows[i] = i;
+  if (nb == 0) std::sort(rows.begin(), rows.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
+  for (int i : rows) append_row(i, count[i]);
 
   // 2. the rows: partner tag, image code and local index, sorted by (tag, code)
   std::vector<Candidate> row;
@@ -209,7 +219,7 @@ template <int D> void FixPfsphState::find_partners(double support)
                    "of at least {:.6g})",
                    tag[i], row[k].tag, support, 2.0 * support);
       partner_[i][k] = row[k].tag;
-      pcode_[i][k] = row[k].code;
+      if (codes_stored_) pcode_[i][k] = row[k].code;
       plocal[i][k] = row[k].j;
     }
   }
@@ -282,12 +292,12 @@ template <int D> void FixPfsphState::build_bonds_t()
   memory->destroy(corr);
   memory->create(corr, std::max(nall, 1), ncorr, "pfsph:corr");
   std::vector<tagint> singular;
-  std::vector<pfsph::Neighbour<D>> nb;
+  std::vector<pfsph::Neighbour<D>> nbrs;
   for (int i = 0; i < nlocal; i++) {
-    nb.clear();
+    nbrs.clear();
     for (int k = 0; k < npartner_[i]; k++)
-      nb.push_back({images_.position<D>(x[plocal[i][k]], pcode_[i][k]), particle_volume(plocal[i][k])});
-    const pfsph::Correction<D> ci = pfsph::correct<D>(kernel, pos(i), vol[i], nb, mixed);
+      nbrs.push_back({images_.position<D>(x[plocal[i][k]], pcode_[i][k]), particle_volume(plocal[i][k])});
+    const pfsph::Correction<D> ci = pfsph::correct<D>(kernel, pos(i), vol[i], nbrs, mixed);
     if (!ci.ok) singular.push_back(tag[i]);
     ci.pack(corr[i]);
   }
@@ -295,21 +305,56 @@ template <int D> void FixPfsphState::build_bonds_t()
   comm_width_ = ncorr;
   comm->forward_comm(this, ncorr);
 
-  // 3. per-bond operators, pre-multiplied by the partner volume
-  double b[layout::bond_width(3)];
-  for (int i = 0; i < nlocal; i++) {
-    const Vec<D> Xi = pos(i);
-    const auto ci = pfsph::Correction<D>::unpack(corr[i]);
-    for (int k = 0; k < npartner_[i]; k++) {
-      const int j = plocal[i][k], code = pcode_[i][k];
-      const auto cj = pfsph::Correction<D>::unpack(corr[j]);
-      pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[j], code), particle_volume(j), images_.geom(code), ci, cj,
-                            b);
-      set_bond(i, k, b);
+  // 3. per-bond operators, pre-multiplied by the partner volume.  Without a stream B (nb = 0,
+  // find_partners), each bond's stream B record is compared with the stream A record of the bond
+  // back (computed here from the same values as the partner's owner computes it); if one differs
+  // anywhere, stream B is made and the records are written again
+  auto write_records = [&](bool compare) {
+    double b[layout::bond_width(3)], back[layout::bond_width(3)];
+    int same = 1;
+    for (int i = 0; i < nlocal; i++) {
+      const Vec<D> Xi = pos(i);
+      const auto ci = pfsph::Correction<D>::unpack(corr[i]);
+      for (int k = 0; k < npartner_[i]; k++) {
+        const int j = plocal[i][k], code = pcode_[i][k];
+        const auto cj = pfsph::Correction<D>::unpack(corr[j]);
+        pfsph::bond_record<D>(kernel, Xi, images_.position<D>(x[j], code), particle_volume(j), images_.geom(code), ci,
+                              cj, b);
+        set_bond(i, k, b);
+        if (!compare || !same) continue;
+        pfsph::bond_record<D>(kernel, pos(j), Xi, vol[i], images_.geom(0), cj, ci, back);
+        same = std::memcmp(&b[D], &back[0], D * sizeof(double)) == 0 &&
+               std::memcmp(&b[2 * D + 1], &back[2 * D], sizeof(double)) == 0;
+      }
     }
+    return same;
+  };
+  if (nb == 0) {
+    int same = write_records(true), all = 0;
+    MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, world);
+    if (!all || maxpartner > std::numeric_limits<std::uint16_t>::max() + 1) {
+      nb = na;
+      pool_B_.assign(pool_tag_.size() * nb, 0.0);
+      advise_huge_pages(pool_B_.data(), pool_B_.size() * sizeof(double));
+      bind_rows();
+      update_maxexchange();
+      write_records(false);
+    }
+  } else {
+    write_records(false);
   }
   memory->destroy(corr);
   corr = nullptr;
+  // the positions of the bonds back (after the corrections are gone: the build's peak memory)
+  if (nb == 0) {
+    bool nan_seen = false;
+    std::vector<std::uint16_t> rev;
+    int found = find_reverse(false, nan_seen, rev) ? 1 : 0, all = 0;
+    MPI_Allreduce(&found, &all, 1, MPI_INT, MPI_MIN, world);
+    if (!all) error->all(FLERR, "pfsph: internal error: a bond has no bond back in its partner's row");
+    pool_rev_.swap(rev);
+    use_reverse_records();
+  }
 
   built_ = 1;
   bond_epoch_++;

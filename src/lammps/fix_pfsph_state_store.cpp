@@ -28,21 +28,31 @@ namespace layout = pfsph::layout;
 
 /* ---------------------------------------------------------------------- */
 
-// an empty store for bonds of dimension dim_new, at most maxpartner_new per particle
-void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new)
+// an empty store for bonds of dimension dim_new, at most maxpartner_new per particle; the image
+// codes are stored only with mirror planes (with_codes), else every code is 0
+void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new, bool with_codes)
 {
   maxpartner = maxpartner_new;
   dim_ = dim_new;
   nbv = layout::bond_width(dim_);
   na = nb = nc = layout::stream_width(dim_);
   // stream C is stored whole until derive_bond_geometry has checked that its bond vectors can be
-  // derived
+  // derived, and stream B until derive_reverse_records has checked that it is the partners'
+  // stream A (only without mirror planes)
   derived_c_ = false;
   derive_pending_ = true;
-  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) std::vector<double>().swap(*v);
+  reverse_b_ = false;
+  reverse_pending_ = !with_codes;
+  codes_stored_ = with_codes;
+  zero_codes_.assign(with_codes ? 0 : std::max(maxpartner, 1), 0);
+  for (auto *v : {&pool_A_, &pool_B_, &pool_C_, &ghost_A_}) std::vector<double>().swap(*v);
   std::vector<tagint>().swap(pool_tag_);
   std::vector<int>().swap(pool_code_);
   std::vector<int>().swap(pool_local_);
+  std::vector<std::uint16_t>().swap(pool_rev_);
+  std::vector<tagint>().swap(ghost_tag_);
+  std::vector<int>().swap(ghost_np_);
+  ghost_rows_ = RowsSent();
   pool_used_ = 0;
   for (int i = 0; i < nmax_rows_; i++) {
     npartner_[i] = 0;
@@ -70,8 +80,9 @@ void FixPfsphState::reserve_pool(bigint nbonds)
   grow(pool_B_, nb);
   grow(pool_C_, nc);
   grow(pool_tag_, 1);
-  grow(pool_code_, 1);
+  grow(pool_code_, codes_stored_ ? 1 : 0);
   grow(pool_local_, 1);
+  grow(pool_rev_, rev_width());
   for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
   bind_rows();
 }
@@ -81,10 +92,10 @@ void FixPfsphState::bind_row(int i)
   const size_t o = (size_t) off_[i];
   const bool any = !pool_tag_.empty();
   partner_[i] = any ? &pool_tag_[o] : nullptr;
-  pcode_[i] = any ? &pool_code_[o] : nullptr;
+  pcode_[i] = !any ? nullptr : codes_stored_ ? &pool_code_[o] : zero_codes_.data();
   plocal[i] = any ? &pool_local_[o] : nullptr;
   bondA[i] = any ? &pool_A_[o * na] : nullptr;
-  bondB[i] = any ? &pool_B_[o * nb] : nullptr;
+  bondB[i] = any && nb ? &pool_B_[o * nb] : nullptr;
   bondC[i] = any && nc ? &pool_C_[o * nc] : nullptr;
 }
 
@@ -132,7 +143,9 @@ bool FixPfsphState::rows_in_order(bigint &live, int &breaks) const
   live = 0;
   breaks = 0;
   bigint end_prev = 0;
-  for (int i = 0; i < atom->nlocal; i++) {
+  const bool by_id = reverse_b_ && id_order_.size() == (size_t) atom->nlocal;
+  for (int ii = 0; ii < atom->nlocal; ii++) {
+    const int i = by_id ? id_order_[ii] : ii;
     if (npartner_[i] == 0) continue;
     if (off_[i] != end_prev) breaks++;
     end_prev = off_[i] + npartner_[i];
@@ -172,8 +185,9 @@ bool FixPfsphState::fill_holes()
     move(pool_B_, nb, r->off, h->off, r->n);
     move(pool_C_, nc, r->off, h->off, r->n);
     move(pool_tag_, 1, r->off, h->off, r->n);
-    move(pool_code_, 1, r->off, h->off, r->n);
+    move(pool_code_, codes_stored_ ? 1 : 0, r->off, h->off, r->n);
     move(pool_local_, 1, r->off, h->off, r->n);
+    move(pool_rev_, rev_width(), r->off, h->off, r->n);
     off_[r->i] = h->off;
     bind_row(r->i);
     h->off += r->n;
@@ -189,12 +203,16 @@ bool FixPfsphState::fill_holes()
 void FixPfsphState::rewrite_rows(bigint live)
 {
   const int nlocal = atom->nlocal;
+  // (in the order of the IDs without a stream B: post_neighbor)
+  const bool by_id = reverse_b_ && id_order_.size() == (size_t) nlocal;
   auto squeeze = [&](auto &pool, int width) {
     std::remove_reference_t<decltype(pool)> packed;
     packed.reserve((size_t) live * width);
-    for (int i = 0; i < nlocal; i++)
+    for (int ii = 0; ii < nlocal; ii++) {
+      const int i = by_id ? id_order_[ii] : ii;
       packed.insert(packed.end(), pool.begin() + (size_t) off_[i] * width,
                     pool.begin() + ((size_t) off_[i] + npartner_[i]) * width);
+    }
     pool.swap(packed);
   };
   squeeze(pool_A_, na);
@@ -202,10 +220,12 @@ void FixPfsphState::rewrite_rows(bigint live)
   squeeze(pool_C_, nc);
   for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
   squeeze(pool_tag_, 1);
-  squeeze(pool_code_, 1);
+  squeeze(pool_code_, codes_stored_ ? 1 : 0);
   squeeze(pool_local_, 1);
+  squeeze(pool_rev_, rev_width());
   bigint o = 0;
-  for (int i = 0; i < nlocal; i++) {
+  for (int ii = 0; ii < nlocal; ii++) {
+    const int i = by_id ? id_order_[ii] : ii;
     off_[i] = o;
     o += npartner_[i];
   }
@@ -223,9 +243,11 @@ void FixPfsphState::update_maxexchange()
 }
 
 // the values of a bond in an exchange buffer: the canonical record, without its reference bond
-// vector (its last dim values) when that is derived (both ends of an exchange are in the same mode)
+// vector (its last dim values) when that is derived; without stream B, the stream A record, the
+// D2 weight and the position of the bond back (both ends of an exchange are in the same mode)
 int FixPfsphState::exchange_bond_width() const
 {
+  if (reverse_b_) return na + 2;
   return derived_c_ ? nbv - dim_ : nbv;
 }
 
@@ -242,6 +264,14 @@ pfsph::BondStreams FixPfsphState::bonds() const
   b.na = na;
   b.nb = nb;
   b.nc = nc;
+  if (reverse_b_) {
+    b.rev = pool_rev_.data();
+    b.off = off_;
+    b.ghostA = ghost_A_.data();
+    b.gstride = (size_t) maxpartner * na;
+    b.nlocal = atom->nlocal;
+    if (id_order_.size() == (size_t) atom->nlocal) b.order = id_order_.data();
+  }
   return b;
 }
 
@@ -398,21 +428,28 @@ void FixPfsphState::get_bond(int i, int k, double *c) const
   }
   // (a partner that is not here, after a command that moved particles between ranks and cleared
   // the ghosts, before 'write_restart noinit': NaN, which the reading side recomputes, as it does
-  // every derived vector; derive_bond_geometry)
+  // every derived vector and stream B record; derive_bond_geometry, derive_reverse_records)
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   const int j = atom->map(partner_[i][k]);
-  double x[4];
+  double x[4], brec[4];
   x[0] = bondC[i][k];
   if (j >= 0) bond_vector_of(i, k, j, x + 1);
   else
-    for (int a = 0; a < dim_; a++) x[1 + a] = std::numeric_limits<double>::quiet_NaN();
-  layout::join_bond(dim_, &bondA[i][k * na], &bondB[i][k * nb], x, c);
+    for (int a = 0; a < dim_; a++) x[1 + a] = nan;
+  const double *bk = nb ? &bondB[i][k * nb] : brec;
+  if (!nb) {
+    const double *r = j >= 0 && (j < atom->nlocal || ghost_rows_current()) ? reverse_of(i, k, j) : nullptr;
+    for (int a = 0; a < na; a++) brec[a] = r ? r[a] : nan;
+  }
+  layout::join_bond(dim_, &bondA[i][k * na], bk, x, c);
 }
 
-// the canonical record into the streams (without its bond vector when that is derived)
+// the canonical record into the streams (without its bond vector when that is derived, and
+// without its stream B record where there is no stream B)
 void FixPfsphState::set_bond(int i, int k, const double *c)
 {
-  double x[4];
-  layout::split_bond(dim_, c, &bondA[i][k * na], &bondB[i][k * nb], derived_c_ ? x : &bondC[i][k * nc]);
+  double x[4], brec[4];
+  layout::split_bond(dim_, c, &bondA[i][k * na], nb ? &bondB[i][k * nb] : brec, derived_c_ ? x : &bondC[i][k * nc]);
   if (derived_c_) bondC[i][k] = x[0];
 }
 
@@ -430,6 +467,10 @@ int FixPfsphState::pack_bonds(int i, double *buf, bool restart) const
     buf[m++] = ubuf(pcode_[i][k]).d;
     if (width == nbv) {
       get_bond(i, k, &buf[m]);
+    } else if (reverse_b_) {
+      std::copy(&bondA[i][k * na], &bondA[i][k * na] + na, &buf[m]);
+      buf[m + na] = bondC[i][k];
+      buf[m + na + 1] = pool_rev_[off_[i] + k];
     } else {
       // the canonical record up to its D2 weight (layout.h)
       layout::join_streams_ab(dim_, &bondA[i][k * na], &bondB[i][k * nb], &buf[m]);
@@ -454,9 +495,21 @@ int FixPfsphState::unpack_bonds(int i, const double *buf, bool restart)
   append_row(i, np);
   for (int k = 0; k < np; k++) {
     partner_[i][k] = (tagint) ubuf(buf[m++]).i;
-    pcode_[i][k] = (int) ubuf(buf[m++]).i;
-    std::copy(&buf[m], &buf[m] + width, c);
-    set_bond(i, k, c);
+    const int code = (int) ubuf(buf[m++]).i;
+    if (codes_stored_) pcode_[i][k] = code;
+    else if (code != 0)
+      error->one(FLERR,
+                 "fix PFSPH_STATE: particle {} has a bond to a mirror image, but the bonds were built "
+                 "without mirror planes",
+                 atom->tag[i]);
+    if (!restart && reverse_b_) {
+      std::copy(&buf[m], &buf[m] + na, &bondA[i][k * na]);
+      bondC[i][k] = buf[m + na];
+      pool_rev_[off_[i] + k] = (std::uint16_t) buf[m + na + 1];
+    } else {
+      std::copy(&buf[m], &buf[m] + width, c);
+      set_bond(i, k, c);
+    }
     m += width;
     plocal[i][k] = -1;
   }

@@ -82,8 +82,10 @@ void FixPfsphTraction::area_vector(const pfsph::BondStreams &b, int i, double *n
   const int D = pair_->dim();
   for (int c = 0; c < 3; c++) na[c] = 0.0;
   const double *ba = b.A[i], *bb = b.B[i];
-  for (int k = 0; k < b.npartner[i]; k++, ba += b.na, bb += b.nb)
-    for (int c = 0; c < D; c++) na[c] += ba[c] - bb[c];
+  for (int k = 0; k < b.npartner[i]; k++, ba += b.na, bb += b.nb) {
+    const double *bk = b.rev ? pfsph::reverse_record(b, i, k, b.plocal[i][k]) : bb;
+    for (int c = 0; c < D; c++) na[c] += ba[c] - bk[c];
+  }
   const double V = state_->volume()[i];
   for (int c = 0; c < D; c++) na[c] *= -V;
 }

@@ -127,6 +127,10 @@ void PairPfsph::settings(int narg, char **arg)
     } else if (key == "stretch") {
       s.stretch = utils::numeric(FLERR, val, false, lmp);
       if (!(s.stretch >= 1.0)) error->all(FLERR, "pair_style pfsph: stretch must be >= 1, got {}", val);
+    } else if (key == "store") {
+      if (val == "full") s.lean = false;
+      else if (val == "lean") s.lean = true;
+      else error->all(FLERR, "pair_style pfsph: store must be full or lean, got {}", val);
     } else {
       error->all(FLERR, "pair_style pfsph: unknown keyword {}", key);
     }
@@ -306,7 +310,7 @@ void PairPfsph::init_style()
   }
 
   // what the bonds are built with; for a built body it must be what they were built with
-  state_->configure({dim_, h_, settings_.correction == MIXED, symmetry_planes()});
+  state_->configure({dim_, h_, settings_.correction == MIXED, symmetry_planes(), settings_.lean});
 
   comm_forward = layout::comm_size(Comm_::STRESS, dim_, true);
   comm_forward = std::max(comm_forward, layout::comm_size(Comm_::STRESS_LAPLACIAN, dim_, true));

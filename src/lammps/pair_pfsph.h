@@ -114,6 +114,7 @@ class PairPfsph : public Pair {
     int formulation = PF;
     int dim = 0;             // 0: the box's dimension
     double stretch = 1.5;    // ghost cutoff = stretch x the kernel support
+    bool lean = false;       // store lean: each bond's flux record read from the partner's row
   };
   Settings settings_;
   bool omp_style_ = false;
