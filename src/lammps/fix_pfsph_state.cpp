@@ -103,22 +103,28 @@ void FixPfsphState::setup_post_neighbor()
 
 void FixPfsphState::post_neighbor()
 {
-  if (reverse_b_) {
-    // without a stream B the rows are kept, and the flux loop goes, in the order of the IDs
-    // (BondStreams::order): each partner's row is then read front to back
+  // without a stream B the rows are kept, and the flux loop goes, in the order of the IDs
+  // (BondStreams::order): each partner's row is then read front to back
+  auto order_by_id = [this]() {
     const tagint *tag = atom->tag;
     id_order_.resize(atom->nlocal);
     for (int i = 0; i < atom->nlocal; i++) id_order_[i] = i;
     std::sort(id_order_.begin(), id_order_.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
-  }
+  };
+  if (reverse_b_) order_by_id();
   compact_bonds();
   map_partners();
   if (derive_pending_) derive_bond_geometry();
   if (reverse_pending_) derive_reverse_records();
   if (reverse_b_ && !ghost_rows_current()) communicate_rows(RowComm::RECORDS);
-  if (reverse_b_ && settings_.lean) lean_ran_ = true;
-  if (!reverse_b_) std::vector<int>().swap(id_order_);
   if (reverse_b_ && !settings_.lean) store_stream_b();
+  if (reverse_b_) {
+    lean_ran_ = true;
+    // (just made lean: the rows move into ID order at the next compaction)
+    if (id_order_.size() != (size_t) atom->nlocal) order_by_id();
+  } else {
+    std::vector<int>().swap(id_order_);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -584,6 +590,6 @@ double FixPfsphState::memory_usage()
   bytes += (double) (pool_code_.capacity() + zero_codes_.capacity()) * sizeof(int);
   bytes += (double) pool_rev_.capacity() * sizeof(std::uint16_t);
   bytes += (double) (pool_A_.capacity() + pool_B_.capacity() + pool_C_.capacity()) * sizeof(double);
-  bytes += (double) ghost_A_.capacity() * sizeof(double);
+  bytes += (double) ghost_A_.capacity() * sizeof(double) + (double) id_order_.capacity() * sizeof(int);
   return bytes;
 }

@@ -196,6 +196,7 @@ class FixPfsphState : public Fix {
   void derive_reverse_records();
   void use_reverse_records();
   void store_stream_b();
+  void lean_refused(const char *why) const;
   const double *reverse_of(int i, int k, int j) const;
   void derive_bond_geometry();
   void use_derived_vectors();

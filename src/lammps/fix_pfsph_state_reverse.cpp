@@ -165,7 +165,12 @@ void FixPfsphState::derive_reverse_records()
   reverse_pending_ = false;
   // (also under store full: a file written under store lean without the ghosts at hand holds
   // NaN records, which the partners' rows give; post_neighbor then stores stream B again)
-  if (!built_ || reverse_b_ || !derived_c_ || codes_stored_) return;
+  if (!built_ || reverse_b_) return;
+  if (!derived_c_ || codes_stored_) {
+    if (settings_.lean)
+      lean_refused(codes_stored_ ? "the body has mirror planes" : "the body is bonded across a periodic boundary");
+    return;
+  }
   bool nan_seen = false;
   std::vector<std::uint16_t> rev;
   int flags[2] = {find_reverse(true, nan_seen, rev) ? 1 : 0, nan_seen ? -1 : 0}, all[2];
@@ -175,6 +180,9 @@ void FixPfsphState::derive_reverse_records()
                       "and here the others do not agree with those rows; write the restart file again after a run, "
                       "or without 'noinit'");
   if (!all[0]) {
+    if (settings_.lean)
+      lean_refused("a bond's flux record is not its partner's record of the bond back (particles of different "
+                   "volumes)");
     std::vector<double>().swap(ghost_A_);
     ghost_rows_ = RowsSent();
     return;
@@ -184,6 +192,12 @@ void FixPfsphState::derive_reverse_records()
   nb = 0;
   use_reverse_records();
   bind_rows();
+}
+
+// store lean asked for and not taken: why, in the log
+void FixPfsphState::lean_refused(const char *why) const
+{
+  if (comm->me == 0) utils::logmesg(lmp, "pfsph: store lean keeps the full bond store: {}\n", why);
 }
 
 // back to a stored stream B (pair_style pfsph store full after a run with store lean): each

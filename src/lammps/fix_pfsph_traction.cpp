@@ -1,6 +1,8 @@
 /* pfsph -- fix pfsph/traction, see fix_pfsph_traction.h */
 #include "fix_pfsph_traction.h"
 
+#include "exact_sum.h"
+
 #include "fix_pfsph_state.h"
 #include "pair_pfsph.h"
 
@@ -101,15 +103,21 @@ void FixPfsphTraction::post_force(int /*vflag*/)
   // the group's area vectors, and their sum: its direction is the face normal of a traction
   const pfsph::BondStreams bonds = state_->bonds();
   na_.assign(3 * (size_t) std::max(nlocal, 1), 0.0);
-  double loc[4] = {0.0, 0.0, 0.0, 0.0}, all[4];
+  // (summed exactly, so that the normal, and so the load, are the same bits on any number of
+  // ranks and in any order of the particles)
+  terms_.clear();
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     double *na = &na_[3 * (size_t) i];
     area_vector(bonds, i, na);
-    for (int c = 0; c < 3; c++) loc[c] += na[c];
-    loc[3] += std::sqrt(na[0] * na[0] + na[1] * na[1] + na[2] * na[2]);
+    terms_.insert(terms_.end(), {na[0], na[1], na[2], std::sqrt(na[0] * na[0] + na[1] * na[1] + na[2] * na[2])});
   }
-  MPI_Allreduce(loc, all, 4, MPI_DOUBLE, MPI_SUM, world);
+  double all[4];
+  pfsph::ExactSum sums(4);
+  sums.add_all(terms_.data(), (int) (terms_.size() / 4), 1);
+  std::vector<int64_t> limbs(sums.limbs(), sums.limbs() + sums.size());
+  MPI_Allreduce(MPI_IN_PLACE, limbs.data(), (int) limbs.size(), MPI_INT64_T, MPI_SUM, world);
+  sums.finish(limbs.data(), all);
   const double amag = std::sqrt(all[0] * all[0] + all[1] * all[1] + all[2] * all[2]);
   area_ = pressure_ ? all[3] : amag;
   // a closed body's (or an interior group's) area vectors sum to round-off: no face, no normal

@@ -48,7 +48,8 @@ class FixPfsphTraction : public Fix {
   double energy_ = 0.0;                  // -sum f . u of the last call (global)
   double total_[3] = {0.0, 0.0, 0.0};    // the load's total force (global)
   double area_ = 0.0;                    // the loaded area: |sum (N A)| (traction) or sum |(N A)| (pressure)
-  std::vector<double> na_;    // this call's area vectors of the owned particles (3 each, 0 outside the group)
+  std::vector<double> na_;       // this call's area vectors of the owned particles (3 each, 0 outside the group)
+  std::vector<double> terms_;    // the group's area vectors and their magnitudes (4 each), to be summed
   void area_vector(const pfsph::BondStreams &b, int i, double *na) const;
   bool checked_depth_ = false;
   void check_depth(const double *all, double amag);

@@ -105,6 +105,7 @@ run             10
     rc, out = run_lmp(periodic, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert DERIVED not in out and REVERSE not in out
+    assert "store lean keeps the full bond store: the body is bonded across a periodic boundary" in out
     rc, out = run_lmp(_bar("s s s", 10, 9.99, "lean") + run, cwd=tmp_path, timeout=60)
     assert rc == 0 and not error_lines(out), out[-3000:]
     assert out.count(DERIVED) == 1 and out.count(REVERSE) == 1
@@ -201,6 +202,9 @@ run             20
         rc, out = run_lmp(deck + run, cwd=wd, timeout=60)
         assert rc == 0 and not error_lines(out), out[-3000:]
         assert out.count(REVERSE) == (1 if reverse else 0), (name, out[-3000:])
+        why = {"mass": "particles of different volumes", "plane": "the body has mirror planes"}
+        if not reverse:
+            assert "pfsph: store lean keeps the full bond store: " in out and why[name] in out, out[-3000:]
         assert "Loop time" in out
 
 
