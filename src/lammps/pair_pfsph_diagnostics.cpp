@@ -115,7 +115,14 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
   double **F = state_->defgrad();
   double **f = atom->f;
   const double *vol = state_->volume();
-  const std::vector<double> keepF(F[0], F[0] + 9 * (size_t) nlocal), keepf(f[0], f[0] + 3 * (size_t) nlocal);
+  // F and f are kept in the Runge-Kutta backup arrays of the state, which hold nothing between
+  // steps (every stage that reads them follows the first stage that writes them) and are free at
+  // the set-up that asks for this estimate: no copy of the whole state at its peak memory
+  double *keepF = state_->F_backup()[0], *keepf = state_->v_backup()[0];
+  if (nlocal) {
+    std::copy(F[0], F[0] + 9 * (size_t) nlocal, keepF);
+    std::copy(f[0], f[0] + 3 * (size_t) nlocal, keepf);
+  }
   std::vector<double> u(3 * (size_t) std::max(nlocal, 1), 0.0), ku(u.size(), 0.0);
   auto mass = [&](int i) { return vol[i] * mat_[atom->type[i]].rho0(); };
   pfsph::ExactSum sums(2);
@@ -207,7 +214,9 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
     if (op == 0) sp.omega_max = std::sqrt(std::max(lambda, 0.0));
     else sp.d4_rate = std::max(lambda, 0.0);
   }
-  std::copy(keepF.begin(), keepF.end(), F[0]);
-  std::copy(keepf.begin(), keepf.end(), f[0]);
+  if (nlocal) {
+    std::copy(keepF, keepF + 9 * (size_t) nlocal, F[0]);
+    std::copy(keepf, keepf + 3 * (size_t) nlocal, f[0]);
+  }
   return sp;
 }
