@@ -188,6 +188,8 @@ class FixPfsphState : public Fix {
   static constexpr int kRowChunk = 64;    // values per particle in one forward communication
   int rev_width() const { return reverse_b_ ? 1 : 0; }
   void communicate_rows(RowComm what);
+  const double *records_of(int j) const;
+  const tagint *ids_of(int j, int &np) const;
   double row_value(int j, int e) const;
   int pack_rows(int n, const int *list_, double *buf) const;
   void unpack_rows(int n, int first, const double *buf);
@@ -196,7 +198,9 @@ class FixPfsphState : public Fix {
   void derive_reverse_records();
   void use_reverse_records();
   void store_stream_b();
-  void lean_refused(const char *why) const;
+  // why store lean, asked for, keeps the full store (said in the log by lean_refused)
+  enum class LeanObstacle { PLANES_OR_PERIODIC, RECORDS, BOND_COUNT };
+  void lean_refused(LeanObstacle why) const;
   const double *reverse_of(int i, int k, int j) const;
   void derive_bond_geometry();
   void use_derived_vectors();

@@ -196,8 +196,7 @@ template <int D> void FixPfsphState::find_partners(double support)
   // without mirror planes or bonds across a periodic boundary, stream B is made only if the
   // build finds a record that is not its partner's record back (build_bonds_t)
   if (derive && reverse_pending_ && settings_.lean) nb = 0;
-  else if (settings_.lean)
-    lean_refused(images_.any() ? "the body has mirror planes" : "the body is bonded across a periodic boundary");
+  else lean_refused(LeanObstacle::PLANES_OR_PERIODIC);
   reverse_pending_ = false;
   reserve_pool(total);
   // (without a stream B in the order of the IDs, the order the store keeps then: post_neighbor)
@@ -335,9 +334,7 @@ template <int D> void FixPfsphState::build_bonds_t()
     int same = write_records(true), all = 0;
     MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, world);
     if (!all || maxpartner > std::numeric_limits<std::uint16_t>::max() + 1) {
-      lean_refused(all ? "a particle has more than 65536 bonds"
-                       : "a bond's flux record is not its partner's record of the bond back (particles of "
-                         "different volumes)");
+      lean_refused(all ? LeanObstacle::BOND_COUNT : LeanObstacle::RECORDS);
       nb = na;
       pool_B_.assign(pool_tag_.size() * nb, 0.0);
       advise_huge_pages(pool_B_.data(), pool_B_.size() * sizeof(double));

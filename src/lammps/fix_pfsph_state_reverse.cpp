@@ -47,19 +47,31 @@ void FixPfsphState::communicate_rows(RowComm what)
   if (what == RowComm::RECORDS) ghost_rows_ = {atom->nlocal, nghost, border_epoch_, build_epoch_};
 }
 
-// value e of particle j's row (owned: its own; a ghost: the copy received)
-double FixPfsphState::row_value(int j, int e) const
+// the stream A records and the partner IDs (with their count) of particle j's row, owned or a
+// ghost's copy (the ghost arrays hold maxpartner of each per ghost)
+const double *FixPfsphState::records_of(int j) const
 {
   const int nlocal = atom->nlocal;
-  const size_t mp = (size_t) maxpartner;
+  return j < nlocal ? bondA[j] : &ghost_A_[(size_t) (j - nlocal) * maxpartner * na];
+}
+
+const tagint *FixPfsphState::ids_of(int j, int &np) const
+{
+  const int nlocal = atom->nlocal;
+  np = j < nlocal ? npartner_[j] : ghost_np_[j - nlocal];
+  return j < nlocal ? partner_[j] : &ghost_tag_[(size_t) (j - nlocal) * maxpartner];
+}
+
+// value e of particle j's row (owned: its own, zero beyond its count; a ghost: the copy received)
+double FixPfsphState::row_value(int j, int e) const
+{
   if (comm_rows_ == RowComm::TAGS) {
-    const int np = j < nlocal ? npartner_[j] : ghost_np_[j - nlocal];
+    int np = 0;
+    const tagint *ids = ids_of(j, np);
     if (e == 0) return np;
-    if (e - 1 >= np) return 0.0;
-    return j < nlocal ? (double) partner_[j][e - 1] : (double) ghost_tag_[(j - nlocal) * mp + e - 1];
+    return e - 1 < np ? (double) ids[e - 1] : 0.0;
   }
-  if (j >= nlocal) return ghost_A_[(size_t) (j - nlocal) * mp * na + e];
-  return e < npartner_[j] * na ? bondA[j][e] : 0.0;
+  return j >= atom->nlocal || e < npartner_[j] * na ? records_of(j)[e] : 0.0;
 }
 
 int FixPfsphState::pack_rows(int n, const int *list_, double *buf) const
@@ -100,9 +112,7 @@ bool FixPfsphState::ghost_rows_current() const
 // the stream B record of bond k of owned particle i, partner at local index j (a copy of it)
 const double *FixPfsphState::reverse_of(int i, int k, int j) const
 {
-  const size_t r = (size_t) pool_rev_[off_[i] + k] * na;
-  if (j < atom->nlocal) return bondA[j] + r;
-  return &ghost_A_[(size_t) (j - atom->nlocal) * maxpartner * na + r];
+  return records_of(j) + (size_t) pool_rev_[off_[i] + k] * na;
 }
 
 /* ----------------------------------------------------------------------
@@ -118,7 +128,6 @@ bool FixPfsphState::find_reverse(bool check, bool &nan_seen, std::vector<std::ui
   communicate_rows(RowComm::TAGS);
   if (check) communicate_rows(RowComm::RECORDS);
   const int nlocal = atom->nlocal;
-  const size_t mp = (size_t) maxpartner;
   const tagint *tag = atom->tag;
   rev.assign(pool_tag_.size(), 0);
   nan_seen = false;
@@ -130,8 +139,8 @@ bool FixPfsphState::find_reverse(bool check, bool &nan_seen, std::vector<std::ui
         ok = false;
         break;
       }
-      const int np = j < nlocal ? npartner_[j] : ghost_np_[j - nlocal];
-      const tagint *row = j < nlocal ? partner_[j] : &ghost_tag_[(j - nlocal) * mp];
+      int np = 0;
+      const tagint *row = ids_of(j, np);
       const tagint *at = std::lower_bound(row, row + np, tag[i]);
       if (at == row + np || *at != tag[i]) {
         ok = false;
@@ -145,9 +154,7 @@ bool FixPfsphState::find_reverse(bool check, bool &nan_seen, std::vector<std::ui
         nan_seen = true;
         continue;
       }
-      const double *back =
-          j < nlocal ? bondA[j] + (size_t) r * na : &ghost_A_[(j - nlocal) * mp * na + (size_t) r * na];
-      ok = std::memcmp(stored, back, na * sizeof(double)) == 0;
+      ok = std::memcmp(stored, records_of(j) + (size_t) r * na, na * sizeof(double)) == 0;
     }
   std::vector<tagint>().swap(ghost_tag_);
   std::vector<int>().swap(ghost_np_);
@@ -167,8 +174,7 @@ void FixPfsphState::derive_reverse_records()
   // NaN records, which the partners' rows give; post_neighbor then stores stream B again)
   if (!built_ || reverse_b_) return;
   if (!derived_c_ || codes_stored_) {
-    if (settings_.lean)
-      lean_refused(codes_stored_ ? "the body has mirror planes" : "the body is bonded across a periodic boundary");
+    lean_refused(LeanObstacle::PLANES_OR_PERIODIC);
     return;
   }
   bool nan_seen = false;
@@ -180,9 +186,7 @@ void FixPfsphState::derive_reverse_records()
                       "and here the others do not agree with those rows; write the restart file again after a run, "
                       "or without 'noinit'");
   if (!all[0]) {
-    if (settings_.lean)
-      lean_refused("a bond's flux record is not its partner's record of the bond back (particles of different "
-                   "volumes)");
+    lean_refused(LeanObstacle::RECORDS);
     std::vector<double>().swap(ghost_A_);
     ghost_rows_ = RowsSent();
     return;
@@ -194,10 +198,17 @@ void FixPfsphState::derive_reverse_records()
   bind_rows();
 }
 
-// store lean asked for and not taken: why, in the log
-void FixPfsphState::lean_refused(const char *why) const
+// store lean asked for and not taken: why, in the log (nothing under store full)
+void FixPfsphState::lean_refused(LeanObstacle why) const
 {
-  if (comm->me == 0) utils::logmesg(lmp, "pfsph: store lean keeps the full bond store: {}\n", why);
+  if (!settings_.lean || comm->me != 0) return;
+  const char *text = why == LeanObstacle::BOND_COUNT ? "a particle has more than 65536 bonds"
+                     : why == LeanObstacle::RECORDS
+                         ? "a bond's flux record is not its partner's record of the bond back (particles of different "
+                           "volumes)"
+                     : codes_stored_ ? "the body has mirror planes"
+                                     : "the body is bonded across a periodic boundary";
+  utils::logmesg(lmp, "pfsph: store lean keeps the full bond store: {}\n", text);
 }
 
 // back to a stored stream B (pair_style pfsph store full after a run with store lean): each

@@ -1,8 +1,6 @@
 /* pfsph -- fix pfsph/traction, see fix_pfsph_traction.h */
 #include "fix_pfsph_traction.h"
 
-#include "exact_sum.h"
-
 #include "fix_pfsph_state.h"
 #include "pair_pfsph.h"
 
@@ -113,11 +111,10 @@ void FixPfsphTraction::post_force(int /*vflag*/)
     terms_.insert(terms_.end(), {na[0], na[1], na[2], std::sqrt(na[0] * na[0] + na[1] * na[1] + na[2] * na[2])});
   }
   double all[4];
-  pfsph::ExactSum sums(4);
-  sums.add_all(terms_.data(), (int) (terms_.size() / 4), 1);
-  std::vector<int64_t> limbs(sums.limbs(), sums.limbs() + sums.size());
-  MPI_Allreduce(MPI_IN_PLACE, limbs.data(), (int) limbs.size(), MPI_INT64_T, MPI_SUM, world);
-  sums.finish(limbs.data(), all);
+  area_sums_.add_all(terms_.data(), (int) (terms_.size() / 4), 1);
+  limbs_.resize(area_sums_.size());
+  MPI_Allreduce(area_sums_.limbs(), limbs_.data(), (int) limbs_.size(), MPI_INT64_T, MPI_SUM, world);
+  area_sums_.finish(limbs_.data(), all);
   const double amag = std::sqrt(all[0] * all[0] + all[1] * all[1] + all[2] * all[2]);
   area_ = pressure_ ? all[3] : amag;
   // a closed body's (or an interior group's) area vectors sum to round-off: no face, no normal

@@ -20,6 +20,7 @@
 
 #include "fix.h"
 
+#include "exact_sum.h"
 #include "operators.h"
 
 #include <string>
@@ -48,8 +49,10 @@ class FixPfsphTraction : public Fix {
   double energy_ = 0.0;                  // -sum f . u of the last call (global)
   double total_[3] = {0.0, 0.0, 0.0};    // the load's total force (global)
   double area_ = 0.0;                    // the loaded area: |sum (N A)| (traction) or sum |(N A)| (pressure)
-  std::vector<double> na_;       // this call's area vectors of the owned particles (3 each, 0 outside the group)
-  std::vector<double> terms_;    // the group's area vectors and their magnitudes (4 each), to be summed
+  std::vector<double> na_;          // this call's area vectors of the owned particles (3 each, 0 outside the group)
+  std::vector<double> terms_;       // the group's area vectors and their magnitudes (4 each), to be summed
+  pfsph::ExactSum area_sums_{4};    // their exact sums (its buffers kept between calls)
+  std::vector<int64_t> limbs_;
   void area_vector(const pfsph::BondStreams &b, int i, double *na) const;
   bool checked_depth_ = false;
   void check_depth(const double *all, double amag);
