@@ -21,6 +21,7 @@
 
 #include "fix.h"
 
+#include "huge_pages.h"
 #include "mirror.h"
 #include "operators.h"
 
@@ -139,9 +140,9 @@ class FixPfsphState : public Fix {
   int *npartner_ = nullptr;
   bigint *off_ = nullptr;
   bigint pool_used_ = 0;    // records in use (rows and holes)
-  std::vector<tagint> pool_tag_;
-  std::vector<int> pool_code_, pool_local_;
-  std::vector<double> pool_A_, pool_B_, pool_C_;
+  pfsph::BigVector<tagint> pool_tag_;
+  pfsph::BigVector<int> pool_code_, pool_local_;
+  pfsph::BigVector<double> pool_A_, pool_B_, pool_C_;
   int nmax_rows_ = 0;    // per-atom slots with initialised rows
   std::vector<tagint *> partner_;
   std::vector<int *> pcode_;
@@ -173,10 +174,10 @@ class FixPfsphState : public Fix {
   bool lean_ran_ = false;       // a run used the lean store
   bool codes_stored_ = true;    // pool_code_ in use (mirror planes); else every code is 0
   std::vector<int> zero_codes_;
-  std::vector<std::uint16_t> pool_rev_;
+  pfsph::BigVector<std::uint16_t> pool_rev_;
   std::vector<int> id_order_;    // the owned particles by ID (set at every partner mapping)
-  std::vector<double> ghost_A_;
-  std::vector<tagint> ghost_tag_;
+  pfsph::BigVector<double> ghost_A_;
+  pfsph::BigVector<tagint> ghost_tag_;
   std::vector<int> ghost_np_;
   struct RowsSent {
     int nlocal = -1, nghost = -1;
@@ -194,7 +195,7 @@ class FixPfsphState : public Fix {
   int pack_rows(int n, const int *list_, double *buf) const;
   void unpack_rows(int n, int first, const double *buf);
   bool ghost_rows_current() const;
-  bool find_reverse(bool check, bool &nan_seen, std::vector<std::uint16_t> &rev);
+  bool find_reverse(bool check, bool &nan_seen, pfsph::BigVector<std::uint16_t> &rev);
   void derive_reverse_records();
   void use_reverse_records();
   void store_stream_b();
@@ -241,7 +242,6 @@ class FixPfsphState : public Fix {
   template <int D> void build_bonds_t();
   template <int D> void check_geometry() const;
   void report_singular(const std::vector<tagint> &singular) const;
-  static void advise_huge_pages(void *ptr, size_t bytes);
 };
 
 }    // namespace LAMMPS_NS

@@ -337,7 +337,6 @@ template <int D> void FixPfsphState::build_bonds_t()
       lean_refused(all ? LeanObstacle::BOND_COUNT : LeanObstacle::RECORDS);
       nb = na;
       pool_B_.assign(pool_tag_.size() * nb, 0.0);
-      advise_huge_pages(pool_B_.data(), pool_B_.size() * sizeof(double));
       bind_rows();
       update_maxexchange();
       write_records(false);
@@ -350,7 +349,7 @@ template <int D> void FixPfsphState::build_bonds_t()
   // the positions of the bonds back (after the corrections are gone: the build's peak memory)
   if (nb == 0) {
     bool nan_seen = false;
-    std::vector<std::uint16_t> rev;
+    pfsph::BigVector<std::uint16_t> rev;
     int found = find_reverse(false, nan_seen, rev) ? 1 : 0, all = 0;
     MPI_Allreduce(&found, &all, 1, MPI_INT, MPI_MIN, world);
     if (!all) error->all(FLERR, "pfsph: internal error: a bond has no bond back in its partner's row");

@@ -123,7 +123,7 @@ const double *FixPfsphState::reverse_of(int i, int k, int j) const
    rank if a bond has no way back or a record differs.  Collective (the communication).
 ------------------------------------------------------------------------- */
 
-bool FixPfsphState::find_reverse(bool check, bool &nan_seen, std::vector<std::uint16_t> &rev)
+bool FixPfsphState::find_reverse(bool check, bool &nan_seen, pfsph::BigVector<std::uint16_t> &rev)
 {
   communicate_rows(RowComm::TAGS);
   if (check) communicate_rows(RowComm::RECORDS);
@@ -156,8 +156,8 @@ bool FixPfsphState::find_reverse(bool check, bool &nan_seen, std::vector<std::ui
       }
       ok = std::memcmp(stored, records_of(j) + (size_t) r * na, na * sizeof(double)) == 0;
     }
-  std::vector<tagint>().swap(ghost_tag_);
-  std::vector<int>().swap(ghost_np_);
+  pfsph::release(ghost_tag_);
+  pfsph::release(ghost_np_);
   return ok;
 }
 
@@ -178,7 +178,7 @@ void FixPfsphState::derive_reverse_records()
     return;
   }
   bool nan_seen = false;
-  std::vector<std::uint16_t> rev;
+  pfsph::BigVector<std::uint16_t> rev;
   int flags[2] = {find_reverse(true, nan_seen, rev) ? 1 : 0, nan_seen ? -1 : 0}, all[2];
   MPI_Allreduce(flags, all, 2, MPI_INT, MPI_MIN, world);
   if (!all[0] && all[1] < 0)
@@ -187,12 +187,12 @@ void FixPfsphState::derive_reverse_records()
                       "or without 'noinit'");
   if (!all[0]) {
     lean_refused(LeanObstacle::RECORDS);
-    std::vector<double>().swap(ghost_A_);
+    pfsph::release(ghost_A_);
     ghost_rows_ = RowsSent();
     return;
   }
   pool_rev_.swap(rev);
-  std::vector<double>().swap(pool_B_);
+  pfsph::release(pool_B_);
   nb = 0;
   use_reverse_records();
   bind_rows();
@@ -222,11 +222,10 @@ void FixPfsphState::store_stream_b()
       const double *r = reverse_of(i, k, plocal[i][k]);
       std::copy(r, r + na, &pool_B_[((size_t) off_[i] + k) * na]);
     }
-  advise_huge_pages(pool_B_.data(), pool_B_.size() * sizeof(double));
   nb = na;
   reverse_b_ = false;
-  std::vector<std::uint16_t>().swap(pool_rev_);
-  std::vector<double>().swap(ghost_A_);
+  pfsph::release(pool_rev_);
+  pfsph::release(ghost_A_);
   ghost_rows_ = RowsSent();
   bind_rows();
   update_maxexchange();

@@ -13,9 +13,6 @@
 #include "error.h"
 #include "memory.h"
 
-#include <sys/mman.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -45,13 +42,13 @@ void FixPfsphState::allocate_bonds(int maxpartner_new, int dim_new, bool with_co
   reverse_pending_ = !with_codes;
   codes_stored_ = with_codes;
   zero_codes_.assign(with_codes ? 0 : std::max(maxpartner, 1), 0);
-  for (auto *v : {&pool_A_, &pool_B_, &pool_C_, &ghost_A_}) std::vector<double>().swap(*v);
-  std::vector<tagint>().swap(pool_tag_);
-  std::vector<int>().swap(pool_code_);
-  std::vector<int>().swap(pool_local_);
-  std::vector<std::uint16_t>().swap(pool_rev_);
-  std::vector<tagint>().swap(ghost_tag_);
-  std::vector<int>().swap(ghost_np_);
+  for (auto *v : {&pool_A_, &pool_B_, &pool_C_, &ghost_A_}) pfsph::release(*v);
+  pfsph::release(pool_tag_);
+  pfsph::release(pool_code_);
+  pfsph::release(pool_local_);
+  pfsph::release(pool_rev_);
+  pfsph::release(ghost_tag_);
+  pfsph::release(ghost_np_);
   ghost_rows_ = RowsSent();
   pool_used_ = 0;
   for (int i = 0; i < nmax_rows_; i++) {
@@ -83,7 +80,6 @@ void FixPfsphState::reserve_pool(bigint nbonds)
   grow(pool_code_, codes_stored_ ? 1 : 0);
   grow(pool_local_, 1);
   grow(pool_rev_, rev_width());
-  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
   bind_rows();
 }
 
@@ -218,7 +214,6 @@ void FixPfsphState::rewrite_rows(bigint live)
   squeeze(pool_A_, na);
   squeeze(pool_B_, nb);
   squeeze(pool_C_, nc);
-  for (auto *v : {&pool_A_, &pool_B_, &pool_C_}) advise_huge_pages(v->data(), v->size() * sizeof(double));
   squeeze(pool_tag_, 1);
   squeeze(pool_code_, codes_stored_ ? 1 : 0);
   squeeze(pool_local_, 1);
@@ -322,7 +317,6 @@ void FixPfsphState::derive_bond_geometry()
   for (bigint r = 0; r < records; r++) pool_C_[r] = pool_C_[r * nc];
   pool_C_.resize(records);
   pool_C_.shrink_to_fit();
-  advise_huge_pages(pool_C_.data(), pool_C_.size() * sizeof(double));
   use_derived_vectors();
   bind_rows();
 }
@@ -349,25 +343,6 @@ void FixPfsphState::bond_vector_of(int i, int k, int j, double *dX) const
   if (dim_ == 1) pfsph::derived_bond_vector<1>(images_, X0[i], X0[j], code, dX);
   else if (dim_ == 2) pfsph::derived_bond_vector<2>(images_, X0[i], X0[j], code, dX);
   else pfsph::derived_bond_vector<3>(images_, X0[i], X0[j], code, dX);
-}
-
-/* ----------------------------------------------------------------------
-   the bond arrays are streamed at every evaluation: back them with transparent huge pages where
-   the kernel offers them on request (the usual 'madvise' setting), which can save a TLB miss
-   per 4 KiB page (no measurable gain on the development VM); without THP support a no-op
-------------------------------------------------------------------------- */
-
-void FixPfsphState::advise_huge_pages(void *ptr, size_t bytes)
-{
-#ifdef MADV_HUGEPAGE
-  const auto page = (uintptr_t) sysconf(_SC_PAGESIZE);
-  const auto start = ((uintptr_t) ptr + page - 1) / page * page;
-  const auto end = ((uintptr_t) ptr + bytes) / page * page;
-  if (end > start) madvise((void *) start, end - start, MADV_HUGEPAGE);
-#else
-  (void) ptr;
-  (void) bytes;
-#endif
 }
 
 /* ---------------------------------------------------------------------- */

@@ -3,6 +3,7 @@
 
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_symmetry.h"
+#include "huge_pages.h"
 
 #include "detectors.h"
 #include "evaluation.h"
@@ -355,9 +356,13 @@ void PairPfsph::grow_scratch()
   memory->destroy(wf);
   memory->destroy(gvo);
   memory->destroy(uvec);
-  // zero-filled: the slots a dimension or a setting leaves unused are read as zeros
+  // zero-filled: the slots a dimension or a setting leaves unused are read as zeros.  The
+  // partners' values are read out of order: huge pages where the kernel gives them (huge_pages.h;
+  // malloc-compatible, so memory->destroy frees them)
   auto zeros = [&](int stride, const char *name) {
-    auto p = (double *) memory->smalloc(sizeof(double) * stride * nmax_scratch, name);
+    const size_t bytes = sizeof(double) * stride * nmax_scratch;
+    auto p = (double *) pfsph::huge_page_alloc(bytes);
+    if (!p) error->one(FLERR, "Failed to allocate {} bytes for array {}", bytes, name);
     std::fill(p, p + (size_t) stride * nmax_scratch, 0.0);
     return p;
   };
