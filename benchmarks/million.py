@@ -9,12 +9,14 @@ The deck is benchmarks/decks/million.in (a free, vibrating neo-Hookean block).  
 block, then the big one, then the small one again (the cost of the small case is the mean of
 the two, which brackets any drift of the machine's load).  Writes results/million.json and
 copies the big run's log to results/million.log (million_lean.json and .log with --store lean:
-pair_style pfsph store lean).  About 5 minutes on this machine.
+pair_style pfsph store lean).  About 5 minutes on this machine.  The cost ratio is also given
+per bond-step: an inner particle has 78 bonds, the 16^3 block's particles 66 on average.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import resource
 import shutil
 import sys
@@ -38,6 +40,8 @@ def run(n: int, steps: int, tag: str, store: str) -> dict:
         for ln in log.read_text(errors="replace").splitlines():
             if "reference bonds built" in ln:
                 rec["bonds_line"] = ln.strip()
+                m = re.search(r"([0-9.]+) per particle", ln)
+                rec["bonds_per_particle"] = float(m.group(1)) if m else None
     return rec
 
 
@@ -61,6 +65,10 @@ def main(argv=None) -> int:
     s2 = run(a.small, a.small_steps, "after", a.store)
     small_cost = 0.5 * (s1["us_per_particle_step"] + s2["us_per_particle_step"])
     ratio = big["us_per_particle_step"] / small_cost
+    # an inner particle has more bonds than one at a surface, and the small block is more surface:
+    # the same ratio per bond-step says what the size itself costs (caches, TLB, memory)
+    bb, bs = big.get("bonds_per_particle"), s1.get("bonds_per_particle")
+    ratio_bond = ratio * bs / bb if bb and bs else None
     gib = (big.get("memory_mb") or [0, 0, 0])[1] / 1024.0
     out = {
         "case": name,
@@ -80,6 +88,8 @@ def main(argv=None) -> int:
             "us_per_particle_step": [s1["us_per_particle_step"], s2["us_per_particle_step"]],
         },
         "cost_ratio_to_small": ratio,
+        "bonds_per_particle": {"big": bb, "small": bs},
+        "cost_ratio_to_small_per_bond": ratio_bond,
         "targets": {
             "fits_24GiB": {
                 "value": gib,
@@ -103,6 +113,7 @@ def main(argv=None) -> int:
         f"{big.get('atoms')} particles: {big['us_per_particle_step']:.3g} us/particle-step, "
         f"{gib:.2f} GiB per rank ({out['bytes_per_particle']:.0f} bytes per particle; peak RSS "
         f"{out['peak_rss_bytes_per_particle']:.0f}); {s1.get('atoms')} particles: {small_cost:.3g} us; ratio {ratio:.2f}"
+        + (f" ({ratio_bond:.2f} per bond-step: {bb:.2f} against {bs:.2f} bonds per particle)" if ratio_bond else "")
     )
     return 0
 
