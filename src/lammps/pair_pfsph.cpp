@@ -77,10 +77,6 @@ PairPfsph::PairPfsph(LAMMPS *lmp, bool omp_style) : Pair(lmp), omp_style_(omp_st
 
 PairPfsph::~PairPfsph()
 {
-  memory->destroy(pv);
-  memory->destroy(pw);
-  memory->destroy(wf);
-  memory->destroy(gvo);
   memory->destroy(uvec);
   if (allocated) {
     memory->destroy(setflag);
@@ -351,25 +347,24 @@ void PairPfsph::grow_scratch()
 {
   if (atom->nmax <= nmax_scratch) return;
   nmax_scratch = atom->nmax;
-  memory->destroy(pv);
-  memory->destroy(pw);
-  memory->destroy(wf);
-  memory->destroy(gvo);
+  for (auto *mem : {&pv_mem, &pw_mem, &wf_mem, &gvo_mem}) pfsph::release(*mem);
   memory->destroy(uvec);
   // zero-filled: the slots a dimension or a setting leaves unused are read as zeros.  The
-  // partners' values are read out of order: huge pages where the kernel gives them (huge_pages.h;
-  // malloc-compatible, so memory->destroy frees them)
-  auto zeros = [&](int stride, const char *name) {
-    const size_t bytes = sizeof(double) * stride * nmax_scratch;
-    auto p = (double *) pfsph::huge_page_alloc(bytes);
-    if (!p) error->one(FLERR, "Failed to allocate {} bytes for array {}", bytes, name);
-    std::fill(p, p + (size_t) stride * nmax_scratch, 0.0);
-    return p;
+  // flux loop reads the partners' pv, pw and wf out of order: huge pages where the kernel gives
+  // them (huge_pages.h; gvo, read in order, is allocated the same way)
+  auto zeros = [&](pfsph::BigVector<double> &mem, int stride, const char *name) {
+    const size_t n = (size_t) stride * nmax_scratch;
+    try {
+      mem.resize(n);
+    } catch (const std::bad_alloc &) {
+      error->one(FLERR, "Failed to allocate {} bytes for array {}", n * sizeof(double), name);
+    }
+    return mem.data();
   };
-  pv = zeros(layout::kStrideV, "pfsph:pv");
-  pw = zeros(layout::kStrideW, "pfsph:pw");
-  wf = zeros(layout::kStrideF, "pfsph:wf");
-  gvo = zeros(layout::kStrideF, "pfsph:gvo");
+  pv = zeros(pv_mem, layout::kStrideV, "pfsph:pv");
+  pw = zeros(pw_mem, layout::kStrideW, "pfsph:pw");
+  wf = zeros(wf_mem, layout::kStrideF, "pfsph:wf");
+  gvo = zeros(gvo_mem, layout::kStrideF, "pfsph:gvo");
   memory->create(uvec, nmax_scratch, 3, "pfsph:uvec");
 }
 

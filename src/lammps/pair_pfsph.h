@@ -18,6 +18,8 @@
 
 #include "pair.h"
 
+#include "huge_pages.h"
+
 #include "jst.h"
 #include "layout.h"
 #include "material.h"
@@ -138,7 +140,8 @@ class PairPfsph : public Pair {
 
   // flat per-particle fields of an evaluation (owned + ghosts), layout::kStride*
   double *pv = nullptr, *pw = nullptr, *wf = nullptr, *gvo = nullptr;
-  double **uvec = nullptr;    // displacement x - X0, owned + ghosts
+  pfsph::BigVector<double> pv_mem, pw_mem, wf_mem, gvo_mem;    // their storage (huge_pages.h)
+  double **uvec = nullptr;                                     // displacement x - X0, owned + ghosts
   int nmax_scratch = 0;
   std::vector<double> eng_scratch;       // per-particle strain energy (summed in local order)
   mutable std::vector<double> power_;    // per owned particle the power of D4 and D2 (2)
