@@ -103,14 +103,6 @@ void FixPfsphState::setup_post_neighbor()
 
 void FixPfsphState::post_neighbor()
 {
-  // without a stream B the rows are kept, and the flux loop goes, in the order of the IDs
-  // (BondStreams::order): each partner's row is then read front to back
-  auto order_by_id = [this]() {
-    const tagint *tag = atom->tag;
-    id_order_.resize(atom->nlocal);
-    for (int i = 0; i < atom->nlocal; i++) id_order_[i] = i;
-    std::sort(id_order_.begin(), id_order_.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
-  };
   if (reverse_b_) order_by_id();
   compact_bonds();
   map_partners();
@@ -123,8 +115,18 @@ void FixPfsphState::post_neighbor()
     // (just made lean: the rows move into ID order at the next compaction)
     if (id_order_.size() != (size_t) atom->nlocal) order_by_id();
   } else {
-    std::vector<int>().swap(id_order_);
+    pfsph::release(id_order_);
   }
+}
+
+// without a stream B the rows are kept, and the flux loop goes, in the order of the IDs
+// (BondStreams::order): each partner's row is then read front to back
+void FixPfsphState::order_by_id()
+{
+  const tagint *tag = atom->tag;
+  id_order_.resize(atom->nlocal);
+  for (int i = 0; i < atom->nlocal; i++) id_order_[i] = i;
+  std::sort(id_order_.begin(), id_order_.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
 }
 
 /* ----------------------------------------------------------------------

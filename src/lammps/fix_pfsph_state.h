@@ -202,6 +202,7 @@ class FixPfsphState : public Fix {
   // why store lean, asked for, keeps the full store (said in the log by lean_refused)
   enum class LeanObstacle { PLANES_OR_PERIODIC, RECORDS, BOND_COUNT };
   void lean_refused(LeanObstacle why) const;
+  void order_by_id();    // id_order_ from the owned particles' IDs
   const double *reverse_of(int i, int k, int j) const;
   void derive_bond_geometry();
   void use_derived_vectors();

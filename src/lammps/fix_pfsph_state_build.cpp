@@ -200,10 +200,11 @@ template <int D> void FixPfsphState::find_partners(double support)
   reverse_pending_ = false;
   reserve_pool(total);
   // (without a stream B in the order of the IDs, the order the store keeps then: post_neighbor)
-  std::vector<int> rows(nlocal);
-  for (int i = 0; i < nlocal; i++) rows[i] = i;
-  if (nb == 0) std::sort(rows.begin(), rows.end(), [tag](int a, int b) { return tag[a] < tag[b]; });
-  for (int i : rows) append_row(i, count[i]);
+  if (nb == 0) order_by_id();
+  for (int ii = 0; ii < nlocal; ii++) {
+    const int i = nb == 0 ? id_order_[ii] : ii;
+    append_row(i, count[i]);
+  }
 
   // 2. the rows: partner tag, image code and local index, sorted by (tag, code)
   std::vector<Candidate> row;

@@ -3,7 +3,6 @@
 
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_symmetry.h"
-#include "huge_pages.h"
 
 #include "detectors.h"
 #include "evaluation.h"
