@@ -13,6 +13,7 @@ struct Defaults {
   double kappa4, kappa2;
   int sensor_form;
   double sensor;
+  double dstrain;    // the deformation-rate limit of the step (0: none; step_limit.h)
 };
 
 // the default scheme of each formulation
@@ -28,16 +29,21 @@ inline int default_scheme(bool pF)
 constexpr double kLeapfrogKappa2 = 1.5;
 // D2's coefficient with rk3 (its study candidate; not re-tuned with the leapfrog's)
 constexpr double kRk3Kappa2 = 0.3;
+// the largest strain increment of one step (formulation pF; 0: no deformation-rate limit)
+constexpr double kDefaultDstrain = 0.2;
 
 inline Defaults defaults(bool pF, int kind)
 {
-  if (!pF) return {scheme::kDefaultCfl[kind], 0.0, 0.0, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
+  if (!pF) return {scheme::kDefaultCfl[kind], 0.0, 0.0, jst::DIFFERENCE, jst::kSensorDifferenceDefault, 0.0};
   switch (kind) {
-    case scheme::RK2: return {scheme::kDefaultCfl[kind], 1.0 / 8.0, 1.0, jst::PEAK, jst::kSensorDefault};
+    case scheme::RK2:
+      return {scheme::kDefaultCfl[kind], 1.0 / 8.0, 1.0, jst::PEAK, jst::kSensorDefault, kDefaultDstrain};
     case scheme::RK3:
-      return {scheme::kDefaultCfl[kind], 1.0 / 32.0, kRk3Kappa2, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
+      return {scheme::kDefaultCfl[kind],     1.0 / 32.0,     kRk3Kappa2, jst::DIFFERENCE,
+              jst::kSensorDifferenceDefault, kDefaultDstrain};
     default:
-      return {scheme::kDefaultCfl[kind], 1.0 / 32.0, kLeapfrogKappa2, jst::DIFFERENCE, jst::kSensorDifferenceDefault};
+      return {scheme::kDefaultCfl[kind],     1.0 / 32.0,     kLeapfrogKappa2, jst::DIFFERENCE,
+              jst::kSensorDifferenceDefault, kDefaultDstrain};
   }
 }
 

@@ -43,7 +43,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
   restart_global = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 5;
+  size_vector = 6;
   extscalar = 0;
   extvector = 0;
   restart_peratom = 1;
@@ -93,6 +93,18 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       if (val == "yes") s.angmom = 1;
       else if (val == "no") s.angmom = 0;
       else error->all(FLERR, "fix pfsph/integrate: angmom must be yes or no, got {}", val);
+    } else if (key == "dstrain") {
+      if (val == "default") {
+        s.dstrain_set = false;
+      } else if (val == "none") {
+        s.dstrain = 0.0;
+        s.dstrain_set = true;
+      } else {
+        s.dstrain = utils::numeric(FLERR, val, false, lmp);
+        if (!(s.dstrain > 0.0 && s.dstrain < 1.0))
+          error->all(FLERR, "fix pfsph/integrate: dstrain must be in (0, 1), none or default, got {}", val);
+        s.dstrain_set = true;
+      }
     } else if (key == "body") {
       if (iarg + 4 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate body", error);
       for (int a = 0; a < 3; a++) s.body[a] = utils::numeric(FLERR, arg[iarg + 1 + a], false, lmp);
@@ -101,7 +113,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
     } else {
       error->all(FLERR,
                  "fix pfsph/integrate: unknown keyword {} (keywords: scheme, cfl, kappa4, kappa2, sensor_form, "
-                 "sensor, angmom, body)",
+                 "sensor, angmom, dstrain, body)",
                  key);
     }
     iarg += 2;
@@ -123,6 +135,7 @@ FixPfsphIntegrate::~FixPfsphIntegrate()
   atom->delete_callback(id, Atom::GROW);
   atom->delete_callback(id, Atom::RESTART);
   memory->destroy(vstage);
+  memory->destroy(rate_);
   memory->destroy(lever);
   memory->destroy(fkeep);
 }
@@ -165,6 +178,11 @@ void FixPfsphIntegrate::init()
   jst_.sensor = s.sensor > 0.0 ? s.sensor : (s.sensor_form >= 0 ? pfsph::jst::sensor_default(jst_.form) : d.sensor);
   jst_.d2_cap = pfsph::jst::kD2MaxStep;
   pair->set_dissipation(jst_);
+  // the deformation-rate limit needs the F rate, a state of formulation pF only
+  if (!pF && s.dstrain_set && s.dstrain > 0.0)
+    error->all(FLERR, "fix pfsph/integrate: dstrain needs formulation pF (the displacement baseline has no F rate); "
+                      "leave it out or give dstrain none");
+  dstrain_ = s.dstrain_set ? s.dstrain : d.dstrain;
 
   // angular-momentum projection: needed by pF (JST and the evolved F break the torque balance,
   // docs/theory.md (44)-(47)); mirror planes exert reactions on the body, so there it is not defined
@@ -205,24 +223,61 @@ void FixPfsphIntegrate::set_timestep()
 {
   const Settings &s = settings_;
   dt_stable = cfl_ * pair->h() / pair->cmax();
+  // the step in update->dt was set by this fix (in an earlier run, or in the run that wrote the
+  // restart file this one was read from): a step the deformation-rate limit shortened stays for
+  // the set-up's evaluation, which then repeats the last one of that run
+  const bool ours = owns_timestep();
   if (dt_mode_cfl < 0) {
     dt_mode_cfl = (s.cfl_set || update->dt_default) ? 1 : 0;
-    if (s.cfl_set && !update->dt_default && update->dt != dt_stable && comm->me == 0)
+    if (s.cfl_set && !update->dt_default && !ours && update->dt != dt_stable && comm->me == 0)
       error->warning(FLERR, "fix pfsph/integrate: cfl {} overrides the timestep {} given before: dt = {:.6g}", s.cfl,
                      update->dt, dt_stable);
   }
-  if (dt_mode_cfl && update->dt != dt_stable) {
-    update->update_time();
-    update->dt = dt_stable;
-    update->dt_default = 0;
-    if (force->pair) force->pair->reset_dt();
-    for (auto f : modify->get_fix_list()) f->reset_dt();
+  dt_base_ = dt_mode_cfl ? dt_stable : (ours ? dt_base_ : update->dt);
+  const double dt = (ours && dstrain_ > 0.0 && update->dt < dt_base_) ? update->dt : dt_base_;
+  if (update->dt != dt) change_timestep(dt, update->ntimestep);
+  update->dt_default = 0;
+  dt_set_ = update->dt;
+}
+
+// update->dt is the step this fix set last (after read_restart: the one the writing run had,
+// with its base step, from the particles' restart records)
+bool FixPfsphIntegrate::owns_timestep()
+{
+  // (once per instance, on every rank: a rank may own no particle of the file)
+  if (!restored_checked_) {
+    restored_checked_ = true;
+    double all[2];
+    MPI_Allreduce(restored_step_, all, 2, MPI_DOUBLE, MPI_MAX, world);
+    if (dt_set_ == 0.0 && all[1] > 0.0 && update->dt == all[1]) {
+      dt_base_ = all[0];
+      dt_set_ = all[1];
+    }
   }
+  return dt_set_ > 0.0 && update->dt == dt_set_;
+}
+
+// a new step for LAMMPS from step 'from' on (update_time() for that step: the time so far is
+// kept), and the styles are told
+void FixPfsphIntegrate::change_timestep(double dt, bigint from)
+{
+  update->atime += (double) (from - update->atimestep) * update->dt;
+  update->atimestep = from;
+  update->dt = dt;
+  dt_set_ = dt;
+  if (force->pair) force->pair->reset_dt();
+  for (auto f : modify->get_fix_list()) f->reset_dt();
 }
 
 void FixPfsphIntegrate::reset_dt()
 {
-  if (dt_mode_cfl == 1 && update->dt != dt_stable && comm->me == 0)
+  // a timestep command between runs, with the step the user's (no cfl): the new base step (a run
+  // with 'pre no' has no set-up that would take it)
+  if (dt_mode_cfl == 0 && update->whichflag == 0 && update->dt != dt_set_) {
+    dt_base_ = dt_set_ = update->dt;
+    dt_next_ = 0.0;
+  }
+  if (dt_mode_cfl == 1 && update->dt != dt_stable && update->dt != dt_set_ && comm->me == 0)
     error->warning(FLERR,
                    "fix pfsph/integrate: the timestep was changed to {} by another command; it is not used: the next "
                    "run takes dt = {:.6g} from cfl again (to use your own, give it before the first run and "
@@ -297,7 +352,8 @@ void FixPfsphIntegrate::check_stability()
   const double d41 = sp.d4_rate * hc;        // per unit cfl and unit kappa4
   double &k4 = jst_.kappa4;
   auto limit = [&](double kappa4) { return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, kappa4 * d41, 0.0); };
-  double alpha = update->dt * pair->cmax() / pair->h();
+  // (of the base step: the deformation-rate limit only shortens it)
+  double alpha = dt_base_ * pair->cmax() / pair->h();
   std::string notes;    // what the check changed, printed with the settings
   max_cfl_ = limit(k4);
   if (alpha > max_cfl_ && !settings_.kappa4_set && k4 > 0.0) {
@@ -369,10 +425,10 @@ void FixPfsphIntegrate::check_stability()
                        sc::kNames[scheme_], k4, ", or scheme verlet or rk3");
     } else {
       const std::string what = dt_mode_cfl ? fmt::format("cfl {:.4g}", alpha)
-                                           : fmt::format("timestep {:.4g} (dt c_p / h = {:.4g})", update->dt, alpha);
+                                           : fmt::format("timestep {:.4g} (dt c_p / h = {:.4g})", dt_base_, alpha);
       const std::string fix = dt_mode_cfl ? fmt::format("the largest stable cfl is {:.3g}", max_cfl_)
                                           : fmt::format("the largest stable timestep is {:.4g} (cfl {:.3g})",
-                                                        update->dt * max_cfl_ / alpha, max_cfl_);
+                                                        dt_base_ * max_cfl_ / alpha, max_cfl_);
       // the other schemes, with the kappa4 they would use, where they are stable at this step
       const bool pF = (pair->formulation() == PairPfsph::PF);
       std::string alt;
@@ -397,11 +453,12 @@ void FixPfsphIntegrate::check_stability()
   const std::string summary =
       notes +
       fmt::format("pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}, "
-                  "kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, c_p = {:.6g}, h = {:.6g}\n"
+                  "kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, dstrain {}, c_p = {:.6g}, h = {:.6g}\n"
                   "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl {:.3g}, "
                   "D2 cap {:.3g}\n",
-                  sc::kNames[scheme_], update->dt, alpha, update->dt * pair->cmax() / pair->dx(), k4, jst_.kappa2,
-                  pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no", pair->cmax(), pair->h(),
+                  sc::kNames[scheme_], dt_base_, alpha, dt_base_ * pair->cmax() / pair->dx(), k4, jst_.kappa2,
+                  pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no",
+                  dstrain_ > 0.0 ? fmt::format("{:.3g}", dstrain_) : std::string("none"), pair->cmax(), pair->h(),
                   alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);
   if (comm->me == 0 && summary != last_summary_) utils::logmesg(lmp, summary);
   last_summary_ = summary;
@@ -430,8 +487,9 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
   apply_bc();
   pair->evaluate(true);
   project(AT_X);
-  restore_kept_force();
+  const bool kept = restore_kept_force();
   keep_internal_force();
+  limit_step_at_setup(kept);
   // the force fixes add theirs in their own setup(), which LAMMPS calls after this
 }
 
@@ -506,6 +564,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 {
   if (loop_start_ < 0.0) loop_start_ = MPI_Wtime();
   settle_setup_energy();
+  if (dstrain_ > 0.0) take_limited_step();
   const double dt = update->dt;
   const scheme::Arrays a = arrays();
   if (scheme_ == scheme::VERLET) {
@@ -549,6 +608,7 @@ void FixPfsphIntegrate::final_integrate()
     apply_bc();
     check_balance();
     check_fix_work();
+    if (dstrain_ > 0.0) limit_step(rates(false));
     return;
   }
   if (scheme_ == scheme::RK2) {
@@ -559,6 +619,7 @@ void FixPfsphIntegrate::final_integrate()
     evaluate_stage(end_of_step_energy());
     check_balance();
     check_fix_work();
+    if (dstrain_ > 0.0) limit_step(rates(false));
     return;
   }
   accumulate(1.0 / 6.0);
@@ -580,6 +641,7 @@ void FixPfsphIntegrate::final_integrate()
   evaluate_stage(end_of_step_energy());
   check_balance();
   check_fix_work();
+  if (dstrain_ > 0.0) limit_step(rates(false));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -595,5 +657,6 @@ double FixPfsphIntegrate::compute_vector(int n)
   if (n == 1) return update->dt * pair->cmax() / pair->h();
   if (n == 2) return jst_.kappa4;
   if (n == 3) return jst_.kappa2;
-  return max_cfl_;
+  if (n == 4) return max_cfl_;
+  return rate_max_;
 }

@@ -2,9 +2,10 @@
  *
  *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
  *                              [kappa2 X|default] [sensor X|default] [sensor_form peak|difference]
- *                              [angmom yes|no]
+ *                              [angmom yes|no] [dstrain X|none|default]
  *                              [body gx gy gz]
- * (body: a body force per unit mass, e.g. gravity, added to every evaluation)
+ * (body: a body force per unit mass, e.g. gravity, added to every evaluation; dstrain: the largest
+ * strain increment of one step, dt |sym(dF/dt F^-1)| <= X, src/core/step_limit.h)
  *
  * The stage updates are the core's (src/core/schemes.h, docs/theory.md (50)-(52)):
  * rk2    TVD-RK2 (Heun), the seed's scheme; two evaluations per step
@@ -85,6 +86,8 @@ class FixPfsphIntegrate : public Fix {
     int sensor_form = -1;    // -1: the default of the scheme
     double sensor = 0.0;     // 0: the default of the form
     int angmom = -1;         // -1: the default of the formulation
+    double dstrain = 0.0;    // the deformation-rate limit of the step (0: none)
+    bool dstrain_set = false;
     double body[3] = {0.0, 0.0, 0.0};
   };
   Settings settings_;
@@ -98,6 +101,31 @@ class FixPfsphIntegrate : public Fix {
   int dim_ = 3;
   int dt_mode_cfl = -1;
   double dt_stable = 0.0;    // the cfl time step
+
+  // the deformation-rate limit of the step (fix_pfsph_integrate_step.cpp): dt = min(dt_base_,
+  // dstrain_ / the largest rate of deformation), set at the end of every step for the next
+  double dstrain_ = 0.0;      // in use (0: no limit)
+  double dt_base_ = 0.0;      // the step without the limit (cfl's, or the user's timestep)
+  double dt_set_ = 0.0;       // the step this fix set last (0: none)
+  double *rate_ = nullptr;    // per atom: its rate of deformation at the end of step rates_step_
+  bigint rates_step_ = -1;
+  double rate_max_ = 0.0;       // the largest of them (global; fix vector [6])
+  bigint limited_steps_ = 0;    // steps of this run taken below dt_base_
+  double dt_least_ = 0.0;       // the smallest step of this run
+  bigint dt_least_step_ = -1;
+  double strain_peak_ = 0.0;    // the largest dt |d| of this run's steps
+  bigint strain_peak_step_ = -1;
+  double dt_next_ = 0.0;                      // the step the limit gives the next step (0: the base step)
+  double restored_step_[2] = {-1.0, -1.0};    // read_restart: the base step and the last step
+  bool restored_checked_ = false;
+  double rates(bool kept);         // the largest rate of the owned particles (global)
+  void limit_step(double rate);    // the next step, from the rate at the end of this one
+  void take_limited_step();        // at the start of a step: the step limit_step chose
+  void limit_step_at_setup(bool kept);
+  bool owns_timestep();
+  void change_timestep(double dt, bigint from);
+  [[noreturn]] void crushed(double rate, double dt);
+  void report_step_limit();
 
   class PairPfsph *pair = nullptr;
   class FixPfsphState *state = nullptr;

@@ -35,8 +35,9 @@ constexpr double kBalanceError = 0.25;
 // the force fixes' work beyond the drop of their own energy, as a fraction of the same scale
 constexpr double kFixWarn = 0.01;
 constexpr int kRestartValues = 16;
-// a particle's record in restart files: [count] fx fy fz
-constexpr int kAtomRestart = 4;
+// a particle's record in restart files: [count] fx fy fz, the rate of deformation, the base step
+// and the step just taken (files before the deformation-rate limit: 4 values)
+constexpr int kAtomRestart = 7;
 }    // namespace
 
 /* ---------------------------------------------------------------------- */
@@ -326,6 +327,8 @@ void FixPfsphIntegrate::restart(char *buf)
   fkeep_hash_ = ((uint64_t) list[12] << 32) | (uint64_t) list[13];
   works_.fixes = root ? list[14] : 0.0;
   shadow_last_ = list[15];
+  // the per-atom rates of deformation in the file are those of its step (NaN if none)
+  rates_step_ = fkeep_step_;
 }
 
 /* ----------------------------------------------------------------------
@@ -338,6 +341,7 @@ void FixPfsphIntegrate::post_run()
 {
   settle_setup_energy();
   report_communication();
+  report_step_limit();
   // what the projection cost (this rank's own time; the set-up's evaluation is not in the loop)
   if (angmom_ && loop_start_ >= 0.0 && comm->me == 0) {
     const double loop = MPI_Wtime() - loop_start_;
@@ -428,23 +432,27 @@ bool FixPfsphIntegrate::restore_kept_force()
 void FixPfsphIntegrate::grow_arrays(int nmax)
 {
   memory->grow(fkeep, nmax, 3, "pfsph/integrate:fkeep");
+  memory->grow(rate_, nmax, "pfsph/integrate:rate");
 }
 
 void FixPfsphIntegrate::copy_arrays(int i, int j, int /*delflag*/)
 {
   for (int a = 0; a < 3; a++) fkeep[j][a] = fkeep[i][a];
+  rate_[j] = rate_[i];
 }
 
 int FixPfsphIntegrate::pack_exchange(int i, double *buf)
 {
   for (int a = 0; a < 3; a++) buf[a] = fkeep[i][a];
-  return 3;
+  buf[3] = rate_[i];
+  return 4;
 }
 
 int FixPfsphIntegrate::unpack_exchange(int nlocal, double *buf)
 {
   for (int a = 0; a < 3; a++) fkeep[nlocal][a] = buf[a];
-  return 3;
+  rate_[nlocal] = buf[3];
+  return 4;
 }
 
 int FixPfsphIntegrate::pack_restart(int i, double *buf)
@@ -453,6 +461,12 @@ int FixPfsphIntegrate::pack_restart(int i, double *buf)
   // (between runs the kept force: atom->f may be that of no evaluation, after read_restart)
   double **f = have_force_fixes_ || update->whichflag == 0 ? fkeep : atom->f;
   for (int a = 0; a < 3; a++) buf[1 + a] = f[i][a];
+  // the particle's rate of deformation at the end of the last step (the leapfrog's is that of
+  // its drift, which the set-up's evaluation cannot give again): the deformation-rate limit of
+  // the reading run's first step (NaN when no step has computed it)
+  buf[4] = rates_step_ == update->ntimestep ? rate_[i] : NAN;
+  buf[5] = dt_base_;
+  buf[6] = update->dt;
   return kAtomRestart;
 }
 
@@ -462,6 +476,13 @@ void FixPfsphIntegrate::unpack_restart(int nlocal, int nth)
   int m = 0;
   for (int i = 0; i < nth; i++) m += static_cast<int>(extra[nlocal][m]);
   for (int a = 0; a < 3; a++) fkeep[nlocal][a] = extra[nlocal][m + 1 + a];
+  // (files written before the deformation-rate limit carry 4 values)
+  const bool limit = extra[nlocal][m] >= kAtomRestart;
+  rate_[nlocal] = limit ? extra[nlocal][m + 4] : NAN;
+  if (limit) {
+    restored_step_[0] = extra[nlocal][m + 5];
+    restored_step_[1] = extra[nlocal][m + 6];
+  }
 }
 
 int FixPfsphIntegrate::size_restart(int /*i*/)

@@ -273,14 +273,15 @@ def test_rk2_without_dissipation_gains_energy(dim, n):
     """docs/theory.md (54)-(55): TVD-RK2 amplifies an undamped (purely oscillatory) system, so with
     kappa4 0 the energy grows (a warning says so at set-up; this is why rk2 needs kappa4), until
     the run stops with an ERROR: the energy balance (on thermo steps, once a quarter of the
-    energy is created) or the inverted-particle check, whichever comes first."""
+    energy is created, or once the energy is ten times its scale: the deformation-rate limit
+    shortens the steps of the growing run) or the inverted-particle check, whichever comes first."""
     lmp = _free_body(dim, n, "scheme rk2 cfl 0.3 kappa4 0 kappa2 0")
     try:
         _set_velocity(lmp, dim, n, "vibrate")
         hist = _energy_history(lmp, 60, every=1)
         assert hist[-1] > 1.005 * hist[0]
         assert np.diff(hist).min() > -1e-12 * hist[0]  # every step gains
-        with pytest.raises(Exception, match=r"energy grew by .* unstable|has J = det F = -"):
+        with pytest.raises(Exception, match=r"energy grew (by|to) .* unstable|has J = det F = -"):
             lmp.command("run 3000")
     finally:
         lmp.close()

@@ -51,7 +51,12 @@ def _j_error(out):
 
 def test_j_negative_compressed_block(tmp_path):
     """A 125-particle block thrown at 300 m/s against its clamped base inverts within a few steps."""
+    # (with the fixed step: the deformation-rate limit would shorten the steps instead,
+    # tests/parallel/test_step_limit.py)
     deck = BASE.replace("velocity        all set 0 0 -1 units box", "velocity        all set 0 0 -300 units box")
+    deck = deck.replace(
+        "fix             step all pfsph/integrate", "fix             step all pfsph/integrate dstrain none"
+    )
     rc, out = run_lmp(deck, cwd=tmp_path, timeout=60)
     _clean_failure(rc, out)
     pid, J, step = _j_error(out)
@@ -70,7 +75,7 @@ def test_j_negative_rk2_without_dissipation(tmp_path, np_):
     1 rank (the trajectory is the same bits; which of them is named depends on the ranks)."""
     deck = BASE.replace(
         "fix             step all pfsph/integrate",
-        "fix             step all pfsph/integrate scheme rk2 kappa4 0 kappa2 0 cfl 0.59",
+        "fix             step all pfsph/integrate scheme rk2 kappa4 0 kappa2 0 cfl 0.59 dstrain none",
     )
     deck = deck.replace("run             5", "thermo          500\nrun             3000")
     rc, out = run_lmp(deck, np=np_, cwd=tmp_path, timeout=60)
