@@ -163,6 +163,13 @@ void FixPfsphIntegrate::init()
                  "integrator (to prescribe the motion of particles use fix pfsph/velocity, which takes "
                  "constants and variables)",
                  f->id, f->style);
+  // the time step is this fix's (cfl, the stability check, dstrain); a fix that resets it at
+  // every step would change it behind the bookkeeping of the energy and the leapfrog's kept force
+  for (auto f : modify->get_fix_by_style("^dt/reset"))
+    error->all(FLERR,
+               "fix pfsph/integrate sets the time step itself; fix {} (dt/reset) cannot be used with it: to "
+               "shorten the step where the body deforms fast use the dstrain keyword (docs/fix_pfsph_integrate.md)",
+               f->id);
   bcs.clear();
   for (auto f : modify->get_fix_by_style("^pfsph/velocity")) bcs.push_back(dynamic_cast<FixPfsphVelocity *>(f));
   dim_ = pair->dim();

@@ -132,6 +132,20 @@ def test_bad_values_name_the_keyword(tmp_path, extra, msg):
     assert rc != 0 and msg in " ".join(error_lines(out)), out[-2000:]
 
 
+def test_fix_dt_reset_is_refused(tmp_path):
+    """fix dt/reset would change the step at every step behind the integrator's bookkeeping (a
+    helper's trial: a warning on every step, thermo dt not the step taken, the balance wrong)."""
+    deck = DECK.read_text().replace(
+        "fix             step all pfsph/integrate",
+        "fix             dtr all dt/reset 1 NULL 1e-5 1e-5 units box\nfix             step all pfsph/integrate",
+    )
+    wd = tmp_path / "dtreset"
+    wd.mkdir()
+    rc, out = run_lmp(deck, vars={"nfirst": 1, "nsecond": 1}, cwd=wd, timeout=60)
+    errs = " ".join(error_lines(out))
+    assert rc != 0 and "fix dtr (dt/reset) cannot be used with it" in errs and "dstrain" in errs, out[-2000:]
+
+
 def test_displacement_baseline_refuses_the_limit(tmp_path):
     deck = DECK.read_text().replace(
         "pair_style      pfsph hratio 1.3", "pair_style      pfsph hratio 1.3 formulation disp"
