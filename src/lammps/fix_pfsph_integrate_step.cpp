@@ -52,7 +52,8 @@ double FixPfsphIntegrate::rates(bool kept)
 
 // the next step, from the largest rate at the end of this one (or at the set-up); the step
 // itself changes at the start of the next one (take_limited_step), so that the end-of-step
-// evaluation, the output and restart files of this step all have the step just taken
+// evaluation, the output and restart files of this step all have the step just taken, and a
+// step too small to take stops the run only if it is to be taken
 void FixPfsphIntegrate::limit_step(double rate)
 {
   // (update->dt: the step just taken; at a set-up, the step that led to this state: the base
@@ -62,7 +63,6 @@ void FixPfsphIntegrate::limit_step(double rate)
     strain_peak_ = rate * update->dt;
     strain_peak_step_ = update->ntimestep;
   }
-  if (dt < kLeastStepShare * dt_base_) crushed(rate, dt);
   dt_next_ = dt;
 }
 
@@ -73,6 +73,9 @@ void FixPfsphIntegrate::limit_step(double rate)
 void FixPfsphIntegrate::take_limited_step()
 {
   const double dt_old = update->dt, dt = dt_next_ > 0.0 ? dt_next_ : dt_base_;
+  // (here, not at the end of the step before: a run that ends there, at its last step or by fix
+  // halt, ends without the error)
+  if (dt < kLeastStepShare * dt_base_) crushed(rate_max_, dt);
   if (dt < dt_base_) limited_steps_++;
   if (dt_least_step_ < 0 || dt < dt_least_) {
     dt_least_ = dt;
@@ -105,12 +108,14 @@ void FixPfsphIntegrate::crushed(double rate, double dt)
   }
   double all[2];
   MPI_Allreduce(rec, all, 2, MPI_DOUBLE, MPI_MAX, world);
+  // (at the start of a step: the state is that of the end of the step before)
+  const bigint state_step = update->ntimestep - 1;
   error->all(FLERR,
              "fix pfsph/integrate: dstrain {:.3g}: particle {} deforms at the rate {:.4g} /s (J = {:.4g}) at step {} "
              "(time {:.6g}); its step would be {:.4g}, below {:.3g} of the base step {:.4g}: the body is crushed or "
              "torn at this resolution (a finer one goes further), or dstrain is too small for its motion",
-             dstrain_, (tagint) all[0], rate, all[1], update->ntimestep,
-             update->atime + (update->ntimestep - update->atimestep) * update->dt, dt, kLeastStepShare, dt_base_);
+             dstrain_, (tagint) all[0], rate, all[1], state_step,
+             update->atime + (double) (state_step - update->atimestep) * update->dt, dt, kLeastStepShare, dt_base_);
 }
 
 // at a set-up, after its evaluation: the first step of the run.  A state kept from the previous

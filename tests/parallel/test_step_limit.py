@@ -62,6 +62,15 @@ def test_punch_goes_past_the_inversion_of_the_fixed_step(tmp_path):
         assert re.search(r"the deformation-rate limit shortened \d+ of \d+ steps", out) or errs
     assert travel["none"] < 8.4, travel
     assert travel["default"] >= 9.0, travel
+    # the error stops a run only when the step too small to take is to be taken: a run that ends at
+    # that state (here by fix halt) ends without it
+    wd = tmp_path / "halted"
+    wd.mkdir()
+    t_end = float(np.loadtxt(tmp_path / "default" / "punch.dat")[-1, 1])
+    # (the history has 10 digits: just below its last time, above the step before)
+    rc, out = run_lmp(PUNCH, vars={"tend": f"{t_end * (1 - 1e-8):.17g}", "nthermo": 10}, cwd=wd, timeout=120)
+    assert rc == 0 and not error_lines(out), out[-2000:]
+    assert "Fix halt condition" in out
 
 
 def test_each_step_is_the_limit_of_the_step_before(tmp_path):
