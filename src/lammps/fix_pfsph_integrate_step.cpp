@@ -1,8 +1,9 @@
 /* pfsph -- fix pfsph/integrate: the deformation-rate limit of the time step (src/core/step_limit.h,
- * docs/theory.md §8).  At the end of every step each owned particle's rate of deformation
+ * docs/theory.md (56d)).  At the end of every step each owned particle's rate of deformation
  * |sym(dF/dt F^-1)| is computed from its F and the F rate of the step (the leapfrog's drift rate,
  * the Runge-Kutta schemes' end-of-step rate); the next step is min(dt_base_, dstrain / the
- * largest).  The rates are kept per atom (and in restart files), so that a run continued after
+ * largest, 1.25 times the step just taken), set at its start.  The rates are kept per atom (and
+ * in restart files, with the base step and the last step), so that a run continued after
  * another, or from a restart file, takes the step the uninterrupted run would have taken. */
 
 #include "fix_pfsph_integrate.h"
