@@ -233,18 +233,28 @@ void FixPfsphIntegrate::set_timestep()
   // the step in update->dt was set by this fix (in an earlier run, or in the run that wrote the
   // restart file this one was read from): a step the deformation-rate limit shortened stays for
   // the set-up's evaluation, which then repeats the last one of that run
-  const bool ours = owns_timestep();
+  bool ours = owns_timestep();
   if (dt_mode_cfl < 0) {
-    dt_mode_cfl = (s.cfl_set || update->dt_default) ? 1 : 0;
-    if (s.cfl_set && !update->dt_default && !ours && update->dt != dt_stable && comm->me == 0)
+    // a step an earlier fix pfsph/integrate set (perhaps shortened by its dstrain) is the user's
+    // only if that fix had it from the user: then its base step is
+    const FixPfsphState::IntegratorStep &prev = state->integrator_step();
+    const bool earlier = prev.dt > 0.0 && update->dt == prev.dt;
+    dt_mode_cfl = (s.cfl_set || update->dt_default || (earlier && !prev.user)) ? 1 : 0;
+    if (s.cfl_set && !update->dt_default && !ours && !earlier && update->dt != dt_stable && comm->me == 0)
       error->warning(FLERR, "fix pfsph/integrate: cfl {} overrides the timestep {} given before: dt = {:.6g}", s.cfl,
                      update->dt, dt_stable);
+    if (earlier && !dt_mode_cfl && !ours) {
+      dt_base_ = prev.base;
+      dt_set_ = prev.dt;
+      ours = true;
+    }
   }
   dt_base_ = dt_mode_cfl ? dt_stable : (ours ? dt_base_ : update->dt);
   const double dt = (ours && dstrain_ > 0.0 && update->dt < dt_base_) ? update->dt : dt_base_;
   if (update->dt != dt) change_timestep(dt, update->ntimestep);
   update->dt_default = 0;
   dt_set_ = update->dt;
+  state->set_integrator_step({dt_set_, dt_base_, dt_mode_cfl == 0});
 }
 
 // update->dt is the step this fix set last (after read_restart: the one the writing run had,
@@ -272,6 +282,7 @@ void FixPfsphIntegrate::change_timestep(double dt, bigint from)
   update->atimestep = from;
   update->dt = dt;
   dt_set_ = dt;
+  state->set_integrator_step({dt, dt_base_, dt_mode_cfl == 0});
   if (force->pair) force->pair->reset_dt();
   for (auto f : modify->get_fix_list()) f->reset_dt();
 }

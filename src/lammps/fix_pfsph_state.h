@@ -91,6 +91,14 @@ class FixPfsphState : public Fix {
   int image_code(int i, int k) const { return pcode_[i][k]; }
   // the largest |pressure| of the run so far (the scale of the D2 pressure sensor; restarted)
   double pressure_peak() const { return pressure_peak_; }
+  // the time step fix pfsph/integrate set last (0: none): a fix pfsph/integrate defined again
+  // tells it from a timestep the user gave (this fix outlives the integrator)
+  struct IntegratorStep {
+    double dt = 0.0, base = 0.0;    // the step set last and the step without the limit
+    bool user = false;              // the base is a timestep the user gave (no cfl)
+  };
+  const IntegratorStep &integrator_step() const { return integrator_step_; }
+  void set_integrator_step(const IntegratorStep &s) { integrator_step_ = s; }
   void raise_pressure_peak(double p) { pressure_peak_ = std::max(pressure_peak_, p); }
 
   // the per-atom state (owned particles), integrated by fix pfsph/integrate.  X0 is the
@@ -118,6 +126,7 @@ class FixPfsphState : public Fix {
   double h_built = 0.0;
   bigint natoms_built = 0;
   double pressure_peak_ = 0.0;
+  IntegratorStep integrator_step_;
   std::vector<pfsph::Plane> planes_built;
   long bond_epoch_ = 0;     // changes whenever the partners' local indices may have changed
   long build_epoch_ = 0;    // changes when the bond rows are built or read again

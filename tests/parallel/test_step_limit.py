@@ -212,3 +212,28 @@ def test_struck_block_runs_on_to_the_crush(tmp_path, vind):
         m = re.search(r"(?:at|by) step (\d+)", errs)
         assert m and int(m.group(1)) >= 250, errs
         assert "the body is crushed or torn" in errs or "ten times |E0| + |W_ext|" in errs, errs
+
+
+@pytest.mark.parametrize("user_dt", [None, 3e-5])
+def test_fix_defined_again_keeps_the_base_step(tmp_path, user_dt):
+    """A fix pfsph/integrate defined again after a run whose steps the limit shortened: the
+    shortened step left in LAMMPS's timestep is not a timestep the user gave.  The new fix takes
+    the cfl step again (or, when the user gave a timestep and no cfl, that timestep), not the
+    shortened step (a helper's trial: the settings line showed dt c_p/h = 0.684 after such a
+    redefinition)."""
+    text = DECK.read_text()
+    text = text[: text.index('if "${mode} == full"')]
+    if user_dt:
+        text = text.replace("fix             step all", f"timestep        {user_dt}\nfix             step all")
+    text += "run 12\nfix step all pfsph/integrate dstrain 0.1\nrun 5\n"
+    rc, out = run_lmp(text, vars={"extra": "dstrain 0.05"}, cwd=tmp_path, timeout=60)
+    assert rc == 0 and not error_lines(out), out[-3000:]
+    lines = re.findall(r"pfsph/integrate: scheme verlet, dt = ([\d.e+-]+) \(dt c_p/h = ([\d.]+)", out)
+    assert len(lines) == 2, lines
+    shortened = re.findall(r"shortened (\d+) of 12 steps", out)
+    assert shortened and int(shortened[0]) > 0, out[-3000:]
+    assert lines[1] == lines[0], lines
+    if user_dt:
+        assert float(lines[0][0]) == pytest.approx(user_dt)
+    else:
+        assert lines[0][1] == "0.75"
