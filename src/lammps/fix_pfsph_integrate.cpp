@@ -230,48 +230,39 @@ void FixPfsphIntegrate::set_timestep()
 {
   const Settings &s = settings_;
   dt_stable = cfl_ * pair->h() / pair->cmax();
-  // the step in update->dt was set by this fix (in an earlier run, or in the run that wrote the
-  // restart file this one was read from): a step the deformation-rate limit shortened stays for
-  // the set-up's evaluation, which then repeats the last one of that run
-  bool ours = owns_timestep();
+  // update->dt is a step a fix pfsph/integrate set (this one in an earlier run, one defined
+  // before it, or the run that wrote the restart file this one was read from; the record is kept
+  // by the state fix, which outlives the integrator): it is the user's only if that fix had its
+  // base from the user, and a step the deformation-rate limit shortened stays for the set-up's
+  // evaluation, which then repeats the last one of that run
+  take_restored_step();
+  const FixPfsphState::IntegratorStep prev = state->integrator_step();
+  const bool ours = prev.dt > 0.0 && update->dt == prev.dt;
   if (dt_mode_cfl < 0) {
-    // a step an earlier fix pfsph/integrate set (perhaps shortened by its dstrain) is the user's
-    // only if that fix had it from the user: then its base step is
-    const FixPfsphState::IntegratorStep &prev = state->integrator_step();
-    const bool earlier = prev.dt > 0.0 && update->dt == prev.dt;
-    dt_mode_cfl = (s.cfl_set || update->dt_default || (earlier && !prev.user)) ? 1 : 0;
-    if (s.cfl_set && !update->dt_default && !ours && !earlier && update->dt != dt_stable && comm->me == 0)
+    dt_mode_cfl = (s.cfl_set || update->dt_default || (ours && !prev.user)) ? 1 : 0;
+    if (s.cfl_set && !update->dt_default && !ours && update->dt != dt_stable && comm->me == 0)
       error->warning(FLERR, "fix pfsph/integrate: cfl {} overrides the timestep {} given before: dt = {:.6g}", s.cfl,
                      update->dt, dt_stable);
-    if (earlier && !dt_mode_cfl && !ours) {
-      dt_base_ = prev.base;
-      dt_set_ = prev.dt;
-      ours = true;
-    }
   }
-  dt_base_ = dt_mode_cfl ? dt_stable : (ours ? dt_base_ : update->dt);
+  dt_base_ = dt_mode_cfl ? dt_stable : (ours ? prev.base : update->dt);
   const double dt = (ours && dstrain_ > 0.0 && update->dt < dt_base_) ? update->dt : dt_base_;
   if (update->dt != dt) change_timestep(dt, update->ntimestep);
   update->dt_default = 0;
-  dt_set_ = update->dt;
-  state->set_integrator_step({dt_set_, dt_base_, dt_mode_cfl == 0});
+  state->set_integrator_step({update->dt, dt_base_, dt_mode_cfl == 0});
 }
 
-// update->dt is the step this fix set last (after read_restart: the one the writing run had,
-// with its base step, from the particles' restart records)
-bool FixPfsphIntegrate::owns_timestep()
+// after read_restart: the step the writing run's fix pfsph/integrate set last, from the
+// particles' restart records, becomes the state fix's record (its base taken as a timestep
+// given, as LAMMPS's restart file gives the step)
+void FixPfsphIntegrate::take_restored_step()
 {
   // (once per instance, on every rank: a rank may own no particle of the file)
   if (!restored_checked_) {
     restored_checked_ = true;
     double all[2];
     MPI_Allreduce(restored_step_, all, 2, MPI_DOUBLE, MPI_MAX, world);
-    if (dt_set_ == 0.0 && all[1] > 0.0 && update->dt == all[1]) {
-      dt_base_ = all[0];
-      dt_set_ = all[1];
-    }
+    if (state->integrator_step().dt == 0.0 && all[1] > 0.0) state->set_integrator_step({all[1], all[0], true});
   }
-  return dt_set_ > 0.0 && update->dt == dt_set_;
 }
 
 // a new step for LAMMPS from step 'from' on (update_time() for that step: the time so far is
@@ -281,7 +272,6 @@ void FixPfsphIntegrate::change_timestep(double dt, bigint from)
   update->atime += (double) (from - update->atimestep) * update->dt;
   update->atimestep = from;
   update->dt = dt;
-  dt_set_ = dt;
   state->set_integrator_step({dt, dt_base_, dt_mode_cfl == 0});
   if (force->pair) force->pair->reset_dt();
   for (auto f : modify->get_fix_list()) f->reset_dt();
@@ -291,11 +281,13 @@ void FixPfsphIntegrate::reset_dt()
 {
   // a timestep command between runs, with the step the user's (no cfl): the new base step (a run
   // with 'pre no' has no set-up that would take it)
-  if (dt_mode_cfl == 0 && update->whichflag == 0 && update->dt != dt_set_) {
-    dt_base_ = dt_set_ = update->dt;
+  const double set = state->integrator_step().dt;
+  if (dt_mode_cfl == 0 && update->whichflag == 0 && update->dt != set) {
+    dt_base_ = update->dt;
+    state->set_integrator_step({dt_base_, dt_base_, true});
     dt_next_ = 0.0;
   }
-  if (dt_mode_cfl == 1 && update->dt != dt_stable && update->dt != dt_set_ && comm->me == 0)
+  if (dt_mode_cfl == 1 && update->dt != dt_stable && update->dt != set && comm->me == 0)
     error->warning(FLERR,
                    "fix pfsph/integrate: the timestep was changed to {} by another command; it is not used: the next "
                    "run takes dt = {:.6g} from cfl again (to use your own, give it before the first run and "

@@ -106,7 +106,6 @@ class FixPfsphIntegrate : public Fix {
   // dstrain_ / the largest rate of deformation), set at the end of every step for the next
   double dstrain_ = 0.0;      // in use (0: no limit)
   double dt_base_ = 0.0;      // the step without the limit (cfl's, or the user's timestep)
-  double dt_set_ = 0.0;       // the step this fix set last (0: none)
   double *rate_ = nullptr;    // per atom: its rate of deformation at the end of step rates_step_
   bigint rates_step_ = -1;
   double rate_max_ = 0.0;       // the largest of them (global; fix vector [6])
@@ -122,7 +121,7 @@ class FixPfsphIntegrate : public Fix {
   void limit_step(double rate);    // the next step, from the rate at the end of this one
   void take_limited_step();        // at the start of a step: the step limit_step chose
   void limit_step_at_setup(bool kept);
-  bool owns_timestep();
+  void take_restored_step();
   void change_timestep(double dt, bigint from);
   [[noreturn]] void crushed(double rate, double dt);
   void report_step_limit();
