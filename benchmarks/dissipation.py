@@ -66,7 +66,7 @@ PEAK = ("1", "peak", "0.015")
 NOD2 = ("0", "difference", "0.1")  # kappa2 0: the sensor is not evaluated
 
 
-def _cand(scheme, cfl, k4, d2, formulation="pF"):
+def _cand(scheme, cfl, k4, d2, formulation="pF", kj="0"):
     return {
         "scheme": scheme,
         "cfl": cfl,
@@ -75,6 +75,7 @@ def _cand(scheme, cfl, k4, d2, formulation="pF"):
         "sensor_form": d2[1],
         "sensor": d2[2],
         "formulation": formulation,
+        "kappaj": kj,
     }
 
 
@@ -100,6 +101,11 @@ CANDIDATES = {
     "lf-k32-diff-k2-2": _cand("verlet", "0.75", "0.03125", ("2", "difference", "0.1")),
     "lf-k32-diff-s0.07": _cand("verlet", "0.75", "0.03125", ("0.3", "difference", "0.07")),
     "lf-k32-diff-k2-0.6-s0.07": _cand("verlet", "0.75", "0.03125", ("0.6", "difference", "0.07")),
+    # the volumetric D4 (kappaj) beside a weaker D4 on the momentum
+    "lf-k32-diff-kj32": _cand("verlet", "0.75", "0.03125", DIFF, kj="0.03125"),
+    "lf-k64-diff-kj32": _cand("verlet", "0.75", "0.015625", DIFF, kj="0.03125"),
+    "lf-k128-diff-kj32": _cand("verlet", "0.75", "0.0078125", DIFF, kj="0.03125"),
+    "lf-k64-diff-kj64": _cand("verlet", "0.75", "0.015625", DIFF, kj="0.015625"),
     "disp-lf": _cand("verlet", "0.75", "0", NOD2, "disp"),
     "disp-lf-cfl03": _cand("verlet", "0.3", "0", NOD2, "disp"),
 }
@@ -119,6 +125,10 @@ BASE_OF = {
     ("rk3", "0.75"): "rk3-k0",
 }
 REFS = ("rk2-old", "lf-k32-diff")  # the bending n = 17 references
+# the finer reference (--fine-reference): the default settings at n = 33 (every 4th point is an
+# n = 9 point), to 0.40 s; its errors are keyed "<label> n=33"
+FINE_REF = ("lf-k32-diff-k2-1.5", 33)
+FINE_KEY = f"{FINE_REF[0]} n={FINE_REF[1]}"
 
 CASES = ("rod1d", "cube", "bending", "twisting", "punch", "tensile", "spinning")
 DECK = {
@@ -177,6 +187,8 @@ def deck_vars(case: str, label: str, cand: dict, size: int, extra_vars: dict) ->
     if case == "cube":  # the cube deck writes kappa2 before ${extra}; its dt comes from cfl (timestep)
         v.update(kappa2=cand["kappa2"])
     v["extra"] = f"kappa2 {cand['kappa2']} sensor_form {cand['sensor_form']} sensor {cand['sensor']}"
+    if cand.get("kappaj", "0") != "0":
+        v["extra"] += f" kappaj {cand['kappaj']}"
     return v
 
 
@@ -604,8 +616,11 @@ def postprocess(recs: list[dict], cfgs: dict) -> None:
             # is kept (run folders are not versioned: a fresh checkout has none of them)
             prev = r.get("bulk_pressure_error") or {}
             r["bulk_pressure_error"] = {}
-            for ref in REFS:
-                rr = find(recs, "bending", ref, role="reference")
+            refs = [(ref, find(recs, "bending", ref, cfgs["bending"]["ref_n"], role="reference")) for ref in REFS]
+            fine = find(recs, "bending", FINE_REF[0], FINE_REF[1], role="reference")
+            if fine is not None or prev.get(FINE_KEY):
+                refs.append((FINE_KEY, fine))
+            for ref, rr in refs:
                 have = rr is not None and all((B.root / x["run_folder"] / "dump.bending").exists() for x in (r, rr))
                 if not have and prev.get(ref):
                     r["bulk_pressure_error"][ref] = prev[ref]
@@ -765,6 +780,7 @@ def columns(case, cfgs):
             ("at t (s)", lambda r: fmt(r.get("t_tip_ux_peak"), ".3f")),
             ("p err vs rk2-old", lambda r: fmt(pe(r, "rk2-old"), ".3f")),
             ("p err vs lf-k32-diff", lambda r: fmt(pe(r, "lf-k32-diff"), ".3f")),
+            ("p err vs n=33", lambda r: fmt(pe(r, FINE_KEY), ".3f")),
             cost,
             wall,
         ]
@@ -948,11 +964,14 @@ def write_summary(path: Path, recs: list[dict], cfgs: dict, meta: dict) -> None:
                 rows += [
                     (
                         f"{c} n={cfgs['bending']['ref_n']} ref. to {cfgs['bending']['ref_tend']} s",
-                        find(crecs, case, c, role="reference"),
+                        find(crecs, case, c, cfgs["bending"]["ref_n"], role="reference"),
                     )
                     for c in REFS
-                    if find(crecs, case, c, role="reference")
+                    if find(crecs, case, c, cfgs["bending"]["ref_n"], role="reference")
                 ]
+                fine = find(crecs, case, FINE_REF[0], FINE_REF[1], role="reference")
+                if fine:
+                    rows.append((f"{FINE_KEY} ref. to {cfgs['bending']['ref_tend']} s", fine))
             table(case, rows, cols)
         met = [c for c in cands if tg.get(c, {}).get(case)]
         L.append(f"**Meet the targets:** {', '.join(met) if met else 'none'}.")
@@ -1260,6 +1279,12 @@ def main(argv=None) -> int:
     ap.add_argument("-j", "--jobs", type=int, default=2, help="runs at a time (default 2 = the cores)")
     ap.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test); results in the work folder")
     ap.add_argument("--report", action="store_true", help="no runs: figures and tables from the JSON")
+    ap.add_argument(
+        "--fine-reference",
+        action="store_true",
+        help=f"also run the bending reference {FINE_REF[0]} at n = {FINE_REF[1]} (~15 min on one core)",
+    )
+    ap.add_argument("--no-references", action="store_true", help="bending: keep the stored n = 17 references")
     ap.add_argument("--plugin", help="pfsphplugin.so to pin (default: a copy of the installed one)")
     a = ap.parse_args(argv)
     cfgs = QUICK if a.quick else FULL
@@ -1279,8 +1304,11 @@ def main(argv=None) -> int:
         tasks = []  # (priority, case, label, cand, size, role)
         if "bending" in a.cases:
             n = cfgs["bending"]["ref_n"]
-            for ref in REFS:
-                tasks.append((1e12, "bending", ref, CANDIDATES[ref], n, "reference"))
+            if not a.no_references:
+                for ref in REFS:
+                    tasks.append((1e12, "bending", ref, CANDIDATES[ref], n, "reference"))
+            if a.fine_reference and not a.quick:
+                tasks.append((2e12, "bending", FINE_REF[0], CANDIDATES[FINE_REF[0]], FINE_REF[1], "reference"))
         for case in a.cases:
             labels = list(a.candidates)
             if case == "tensile":

@@ -56,6 +56,9 @@ struct Evaluation {
   const double *body = nullptr;    // body force per unit mass (3)
   double *power = nullptr;         // if given: per owned particle the power v . f of D4 and of D2 (2)
   bool want_dF = true;             // formulation pF: dF/dt is part of the state's rate
+  // the leapfrog: the volumetric D4 changes F by dt_vol times its rate after the flux pass (its
+  // F rate is not part of the drift); 0 there: no change (the set-up evaluation)
+  double dt_vol = 0.0;
 
   // 1: stress and pressure of the owned particles into pw / pv, with eng[i] = V psi(F) when
   // eng is given; returns the inverted (J <= 0 or non-finite) particles, pmax = max |pressure|
@@ -165,7 +168,56 @@ struct Evaluation {
   // a partner's pressure as particle a sees it (the image's sign for mirror images)
   template <bool IMG> double partner_pressure(const double *pvj, int code) const
   {
-    return IMG ? images->pressure_sign(code) * pvj[layout::kSlotPressure] : pvj[layout::kSlotPressure];
+    return image_scalar<IMG>(pvj[layout::kSlotPressure], code);
+  }
+  // a partner's value of a field with the pressure's mirror symmetry (the pressure, L pi)
+  template <bool IMG> double image_scalar(double value, int code) const
+  {
+    return IMG ? images->pressure_sign(code) * value : value;
+  }
+
+  /* The volumetric D4 (docs/theory.md (32b)), when jst.dj(): two loops of its own, so that the
+   * passes above and below are the same code without it.
+   *   volumetric_first (after the first pass, from the same pressure; before the stress pass of
+   *     the leapfrog, which overwrites it):  q_a = (L pi)_a into pw[kSlotLapPressure], which
+   *     goes to the ghosts with w (layout::Comm::LAPLACIAN)
+   *   volumetric_flux (after the flux pass):  dJ/dt = cj (L* q)_a as the F rate (dJ/dt / (D J)) F,
+   *     added to dF/dt (rk2, rk3; the set-up) or, with dt_vol > 0 (the leapfrog's step), to F;
+   *     its power V P : dF/dt is added to D4's */
+  template <int D, bool IMG> void volumetric_first() const
+  {
+    const BondStreams &b = bonds;
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+    for (int i = 0; i < nlocal; i++) {
+      const double pi_i = pv[layout::kStrideV * i + layout::kSlotPressure];
+      const double *ba = b.A[i];
+      const int *pj = b.plocal[i], *pc = b.pcode[i];
+      double q = 0.0;
+      for (int k = 0; k < b.npartner[i]; k++, ba += b.na)
+        q += ba[D] * (partner_pressure<IMG>(pv + layout::kStrideV * pj[k], pc[k]) - pi_i);
+      pw[layout::kStrideW * i + layout::kSlotLapPressure] = q;
+    }
+  }
+  template <int D, bool IMG> void volumetric_flux() const
+  {
+    const BondStreams &b = bonds;
+#pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
+    for (int i = 0; i < nlocal; i++) {
+      const int *pj = b.plocal[i], *pc = b.pcode[i];
+      const double *pwi = pw + layout::kStrideW * i;
+      double lq = 0.0;    // sum_b V_b Lambda_b'a q_b'
+      for (int k = 0; k < b.npartner[i]; k++) {
+        const double lba = b.rev ? reverse_record(b, i, k, pj[k])[D] : b.B[i][(size_t) k * b.nb + D];
+        lq += lba * image_scalar<IMG>(pw[layout::kStrideW * pj[k] + layout::kSlotLapPressure], pc[k]);
+      }
+      const double s_a = bsum[(size_t) layout::kSumStride * i + layout::kSumLap];
+      const double rate = jst.cj * (lq - s_a * pwi[layout::kSlotLapPressure]);
+      const Mat<D> Fi = load_F<D>(F[i]);
+      const Mat<D> dFj = (rate / (D * Fi.determinant())) * Fi;
+      if (power) power[2 * i] += vol[i] * (Eigen::Map<const RowMat<D>>(pwi).array() * dFj.array()).sum();
+      if (want_dF) store_F<D>(dF[i], load_F<D>(dF[i]) + dFj);
+      else if (dt_vol > 0.0) store_F<D>(F[i], Fi + dt_vol * dFj);
+    }
   }
 
   // the hydrostatic pressure of the owned particles from their current F, and their velocity,

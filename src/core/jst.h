@@ -4,6 +4,8 @@
  *   (L v)_a  = sum_b V_b Lambda_ab (v_b' - v_a),  w_a = rho0_a (L v)_a
  *   D4_a     = -kappa4 c_p hmin^3 (sum_b V_b Lambda_b'a w_b' - s_a w_a),  s_a = sum_b V_b Lambda_ab
  * It vanishes on affine motion, conserves linear momentum exactly and only removes energy.
+ * The volumetric D4 (kappaj, off by default; docs/theory.md (32b)) applies it to J:
+ *   dJ_a/dt += kappaj c_p hmin^3 / K (L* (L pi))_a, as the F rate (dJ/dt / (D J)) F (evaluation.h)
  * Pressure sensor (docs/theory.md (33)-(35)), from the first pass:
  *   theta_a = |sum_b V_b Lambda_ab (pi_b' - pi_a)| / (sum_b V_b |Lambda_ab| (|pi_b'| + |pi_a| + pi_peak) + floor)
  *   eps_a   = min(cap_a, (theta_a / sensor)^2), set to 0 below kSwitchMin
@@ -58,6 +60,7 @@ namespace jst {
     int form = PEAK;
     double sensor = kSensorDefault;
     double d2_cap = kD2MaxStep;    // the largest dt times the D2 rate bound of a particle
+    double kappaj = 0.0;           // the volumetric D4 on J (docs/theory.md (32b)); 0: off
   };
 
   // the coefficients of one evaluation
@@ -69,10 +72,13 @@ namespace jst {
     double c2 = 0.0;                // kappa2 c_p hmin
     double z2 = 0.0;                // dt kappa2 c_p hmin 2: the D2 rate bound per unit sum V 2|W'|/r
     double pressure_scale = 0.0;    // pi_peak, the largest |pressure| of the run so far
+    double cj = 0.0;                // kappaj c_p hmin^3 / kappa_max: the volumetric D4's coefficient
     bool d4() const { return kappa4 > 0.0; }
     bool d2() const { return kappa2 > 0.0; }
+    bool dj() const { return cj > 0.0; }
   };
-  inline Coefficients coefficients(const Settings &s, double cmax, double hmin, double dt, double pressure_scale)
+  inline Coefficients coefficients(const Settings &s, double cmax, double hmin, double dt, double pressure_scale,
+                                   double kappa_max = 0.0)
   {
     Coefficients c;
     const double kappa4 = s.kappa4, kappa2 = s.kappa2;
@@ -85,6 +91,7 @@ namespace jst {
     c.c2 = kappa2 * cmax * hmin;
     c.z2 = dt * kappa2 * cmax * hmin * 2.0;
     c.pressure_scale = pressure_scale;
+    if (s.kappaj > 0.0 && kappa_max > 0.0) c.cj = s.kappaj * cmax * hmin * hmin * hmin / kappa_max;
     return c;
   }
 

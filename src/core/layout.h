@@ -79,6 +79,7 @@ namespace layout {
   constexpr int kSlotSwitch = 12;
   constexpr int kSlotTheta = 13;          // the 'difference' sensor's theta (a diagnostic, owned only)
   constexpr int kSlotCompression = 14;    // its compression share (a diagnostic, owned only)
+  constexpr int kSlotLapPressure = 15;    // L pi, the volumetric D4's first pass
   constexpr int kStrideF = 9;
 
   /* ---- per-particle sums of reference constants over the bonds (bsum, kSumStride each):
@@ -114,18 +115,21 @@ namespace layout {
   {
     return D * D + 2 * D + 2;
   }
-  constexpr int comm_size(Comm c, int D, bool d2)
+  // d2: D2 is on (the switch and W F go with w); dj: the volumetric D4 is on (L pi goes with w);
+  // the partners' pressure is sent when either is on
+  constexpr int comm_size(Comm c, int D, bool d2, bool dj = false)
   {
+    const int pr = (d2 || dj) ? 1 : 0;
     switch (c) {
       case Comm::CORRECTION: return correction_size(D);
-      case Comm::STRESS: return D * D + D + (d2 ? 1 : 0);
-      case Comm::LAPLACIAN: return D + (d2 ? 1 + D * D : 0);
+      case Comm::STRESS: return D * D + D + pr;
+      case Comm::LAPLACIAN: return D + (d2 ? 1 + D * D : 0) + (dj ? 1 : 0);
       case Comm::DISPLACEMENT: return D;
       case Comm::VELOCITY: return D;
       case Comm::DISPLACEMENT_PRESSURE: return D + 1;
-      case Comm::VELOCITY_PRESSURE: return D + (d2 ? 1 : 0);
+      case Comm::VELOCITY_PRESSURE: return D + pr;
       case Comm::STRESS_ONLY: return D * D;
-      case Comm::STRESS_LAPLACIAN: return D * D + D + (d2 ? 1 + D * D : 0);
+      case Comm::STRESS_LAPLACIAN: return D * D + D + (d2 ? 1 + D * D : 0) + (dj ? 1 : 0);
       default: return 0;
     }
   }

@@ -88,6 +88,9 @@ class Material {
   double lambda() const { return lambda_; }
   double kappa() const { return kappa_; }
   double cp() const { return cp_; }    // small-strain p-wave speed, used for dt and JST
+  // -d pressure / dJ at the reference state: the modulus that turns the volumetric D4's pressure
+  // field back into one of J (the 1D rod's pressure is -P/3 of its uniaxial stress)
+  double pressure_modulus(int dim) const { return (model_ == LINEAR && dim == 1) ? E_ / 3.0 : kappa_; }
 
   // first Piola-Kirchhoff stress
   template <int D> Mat<D> pk1(const Mat<D> &F) const

@@ -76,6 +76,10 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
     } else if (key == "kappa2") {
       if (val == "default") s.kappa2_set = false;
       else parse_coefficient(key, val, s.kappa2, s.kappa2_set);
+    } else if (key == "kappaj") {
+      bool set = false;
+      if (val == "default") s.kappaj = 0.0;
+      else parse_coefficient(key, val, s.kappaj, set);
     } else if (key == "sensor") {
       if (val == "default") {
         s.sensor = 0.0;
@@ -100,6 +104,8 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
         s.dstrain = 0.0;
         s.dstrain_set = true;
       } else {
+        if (!utils::is_double(val))
+          error->all(FLERR, "fix pfsph/integrate: dstrain must be in (0, 1), none or default, got {}", val);
         s.dstrain = utils::numeric(FLERR, val, false, lmp);
         if (!(s.dstrain > 0.0 && s.dstrain < 1.0))
           error->all(FLERR, "fix pfsph/integrate: dstrain must be in (0, 1), none or default, got {}", val);
@@ -112,8 +118,8 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       continue;
     } else {
       error->all(FLERR,
-                 "fix pfsph/integrate: unknown keyword {} (keywords: scheme, cfl, kappa4, kappa2, sensor_form, "
-                 "sensor, angmom, dstrain, body)",
+                 "fix pfsph/integrate: unknown keyword {} (keywords: scheme, cfl, kappa4, kappa2, kappaj, "
+                 "sensor_form, sensor, angmom, dstrain, body)",
                  key);
     }
     iarg += 2;
@@ -125,6 +131,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
 // a dissipation coefficient: a number >= 0
 void FixPfsphIntegrate::parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set)
 {
+  if (!utils::is_double(val)) error->all(FLERR, "fix pfsph/integrate: {} must be a number >= 0, got {}", key, val);
   value = utils::numeric(FLERR, val, false, lmp);
   if (!(value >= 0.0)) error->all(FLERR, "fix pfsph/integrate: {} must be >= 0, got {}", key, val);
   set = true;
@@ -184,6 +191,10 @@ void FixPfsphIntegrate::init()
   jst_.form = s.sensor_form >= 0 ? s.sensor_form : d.sensor_form;
   jst_.sensor = s.sensor > 0.0 ? s.sensor : (s.sensor_form >= 0 ? pfsph::jst::sensor_default(jst_.form) : d.sensor);
   jst_.d2_cap = pfsph::jst::kD2MaxStep;
+  jst_.kappaj = s.kappaj;
+  if (!pF && jst_.kappaj > 0.0)
+    error->all(FLERR, "fix pfsph/integrate: kappaj needs formulation pF (the displacement baseline has no F of its "
+                      "own to change); leave it out or give kappaj 0");
   pair->set_dissipation(jst_);
   // the deformation-rate limit needs the F rate, a state of formulation pF only
   if (!pF && s.dstrain_set && s.dstrain > 0.0)
@@ -361,7 +372,12 @@ void FixPfsphIntegrate::check_stability()
   y1_ = kOmegaMargin * sp.omega_max * hc;    // per unit cfl
   const double d41 = sp.d4_rate * hc;        // per unit cfl and unit kappa4
   double &k4 = jst_.kappa4;
-  auto limit = [&](double kappa4) { return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, kappa4 * d41, 0.0); };
+  // the volumetric D4 damps J with the operator D4 damps v with (docs/theory.md (32b)): the
+  // stronger of the two sets the bound
+  const double kj = jst_.kappaj;
+  auto limit = [&](double kappa4) {
+    return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, std::max(kappa4, kj) * d41, 0.0);
+  };
   // (of the base step: the deformation-rate limit only shortens it)
   double alpha = dt_base_ * pair->cmax() / pair->h();
   std::string notes;    // what the check changed, printed with the settings
@@ -445,28 +461,30 @@ void FixPfsphIntegrate::check_stability()
       for (int other : {sc::VERLET, sc::RK3, sc::RK2}) {
         if (other == scheme_) continue;
         const double kk = settings_.kappa4_set ? k4 : pfsph::defaults(pF, other).kappa4;
-        const double lim = kStabilitySafety * sc::max_stable_cfl(other, y1_, kk * d41, 0.0);
+        const double lim = kStabilitySafety * sc::max_stable_cfl(other, y1_, std::max(kk, kj) * d41, 0.0);
         if (lim >= alpha)
           alt += fmt::format("{}scheme {} (largest stable cfl {:.3g})", alt.empty() ? ", or use " : " or ",
                              sc::kNames[other], lim);
       }
+      const std::string coef = kj > k4 ? fmt::format("kappaj {:.4g}", kj) : fmt::format("kappa4 {:.4g}", k4);
       error->all(FLERR,
-                 "fix pfsph/integrate: {} is not stable with scheme {} and kappa4 {:.4g} for this body: {}; "
+                 "fix pfsph/integrate: {} is not stable with scheme {} and {} for this body: {}; "
                  "lower it{} (docs/choosing_settings.md)",
-                 what, sc::kNames[scheme_], k4, fix, alt);
+                 what, sc::kNames[scheme_], coef, fix, alt);
     }
   }
-  jst_.d2_cap = d2_margin(alpha, alpha * k4 * d41);
+  jst_.d2_cap = d2_margin(alpha, alpha * std::max(k4, kj) * d41);
   pair->set_dissipation(jst_);
   // the settings in force (and what the check changed), printed at the first set-up and whenever
   // they change
   const std::string summary =
       notes +
-      fmt::format("pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}, "
+      fmt::format("pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}, {}"
                   "kappa2 = {:.6g} (sensor {} {:.3g}), angmom {}, dstrain {}, c_p = {:.6g}, h = {:.6g}\n"
                   "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl {:.3g}, "
                   "D2 cap {:.3g}\n",
-                  sc::kNames[scheme_], dt_base_, alpha, dt_base_ * pair->cmax() / pair->dx(), k4, jst_.kappa2,
+                  sc::kNames[scheme_], dt_base_, alpha, dt_base_ * pair->cmax() / pair->dx(), k4,
+                  jst_.kappaj > 0.0 ? fmt::format("kappaj = {:.6g}, ", jst_.kappaj) : std::string(), jst_.kappa2,
                   pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor, angmom_ ? "yes" : "no",
                   dstrain_ > 0.0 ? fmt::format("{:.3g}", dstrain_) : std::string("none"), pair->cmax(), pair->h(),
                   alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);

@@ -1,8 +1,8 @@
 /* pfsph -- fix pfsph/integrate: time integration of (p, F, x) inside run_style verlet.
  *
  *   fix ID all pfsph/integrate [scheme rk2|rk3|verlet] [cfl X] [kappa4 X|default]
- *                              [kappa2 X|default] [sensor X|default] [sensor_form peak|difference]
- *                              [angmom yes|no] [dstrain X|none|default]
+ *                              [kappa2 X|default] [kappaj X|default] [sensor X|default]
+ *                              [sensor_form peak|difference] [angmom yes|no] [dstrain X|none|default]
  *                              [body gx gy gz]
  * (body: a body force per unit mass, e.g. gravity, added to every evaluation; dstrain: the largest
  * strain increment of one step, dt |sym(dF/dt F^-1)| <= X, src/core/step_limit.h)
@@ -13,7 +13,8 @@
  * verlet leapfrog / velocity Verlet (kick-drift-kick, F drifted with x); one evaluation per
  *        step: the classical baseline's integrator
  * The energy-stable fourth-order JST dissipation D4 = -kappa4 c_p hmin^3 L*(rho0 L v)
- * (docs/theory.md (30)-(31)) is on by default for formulation pF, and the angular-momentum projection
+ * (docs/theory.md (30)-(31)) is on by default for formulation pF (kappaj adds the same operator on J,
+ * off by default, (32b)), and the angular-momentum projection
  * (src/core/projection.h) for pF bodies of objective materials without mirror planes.
  *
  * One step of rk2: initial_integrate saves U^n and makes U1 = U^n + dt R(U^n) with the R(U^n)
@@ -83,6 +84,7 @@ class FixPfsphIntegrate : public Fix {
     bool cfl_set = false;
     double kappa4 = 0.0, kappa2 = 0.0;
     bool kappa4_set = false, kappa2_set = false;
+    double kappaj = 0.0;     // the volumetric D4 (0: off)
     int sensor_form = -1;    // -1: the default of the scheme
     double sensor = 0.0;     // 0: the default of the form
     int angmom = -1;         // -1: the default of the formulation

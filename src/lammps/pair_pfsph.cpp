@@ -283,10 +283,13 @@ void PairPfsph::init_style()
 
   // reference volumes V = m / rho0, the particle spacing from them, and h
   rho0_.assign(atom->ntypes + 1, 0.0);
-  cmax_ = 0.0;
+  cmax_ = kmax_ = 0.0;
   for (int t = 1; t <= atom->ntypes; t++) {
     rho0_[t] = mat_[t].rho0();
-    if (have_mat_[t]) cmax_ = std::max(cmax_, mat_[t].cp());
+    if (have_mat_[t]) {
+      cmax_ = std::max(cmax_, mat_[t].cp());
+      kmax_ = std::max(kmax_, mat_[t].pressure_modulus(dim_));
+    }
   }
   state_->set_reference_density(rho0_);
   double vmin, vmax;
@@ -308,8 +311,8 @@ void PairPfsph::init_style()
   // what the bonds are built with; for a built body it must be what they were built with
   state_->configure({dim_, h_, settings_.correction == MIXED, symmetry_planes(), settings_.lean});
 
-  comm_forward = layout::comm_size(Comm_::STRESS, dim_, true);
-  comm_forward = std::max(comm_forward, layout::comm_size(Comm_::STRESS_LAPLACIAN, dim_, true));
+  comm_forward = layout::comm_size(Comm_::STRESS, dim_, true, true);
+  comm_forward = std::max(comm_forward, layout::comm_size(Comm_::STRESS_LAPLACIAN, dim_, true, true));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -453,12 +456,15 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   }
   forward(Comm_::STRESS);
   const double pressure_scale = finish_stress_check<D>(nbad);
-  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, pressure_scale);
-  if (ev.jst.d4() || ev.jst.d2()) {
+  ev.jst =
+      pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, pressure_scale, volumetric_d4() ? kmax_ : 0.0);
+  if (ev.jst.d4() || ev.jst.d2() || ev.jst.dj()) {
     ev.first_pass<D, IMG>();
+    if (ev.jst.dj()) ev.volumetric_first<D, IMG>();
     forward(Comm_::LAPLACIAN);
   }
   ev.flux_pass<D, IMG>();
+  if (ev.jst.dj()) ev.volumetric_flux<D, IMG>();
   sum_power();
 }
 
@@ -485,10 +491,12 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
   update_bond_sums<D>();
   power_.assign(2 * (size_t) std::max(atom->nlocal, 1), 0.0);
   pfsph::Evaluation ev = evaluation();
-  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, state_->pressure_peak());
+  ev.jst = pfsph::jst::coefficients(dissipation_, cmax_, hmin_, update->dt, state_->pressure_peak(),
+                                    volumetric_d4() ? kmax_ : 0.0);
   ev.template pressure_and_velocity<D>();
   forward(Comm_::VELOCITY_PRESSURE);
   ev.template first_pass<D, IMG>(true);
+  if (ev.jst.dj()) ev.template volumetric_first<D, IMG>();
   ev.template drift_F<D>(dt);
   if (energy) eng_scratch.assign(std::max(atom->nlocal, 1), 0.0);
   double pmax = 0.0;
@@ -500,10 +508,12 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
     eng_vdwl = eng;
   }
   // the stress and the first pass's fields in one communication, with the check's reduction
-  forward(ev.jst.d4() || ev.jst.d2() ? Comm_::STRESS_LAPLACIAN : Comm_::STRESS_ONLY);
+  forward(ev.jst.d4() || ev.jst.d2() || ev.jst.dj() ? Comm_::STRESS_LAPLACIAN : Comm_::STRESS_ONLY);
   finish_stress_check<D>(nbad);
   ev.want_dF = false;
+  ev.dt_vol = dt;
   ev.template flux_pass<D, IMG>();
+  if (ev.jst.dj()) ev.template volumetric_flux<D, IMG>();
   sum_power();
 }
 

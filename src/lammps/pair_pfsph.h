@@ -102,6 +102,8 @@ class PairPfsph : public Pair {
   // what fix pfsph/integrate sets: the JST coefficients, the body force per unit mass, and
   // whether the state verlet's force call sees is the end-of-step state (leapfrog)
   void set_dissipation(const pfsph::jst::Settings &s) { dissipation_ = s; }
+  // the volumetric D4 acts (formulation pF only: it changes F)
+  bool volumetric_d4() const { return dissipation_.kappaj > 0.0 && settings_.formulation == PF && kmax_ > 0.0; }
   void set_body_force(const double *g);
   void set_energy_in_compute(bool yes) { energy_in_compute_ = yes; }
   // the next evaluation drifts F by dt with the rate of the current velocities first (leapfrog)
@@ -129,6 +131,7 @@ class PairPfsph : public Pair {
   double dx_ = 0.0;      // particle spacing: max V^(1/dim)
   double hmin_ = 0.0;    // min V^(1/dim), the JST length scale
   double cmax_ = 0.0;    // largest p-wave speed of the materials in use
+  double kmax_ = 0.0;    // largest pressure modulus of the materials in use (the volumetric D4)
   pfsph::jst::Settings dissipation_;
   double body_[3] = {0.0, 0.0, 0.0};
   bool energy_in_compute_ = true;

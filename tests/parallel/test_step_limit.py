@@ -133,7 +133,7 @@ def test_continuation_is_bitwise_while_the_limit_acts(tmp_path, scheme):
     [
         ("dstrain 1.5", "dstrain must be in (0, 1), none or default, got 1.5"),
         ("dstrain 0", "dstrain must be in (0, 1), none or default, got 0"),
-        ("dstrain fast", "Expected floating point parameter instead of 'fast'"),
+        ("dstrain fast", "dstrain must be in (0, 1), none or default, got fast"),
     ],
 )
 def test_bad_values_name_the_keyword(tmp_path, extra, msg):
