@@ -182,8 +182,9 @@ struct Evaluation {
    *     the leapfrog, which overwrites it):  q_a = (L pi)_a into pw[kSlotLapPressure], which
    *     goes to the ghosts with w (layout::Comm::LAPLACIAN)
    *   volumetric_flux (after the flux pass):  dJ/dt = cj (L* q)_a as the F rate (dJ/dt / (D J)) F,
-   *     added to dF/dt (rk2, rk3; the set-up) or, with dt_vol > 0 (the leapfrog's step), to F;
-   *     its power V P : dF/dt is added to D4's */
+   *     added to dF/dt (rk2, rk3; the set-up) or, with dt_vol > 0 (the leapfrog's step), to F,
+   *     when eng[i] (if given) becomes the strain energy of the new F, so that the step's energy
+   *     is that of its end state; its power V P : dF/dt is added to D4's */
   template <int D, bool IMG> void volumetric_first() const
   {
     const BondStreams &b = bonds;
@@ -198,7 +199,7 @@ struct Evaluation {
       pw[layout::kStrideW * i + layout::kSlotLapPressure] = q;
     }
   }
-  template <int D, bool IMG> void volumetric_flux() const
+  template <int D, bool IMG> void volumetric_flux(double *eng = nullptr) const
   {
     const BondStreams &b = bonds;
 #pragma omp parallel for schedule(static) num_threads(nth) if (nth > 1)
@@ -216,7 +217,11 @@ struct Evaluation {
       const Mat<D> dFj = (rate / (D * Fi.determinant())) * Fi;
       if (power) power[2 * i] += vol[i] * (Eigen::Map<const RowMat<D>>(pwi).array() * dFj.array()).sum();
       if (want_dF) store_F<D>(dF[i], load_F<D>(dF[i]) + dFj);
-      else if (dt_vol > 0.0) store_F<D>(F[i], Fi + dt_vol * dFj);
+      else if (dt_vol > 0.0) {
+        const Mat<D> Fn = Fi + dt_vol * dFj;
+        store_F<D>(F[i], Fn);
+        if (eng) eng[i] = vol[i] * mat[type[i]].energy<D>(Fn);
+      }
     }
   }
 

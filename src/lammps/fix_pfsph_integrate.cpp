@@ -43,7 +43,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
   restart_global = 1;
   scalar_flag = 1;
   vector_flag = 1;
-  size_vector = 6;
+  size_vector = 7;
   extscalar = 0;
   extvector = 0;
   restart_peratom = 1;
@@ -375,22 +375,24 @@ void FixPfsphIntegrate::check_stability()
   // the volumetric D4 damps J with the operator D4 damps v with (docs/theory.md (32b)): the
   // stronger of the two sets the bound
   const double kj = jst_.kappaj;
-  auto limit = [&](double kappa4) {
-    return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, std::max(kappa4, kj) * d41, 0.0);
+  auto limit_with = [&](double kappa4, double kappaj) {
+    return kStabilitySafety * sc::max_stable_cfl(scheme_, y1_, std::max(kappa4, kappaj) * d41, 0.0);
   };
+  auto limit = [&](double kappa4) { return limit_with(kappa4, kj); };
   // (of the base step: the deformation-rate limit only shortens it)
   double alpha = dt_base_ * pair->cmax() / pair->h();
   std::string notes;    // what the check changed, printed with the settings
   max_cfl_ = limit(k4);
   if (alpha > max_cfl_ && !settings_.kappa4_set && k4 > 0.0) {
-    // the default D4 is too strong for this step: the largest stable kappa4 below it
+    // the default D4 is too strong for this step: the largest stable kappa4 below it (as without
+    // kappaj, which the user gave: where it is what is too strong, the default cfl is lowered below)
     double lo = 0.0, hi = k4;
     for (int it = 0; it < 50; it++) {
       const double mid = 0.5 * (lo + hi);
-      if (limit(mid) >= alpha) lo = mid;
+      if (limit_with(mid, 0.0) >= alpha) lo = mid;
       else hi = mid;
     }
-    if (limit(lo) >= alpha && lo > 0.0) {
+    if (limit_with(lo, 0.0) >= alpha && lo > 0.0) {
       if (comm->me == 0 && last_summary_.empty() && (settings_.cfl_set || !dt_mode_cfl))
         error->warning(FLERR,
                        "fix pfsph/integrate: the default kappa4 {:.4g} is not stable at the step you gave (dt c_p / h "
@@ -435,9 +437,16 @@ void FixPfsphIntegrate::check_stability()
   if (alpha > max_cfl_) {
     if (dt_mode_cfl && !settings_.cfl_set && max_cfl_ > 0.0) {
       const double cfl = 0.9 * max_cfl_;
+      const std::string by = kj > k4 ? fmt::format(" with kappaj {:.4g}", kj) : std::string();
       notes += fmt::format("pfsph/integrate: the default cfl {:.3g} is above the stability limit {:.3g} of "
-                           "scheme {} for this body: dt from cfl {:.3g}\n",
-                           alpha, max_cfl_, sc::kNames[scheme_], cfl);
+                           "scheme {}{} for this body: dt from cfl {:.3g}\n",
+                           alpha, max_cfl_, sc::kNames[scheme_], by, cfl);
+      // a kappaj that costs many more steps is worth a warning
+      if (kj > k4 && cfl < 0.5 * alpha && comm->me == 0 && last_summary_.empty())
+        error->warning(FLERR,
+                       "fix pfsph/integrate: kappaj {:.4g} is stable only at cfl {:.3g} here, against the default "
+                       "{:.3g}: {:.3g} times the steps; a kappaj at or below kappa4 ({:.4g}) keeps the default step",
+                       kj, max_cfl_, alpha, alpha / cfl, k4);
       cfl_ = cfl;
       set_timestep();
       alpha = cfl;
@@ -686,5 +695,6 @@ double FixPfsphIntegrate::compute_vector(int n)
   if (n == 2) return jst_.kappa4;
   if (n == 3) return jst_.kappa2;
   if (n == 4) return max_cfl_;
-  return rate_max_;
+  if (n == 5) return rate_max_;
+  return jst_.kappaj;
 }

@@ -513,7 +513,15 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
   ev.want_dF = false;
   ev.dt_vol = dt;
   ev.template flux_pass<D, IMG>();
-  if (ev.jst.dj()) ev.template volumetric_flux<D, IMG>();
+  if (ev.jst.dj()) {
+    // F changes after the flux pass: the energy is that of the changed F (the end of the step)
+    ev.template volumetric_flux<D, IMG>(energy ? eng_scratch.data() : nullptr);
+    if (energy) {
+      double eng = 0.0;
+      for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
+      eng_vdwl = eng;
+    }
+  }
   sum_power();
 }
 

@@ -129,6 +129,9 @@ def _deck(tmp_path, name, np_=1, **v):
     wd.mkdir()
     rc, out = run_lmp(DECKS / "step_limit.lmp", np=np_, vars=v, cwd=wd, timeout=120)
     assert rc == 0, out[-2000:]
+    # the leapfrog changes F after its evaluation: the energy of the step is that of the changed F,
+    # so a second run does not find the energy changed since the first
+    assert "between runs" not in out, out[-3000:]
     return (wd / "final.dump").read_text().split("ITEM: ATOMS")[1]
 
 
@@ -163,6 +166,37 @@ def test_volumetric_d4_bad_values_name_the_keyword(tmp_path, extra, message):
     rc, out = run_lmp(DECKS / "step_limit.lmp", vars={"extra": extra, "nfirst": 1, "nsecond": 1}, cwd=wd, timeout=60)
     errs = " ".join(error_lines(out))
     assert rc != 0 and message in errs, out[-1500:]
+
+
+def test_volumetric_d4_leaves_the_default_kappa4_alone_and_is_reported():
+    """A nearly incompressible column (nu 0.49), where the default kappa4 is lowered for the
+    default cfl: with a kappaj above that value the default kappa4 is still the one it is without
+    kappaj, and the default cfl is lowered for kappaj instead; f_ID[7] is kappaj."""
+    from lammps import lammps
+
+    def settings(kj):
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        lmp.commands_string(COLUMN.replace("nu 0.45", "nu 0.49"))
+        lmp.command(f"fix step all pfsph/integrate kappaj {kj}")
+        lmp.command("run 0 post no")
+        v = [lmp.extract_fix("step", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, k) for k in range(7)]
+        lmp.close()
+        return v
+
+    off, on = settings(0), settings(0.02)
+    assert off[2] < 0.03125  # the default kappa4 was lowered for this body
+    assert on[2] == off[2]
+    assert off[1] == pytest.approx(0.75) and on[1] < off[1]  # the cfl, lowered for kappaj
+    assert on[1] == pytest.approx(0.9 * on[4])  # to 0.9 of its largest stable cfl
+    assert off[6] == 0.0 and on[6] == 0.02
+
+
+def test_a_kappaj_that_costs_many_steps_warns(tmp_path):
+    wd = tmp_path / "big"
+    wd.mkdir()
+    rc, out = run_lmp(DECKS / "step_limit.lmp", vars={"extra": "kappaj 1", "nfirst": 1, "nsecond": 1}, cwd=wd)
+    assert rc == 0, out[-2000:]
+    assert "WARNING: fix pfsph/integrate: kappaj 1 is stable only at cfl" in out, out[-2000:]
 
 
 def test_volumetric_d4_needs_formulation_pF(lmp):
