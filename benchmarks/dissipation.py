@@ -611,12 +611,16 @@ def postprocess(recs: list[dict], cfgs: dict) -> None:
     """The figures that need more than one run: bending pressure errors against the references,
     tensile roughness ratios, cube orders."""
     for r in recs:
-        if r["case"] == "bending" and r.get("role") == "candidate":
+        # (the n = 17 references get their distance from the finer one, in the same column)
+        is_ref17 = r.get("role") == "reference" and r["size"] == cfgs["bending"]["ref_n"]
+        if r["case"] == "bending" and (r.get("role") == "candidate" or is_ref17):
             # recomputed where both dumps are at hand; otherwise the value computed when they were
             # is kept (run folders are not versioned: a fresh checkout has none of them)
             prev = r.get("bulk_pressure_error") or {}
             r["bulk_pressure_error"] = {}
-            refs = [(ref, find(recs, "bending", ref, cfgs["bending"]["ref_n"], role="reference")) for ref in REFS]
+            refs = []
+            if not is_ref17:
+                refs = [(ref, find(recs, "bending", ref, cfgs["bending"]["ref_n"], role="reference")) for ref in REFS]
             fine = find(recs, "bending", FINE_REF[0], FINE_REF[1], role="reference")
             if fine is not None or prev.get(FINE_KEY):
                 refs.append((FINE_KEY, fine))
