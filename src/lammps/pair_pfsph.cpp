@@ -448,12 +448,7 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   const int nbad = ev.stress_pass<D>(energy ? eng_scratch.data() : nullptr, pmax);
   // the stress check's reduction runs while the stress goes to the ghosts
   start_stress_check(nbad, pmax);
-  if (energy) {
-    // summed in local order whatever the thread count
-    double eng = 0.0;
-    for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
-    eng_vdwl = eng;
-  }
+  if (energy) sum_energy();
   forward(Comm_::STRESS);
   const double pressure_scale = finish_stress_check<D>(nbad);
   ev.jst =
@@ -466,6 +461,14 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
   ev.flux_pass<D, IMG>();
   if (ev.jst.dj()) ev.volumetric_flux<D, IMG>();
   sum_power();
+}
+
+// the rank-local strain energy of the particles, summed in local order whatever the thread count
+void PairPfsph::sum_energy()
+{
+  double eng = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
+  eng_vdwl = eng;
 }
 
 // the rank-local powers of D4 and D2, summed in local order
@@ -502,26 +505,16 @@ template <int D, bool IMG> void PairPfsph::evaluate_leapfrog_t(bool energy, doub
   double pmax = 0.0;
   const int nbad = ev.template stress_pass<D>(energy ? eng_scratch.data() : nullptr, pmax);
   start_stress_check(nbad, pmax);
-  if (energy) {
-    double eng = 0.0;
-    for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
-    eng_vdwl = eng;
-  }
   // the stress and the first pass's fields in one communication, with the check's reduction
   forward(ev.jst.d4() || ev.jst.d2() || ev.jst.dj() ? Comm_::STRESS_LAPLACIAN : Comm_::STRESS_ONLY);
   finish_stress_check<D>(nbad);
   ev.want_dF = false;
   ev.dt_vol = dt;
   ev.template flux_pass<D, IMG>();
-  if (ev.jst.dj()) {
-    // F changes after the flux pass: the energy is that of the changed F (the end of the step)
-    ev.template volumetric_flux<D, IMG>(energy ? eng_scratch.data() : nullptr);
-    if (energy) {
-      double eng = 0.0;
-      for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
-      eng_vdwl = eng;
-    }
-  }
+  // (the volumetric D4 changes F after the flux pass: the energy is that of the changed F, the
+  // end of the step)
+  if (ev.jst.dj()) ev.template volumetric_flux<D, IMG>(energy ? eng_scratch.data() : nullptr);
+  if (energy) sum_energy();
   sum_power();
 }
 

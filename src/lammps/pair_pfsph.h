@@ -160,6 +160,7 @@ class PairPfsph : public Pair {
   void forward(pfsph::layout::Comm mode);
   template <int D, bool IMG> void evaluate_t(bool energy);
   template <int D, bool IMG> void evaluate_leapfrog_t(bool energy, double dt);
+  void sum_energy();
   void sum_power();
   template <int D> void update_bond_sums();
   // the stress check: its reduction starts after the stress pass and is finished after the next

@@ -25,15 +25,14 @@ from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VE
 K = 1e6 / (3 * (1 - 2 * 0.3))  # the bulk modulus of test_jst_terms.block's material
 
 
-def _block_step(kappaj: float, J: np.ndarray | None):
-    """test_jst_terms.block (a free 7^3 block) at rest with F = J^(1/3) I (J per particle in
-    local order), one leapfrog step; returns (X, F after the step, J set, volumes, dt)."""
+def _block_step(kappaj: float, Jfun):
+    """test_jst_terms.block (a free 7^3 block) at rest with F = J^(1/3) I, J = Jfun(X) per
+    particle, one leapfrog step; returns (X, F after the step, J set, volumes, dt)."""
     from lammps import lammps
 
     lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     n, X = block(lmp, f"scheme verlet kappa2 0 kappaj {kappaj} dstrain none angmom no")
-    if J is None:
-        J = np.ones(n)
+    J = Jfun(X)
     F = lmp.numpy.extract_fix("PFSPH_STATE", LMP_STYLE_ATOM, LMP_TYPE_ARRAY)
     F[:n] = (np.cbrt(J)[:, None] * np.eye(3).reshape(1, 9)).copy()
     dt = lmp.extract_global("dt")
@@ -45,28 +44,26 @@ def _block_step(kappaj: float, J: np.ndarray | None):
 
 
 def _rates(kappaj, Jfun):
-    X, _, _, _, _ = _block_step(0.0, None)
-    J = Jfun(X)
-    _, Foff, _, vol, dt = _block_step(0.0, J)
-    _, Fon, _, _, _ = _block_step(kappaj, J)
+    """The term's dJ/dt per particle from one step with it and one without (the same drift)."""
+    X, Foff, J, vol, dt = _block_step(0.0, Jfun)
+    _, Fon, _, _, _ = _block_step(kappaj, Jfun)
     A = np.einsum("nij,njk->nik", Fon, np.linalg.inv(Foff)) - np.eye(3)
     Joff = np.linalg.det(Foff)
-    return A, 3.0 * Joff * A[:, 0, 0] / dt, J, vol
+    return A, 3.0 * Joff * A[:, 0, 0] / dt, J, vol, X
+
+
+def _checker(X):
+    return (-1.0) ** np.round(X / DX).sum(axis=1)
 
 
 def test_volumetric_d4_changes_J_alone_keeps_the_volume_and_removes_energy():
-    """docs/theory.md (32c): a rough J field (a checkerboard on a smooth one)."""
-    rng = np.random.default_rng(7)
-    noise = {}
-
-    def checker(X):
-        return (-1.0) ** np.round(X / DX).sum(axis=1)
+    """docs/theory.md (32c): a rough J field (a checkerboard and noise on a smooth one)."""
 
     def rough(X):
-        noise.setdefault("r", rng.standard_normal(len(X)))
-        return 1.0 + 0.004 * checker(X) + 0.002 * noise["r"] + 0.01 * X[:, 2]
+        noise = np.random.default_rng(7).standard_normal(len(X))
+        return 1.0 + 0.004 * _checker(X) + 0.002 * noise + 0.01 * X[:, 2]
 
-    A, rate, J, vol = _rates(0.03, rough)
+    A, rate, J, vol, X = _rates(0.03, rough)
     scale = np.abs(A).max()
     assert scale > 1e-9  # it acted
     # a multiple of the identity: only J changes
@@ -78,14 +75,13 @@ def test_volumetric_d4_changes_J_alone_keeps_the_volume_and_removes_energy():
     pi = -K * (J - 1.0)
     assert np.sum(vol * pi * rate) > 0.0
     # and it damps the checkerboard: J falls where the checkerboard raised it
-    X, _, _, _, _ = _block_step(0.0, None)
-    assert np.sum(vol * rate * checker(X)) < 0.0
+    assert np.sum(vol * rate * _checker(X)) < 0.0
 
 
 def test_volumetric_d4_vanishes_on_an_affine_pressure_field():
     """docs/theory.md (32c): L annihilates affine fields, so J affine in X is left alone."""
-    A_rough, _, _, _ = _rates(0.03, lambda X: 1.0 + 0.004 * (-1.0) ** np.round(X / DX).sum(axis=1))
-    A_affine, _, _, _ = _rates(0.03, lambda X: 1.0 + 0.01 * X[:, 0] - 0.02 * X[:, 1] + 0.005 * X[:, 2])
+    A_rough = _rates(0.03, lambda X: 1.0 + 0.004 * _checker(X))[0]
+    A_affine = _rates(0.03, lambda X: 1.0 + 0.01 * X[:, 0] - 0.02 * X[:, 1] + 0.005 * X[:, 2])[0]
     assert np.abs(A_affine).max() < 1e-9 * np.abs(A_rough).max()
 
 
