@@ -96,6 +96,17 @@ class MirrorImages {
     return false;
   }
 
+  // the share of a particle at x in the energy sums of the modelled part: 1/2 for each plane it
+  // lies on, whose image of it is itself (a particle shared by the part and its image), so that
+  // the part's energies and works are those of the whole body over its number of images
+  template <int D> double energy_share(const double *x, double tol) const
+  {
+    double s = 1.0;
+    for (const Plane &p : planes_)
+      if (p.axis < D && std::fabs(x[p.axis] - p.coord) < tol) s *= 0.5;
+    return s;
+  }
+
  private:
   std::vector<Plane> planes_;
   double sign_[kCodes][3];

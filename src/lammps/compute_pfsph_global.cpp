@@ -67,6 +67,7 @@ void ComputePfsphGlobal::totals(double *sum, double &minJ)
   double **v = atom->v;
   double **F = state->defgrad();
   const double *vol = state->volume();
+  const double *share = state->energy_shares();    // (mirror planes: the energies' shares)
   const int D = pair->dim();
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
@@ -75,7 +76,8 @@ void ComputePfsphGlobal::totals(double *sum, double &minJ)
     const double mass = V * m.rho0();
     Eigen::Vector3d vi(v[i][0], v[i][1], v[i][2]), xi(x[i][0], x[i][1], x[i][2]);
     for (int a = D; a < 3; a++) vi[a] = 0.0;
-    sum[0] += 0.5 * mass * vi.squaredNorm();
+    const double s = share ? share[i] : 1.0;
+    sum[0] += 0.5 * (s * mass) * vi.squaredNorm();
     const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> F3(F[i]);
     double J, psi;
     if (D == 1) {
@@ -88,7 +90,7 @@ void ComputePfsphGlobal::totals(double *sum, double &minJ)
       J = F3.determinant();
       psi = m.energy<3>(F3);
     }
-    sum[1] += V * psi;
+    sum[1] += (s * V) * psi;
     const Eigen::Vector3d p = mass * vi;
     const Eigen::Vector3d L = xi.cross(p);
     for (int a = 0; a < 3; a++) {

@@ -549,9 +549,7 @@ void FixPfsphIntegrate::settle_setup_energy()
   if (!setup_energy_pending_) return;
   setup_energy_pending_ = false;
   if (fix_energies_known_) {
-    double w[kWorks];
-    sum_works(w);
-    fix_work_ref_ = w[6];
+    fix_work_ref_ = fix_work_unshared();
     fix_energy_ref_ = fix_energy();
     fix_scale_ = 0.0;
   }

@@ -156,6 +156,9 @@ class FixPfsphIntegrate : public Fix {
   double volume_sum_ = 0.0;
   void report_communication() const;
   double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation
+  // the same and its integral without the mirror-plane shares (their own energies count every
+  // particle fully), rank-local, since this object was made
+  double fix_power_full_ = 0.0, fix_work_full_ = 0.0;
   void measure_fix_power();
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
@@ -193,6 +196,7 @@ class FixPfsphIntegrate : public Fix {
   double fix_work_ref_ = 0.0, fix_energy_ref_ = 0.0;    // at this run's set-up (global)
   double fix_scale_ = 0.0;                              // the largest |work| or |drop| of the run so far
   double fix_energy();
+  double fix_work_unshared() const;
   void keep_internal_force();
   // the projection's lever arms: the current positions, rk2's end-of-step position (docs/theory.md
   // (48)), rk3's end-of-step position with the torque target of its exact step ((49b))

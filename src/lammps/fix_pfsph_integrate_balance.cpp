@@ -48,13 +48,14 @@ void FixPfsphIntegrate::accumulate(double weight)
   double **v = atom->v, **f = atom->f;
   const double *vol = state->volume();
   const double *body = settings_.body;
+  const double *share = state->energy_shares();    // (nullptr: every particle counts fully)
   double pb = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
-    const double m = vol[i] * pair->rho0(atom->type[i]);
+    const double m = (share ? share[i] : 1.0) * vol[i] * pair->rho0(atom->type[i]);
     for (int a = 0; a < dim_; a++) pb += m * body[a] * v[i][a];
   }
   double pc = 0.0;
-  for (auto bc : bcs) pc += bc->reaction_power(v, f, dim_);
+  for (auto bc : bcs) pc += bc->reaction_power(v, f, share, dim_);
   const double *pd = pair->dissipation_power();
   works_.body += w * pb;
   works_.bc += w * pc;
@@ -62,7 +63,8 @@ void FixPfsphIntegrate::accumulate(double weight)
   works_.d4 -= w * pd[0];
   works_.d2 -= w * pd[1];
   works_.fixes += w * fix_power_;
-  fix_power_ = 0.0;
+  fix_work_full_ += w * fix_power_full_;
+  fix_power_ = fix_power_full_ = 0.0;
 }
 
 /* ----------------------------------------------------------------------
@@ -72,11 +74,38 @@ void FixPfsphIntegrate::accumulate(double weight)
 
 void FixPfsphIntegrate::measure_fix_power()
 {
-  fix_power_ = 0.0;
+  fix_power_ = fix_power_full_ = 0.0;
   if (!have_force_fixes_) return;
   double **v = atom->v, **f = atom->f;
+  const double *share = state->energy_shares();
+  if (!share) {
+    for (int i = 0; i < atom->nlocal; i++)
+      for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fkeep[i][a]);
+    fix_power_full_ = fix_power_;
+    return;
+  }
+  // with mirror planes: the balance's power (with the shares) and the fixes' own (without them,
+  // as their energies count every particle: check_fix_work)
   for (int i = 0; i < atom->nlocal; i++)
-    for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fkeep[i][a]);
+    for (int a = 0; a < dim_; a++) {
+      const double p = v[i][a] * (f[i][a] - fkeep[i][a]);
+      fix_power_full_ += p;
+      fix_power_ += share[i] * p;
+    }
+}
+
+// the force fixes' work so far (global) without the plane shares, as their energies count it
+double FixPfsphIntegrate::fix_work_unshared() const
+{
+  double all = 0.0;
+  if (state->images().any()) {
+    MPI_Allreduce(&fix_work_full_, &all, 1, MPI_DOUBLE, MPI_SUM, world);
+  } else {
+    double w[kWorks];
+    sum_works(w);
+    all = w[6];
+  }
+  return all;
 }
 
 /* ----------------------------------------------------------------------
@@ -88,9 +117,7 @@ void FixPfsphIntegrate::measure_fix_power()
 void FixPfsphIntegrate::check_fix_work()
 {
   if (!fix_energies_known_) return;
-  double w[kWorks];
-  sum_works(w);
-  const double work = w[6] - fix_work_ref_, drop = fix_energy_ref_ - fix_energy();
+  const double work = fix_work_unshared() - fix_work_ref_, drop = fix_energy_ref_ - fix_energy();
   const double mismatch = work - drop;
   // the scale: E0 and the largest exchange with the fixes so far in the run (not the current one,
   // which passes near zero at the turning points of a bounce)
@@ -128,7 +155,8 @@ double FixPfsphIntegrate::fix_energy()
 double FixPfsphIntegrate::prescribed_ke()
 {
   double ke = 0.0, all = 0.0;
-  for (auto bc : bcs) ke += bc->prescribed_ke(atom->v, state->volume(), pair->rho0_by_type().data(), dim_);
+  const double *share = state->energy_shares();
+  for (auto bc : bcs) ke += bc->prescribed_ke(atom->v, state->volume(), pair->rho0_by_type().data(), share, dim_);
   MPI_Allreduce(&ke, &all, 1, MPI_DOUBLE, MPI_SUM, world);
   return all;
 }
@@ -139,9 +167,10 @@ double FixPfsphIntegrate::energy_now(double *shadow)
 {
   double **v = atom->v;
   const double *vol = state->volume();
+  const double *share = state->energy_shares();
   double e = pair->eng_vdwl;
   for (int i = 0; i < atom->nlocal; i++) {
-    const double m = vol[i] * pair->rho0(atom->type[i]);
+    const double m = (share ? share[i] : 1.0) * vol[i] * pair->rho0(atom->type[i]);
     for (int a = 0; a < dim_; a++) e += 0.5 * m * v[i][a] * v[i][a];
   }
   double all = 0.0;
@@ -162,15 +191,17 @@ double FixPfsphIntegrate::shadow_correction()
   // v^(n+1/2), and this term makes it the work at v^(n+1))
   double **f = atom->f;
   const double *vol = state->volume();
+  const double *share = state->energy_shares();
   const double dt = update->dt;
   double c = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     const double m = vol[i] * pair->rho0(atom->type[i]);
+    const double s = share ? share[i] : 1.0;
     for (int a = 0; a < dim_; a++) {
       // a prescribed component is not kicked: it has no shadow term
       bool held = false;
       for (auto bc : bcs) held = held || bc->prescribes(i, a);
-      if (!held) c -= 0.125 * dt * dt * f[i][a] * f[i][a] / m;
+      if (!held) c -= s * (0.125 * dt * dt * f[i][a] * f[i][a] / m);
     }
   }
   double all = 0.0;

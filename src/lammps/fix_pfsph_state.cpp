@@ -14,6 +14,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -313,6 +314,21 @@ void FixPfsphState::displacement(int i, double *u) const
   double xu[3];
   domain->unmap(atom->x[i], atom->image[i], xu);
   for (int a = 0; a < 3; a++) u[a] = xu[a] - X0[i][a];
+}
+
+// a particle lies on a plane when its reference position is within the bond build's tolerance
+// of it (find_partners gives it no image there)
+const double *FixPfsphState::energy_shares()
+{
+  if (!images_.any()) return nullptr;
+  const int nlocal = atom->nlocal;
+  const double tol = 1.0e-10 * settings_.h;
+  share_.resize(std::max(nlocal, 1));
+  for (int i = 0; i < nlocal; i++)
+    share_[i] = settings_.dim == 1   ? images_.energy_share<1>(X0[i], tol)
+                : settings_.dim == 2 ? images_.energy_share<2>(X0[i], tol)
+                                     : images_.energy_share<3>(X0[i], tol);
+  return share_.data();
 }
 
 // a bond across which the unwrapped reference positions jump by a box length: the body is

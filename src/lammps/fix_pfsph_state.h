@@ -108,6 +108,10 @@ class FixPfsphState : public Fix {
   void unwrapped(int i, double *xu) const;      // x of owned particle i with its image flags applied
   void displacement(int i, double *u) const;    // unwrapped x - X0 (3)
   bool bonded_across_periodic_boundary();       // global: a bond reaches a periodic image
+  // each owned particle's share in the energy and work sums, 1/2 for each mirror plane it lies on
+  // (docs/fix_pfsph_symmetry.md), or nullptr without planes (every share 1); valid until the
+  // particles are reordered or migrate (computed on each call)
+  const double *energy_shares();
   double *volume() const { return vol; }
   double **defgrad() const { return F; }
   double **defgrad_rate() const { return dF; }
@@ -132,7 +136,8 @@ class FixPfsphState : public Fix {
   long build_epoch_ = 0;    // changes when the bond rows are built or read again
 
   double **X0 = nullptr;
-  bool comm_x0_ = false;    // forward communication: X0 (else the corrections)
+  std::vector<double> share_;    // energy_shares()
+  bool comm_x0_ = false;         // forward communication: X0 (else the corrections)
   int comm_width_ = 0;
   double *vol = nullptr;
   double **F = nullptr;

@@ -67,27 +67,30 @@ void FixPfsphVelocity::apply(double **v, int dim)
   }
 }
 
-double FixPfsphVelocity::reaction_power(double **v, double **f, int dim) const
+double FixPfsphVelocity::reaction_power(double **v, double **f, const double *share, int dim) const
 {
   const int *mask = atom->mask;
   double p = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
+    const double s = share ? share[i] : 1.0;
     for (int a = 0; a < dim; a++)
-      if (mode[a] != FREE) p -= v[i][a] * f[i][a];
+      if (mode[a] != FREE) p -= s * v[i][a] * f[i][a];
   }
   return p;
 }
 
-double FixPfsphVelocity::prescribed_ke(double **v, const double *vol, const double *rho0, int dim) const
+double FixPfsphVelocity::prescribed_ke(double **v, const double *vol, const double *rho0, const double *share,
+                                       int dim) const
 {
   const int *mask = atom->mask;
   const int *type = atom->type;
   double ke = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
+    const double m = (share ? share[i] : 1.0) * vol[i] * rho0[type[i]];
     for (int a = 0; a < dim; a++)
-      if (mode[a] != FREE) ke += 0.5 * vol[i] * rho0[type[i]] * v[i][a] * v[i][a];
+      if (mode[a] != FREE) ke += 0.5 * m * v[i][a] * v[i][a];
   }
   return ke;
 }

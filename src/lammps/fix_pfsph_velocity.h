@@ -28,9 +28,10 @@ class FixPfsphVelocity : public Fix {
   // overwrite the prescribed components of v for the owned particles of the group
   void apply(double **v, int dim);
   // rank-local: the power of the constraint's reaction, -sum v . f over the prescribed
-  // components, and their kinetic energy (masses V rho0(type))
-  double reaction_power(double **v, double **f, int dim) const;
-  double prescribed_ke(double **v, const double *vol, const double *rho0, int dim) const;
+  // components, and their kinetic energy (masses V rho0(type)), each particle with its share
+  // (FixPfsphState::energy_shares; nullptr: all 1)
+  double reaction_power(double **v, double **f, const double *share, int dim) const;
+  double prescribed_ke(double **v, const double *vol, const double *rho0, const double *share, int dim) const;
   // whether component a of owned particle i is prescribed
   bool prescribes(int i, int a) const;
 

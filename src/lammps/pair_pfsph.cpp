@@ -464,20 +464,24 @@ template <int D, bool IMG> void PairPfsph::evaluate_t(bool energy)
 }
 
 // the rank-local strain energy of the particles, summed in local order whatever the thread count
+// (a particle on a mirror plane counts with its share, FixPfsphState::energy_shares)
 void PairPfsph::sum_energy()
 {
+  const double *w = state_->energy_shares();
   double eng = 0.0;
-  for (int i = 0; i < atom->nlocal; i++) eng += eng_scratch[i];
+  for (int i = 0; i < atom->nlocal; i++) eng += w ? w[i] * eng_scratch[i] : eng_scratch[i];
   eng_vdwl = eng;
 }
 
-// the rank-local powers of D4 and D2, summed in local order
+// the rank-local powers of D4 and D2, summed in local order (with the shares, as the energy)
 void PairPfsph::sum_power()
 {
+  const double *w = state_->energy_shares();
   last_power_[0] = last_power_[1] = 0.0;
   for (int i = 0; i < atom->nlocal; i++) {
-    last_power_[0] += power_[2 * i];
-    last_power_[1] += power_[2 * i + 1];
+    const double s = w ? w[i] : 1.0;
+    last_power_[0] += s * power_[2 * i];
+    last_power_[1] += s * power_[2 * i + 1];
   }
 }
 

@@ -106,6 +106,25 @@ fix step all pfsph/integrate
         lmp.command("run 0")
 
 
+def _body_2d(dx, origin, body, material):
+    """The commands that make a 2D plane-strain body (region 'body' x0 x1 y0 y1) of the material
+    on a square lattice of spacing dx with the given origin keyword."""
+    return f"""
+units si
+dimension 2
+boundary f f p
+atom_modify map array sort 0 0
+lattice sq {dx} {origin}
+region box block -0.6 0.6 -0.2 0.5 -0.5 0.5 units box
+region body block {body} -0.5 0.5 units box
+create_box 1 box
+create_atoms 1 region body
+mass 1 {1100 * dx**2!r}
+pair_style pfsph
+pair_coeff * * {material} rho 1100 E 17e6 nu 0.45
+neighbor {dx} bin"""
+
+
 def _block_2d(x_lo, material, plane, fields, integrator):
     """A 2D plane-strain block x in [x_lo, 0.4], y in [0, 0.3] (particles at cell centres,
     dx = 0.05), with an optional plane at x = 0 and the initial velocity fields(x, y) -> (vx, vy);
@@ -114,25 +133,15 @@ def _block_2d(x_lo, material, plane, fields, integrator):
 
     dx = 0.05
     lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-    lmp.commands_string(f"""
-units si
-dimension 2
-boundary f f p
-atom_modify map array sort 0 0
-lattice sq {dx} origin 0.5 0.5 0
-region box block -0.6 0.6 -0.2 0.5 -0.5 0.5 units box
-region body block {x_lo} 0.4 0 0.3 -0.5 0.5 units box
-create_box 1 box
-create_atoms 1 region body
-mass 1 {1100 * dx**2!r}
-pair_style pfsph
-pair_coeff * * {material} rho 1100 E 17e6 nu 0.45
-neighbor {dx} bin
+    lmp.commands_string(
+        _body_2d(dx, "origin 0.5 0.5 0", f"{x_lo} 0.4 0 0.3", material)
+        + f"""
 {plane}
 fix step all pfsph/integrate {integrator}
 compute e all pfsph/global
 run 0 post no
-""")
+"""
+    )
     n = lmp.extract_global("nlocal")
     x = np.array(lmp.numpy.extract_atom("x")[:n])
     v = lmp.numpy.extract_atom("v")
@@ -210,3 +219,70 @@ def test_a_skew_half_with_d2_follows_the_full_body_to_first_order():
         b = np.array([full[k] for k in sorted(half)])
         errs.append(np.abs(a - b)[:, 2:].max() / A)
     assert errs[0] < 0.01 and errs[1] < errs[0] / 5.0, errs
+
+
+def _loaded_block_2d(x_lo, plane):
+    """A 2D plane-strain block x in [x_lo, 0.4], y in [0, 0.3] with particles on the lattice
+    points (dx = 0.05: a column lies on x = 0), clamped at y = 0, its top within |x| <= 0.1
+    pushed down at 1 m/s, a body force, `fix addforce` on the particles with |x| <= 0.1 at
+    mid-height, a symmetric initial velocity field, D4 and D2 on; 150 leapfrog steps.  Returns
+    the positions {(i, j): (x, y)} and compute pfsph/global's elements with thermo evdwl."""
+    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, lammps
+
+    dx = 0.05
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    lmp.commands_string(
+        _body_2d(dx, "", f"{x_lo - 0.01} 0.41 -0.01 0.31", "neohookean")
+        + f"""
+region base block INF INF INF 0.01 INF INF units box
+group base region base
+region top block -0.11 0.11 0.29 INF INF INF units box
+group top region top
+region mid block -0.11 0.11 0.14 0.16 INF INF units box
+group mid region mid
+{plane}
+fix clamp base pfsph/velocity 0 0 NULL
+fix punch top pfsph/velocity NULL -1.0 NULL
+fix push mid addforce 0.0 -40.0 0.0
+fix_modify push energy yes
+fix step all pfsph/integrate kappa2 0.05 sensor_form peak angmom no body 0 -9.81 0
+compute e all pfsph/global
+thermo_style custom step pe c_e[1]
+run 0 post no
+"""
+    )
+    n = lmp.extract_global("nlocal")
+    x = np.array(lmp.numpy.extract_atom("x")[:n])
+    v = lmp.numpy.extract_atom("v")
+    L, H = 0.4, 0.3
+    v[:n, 0] = 2.0 * np.sin(np.pi * x[:, 0] / L) * np.cos(np.pi * x[:, 1] / H)
+    v[:n, 1] = 2.0 * (np.cos(np.pi * x[:, 0] / L) + 0.5) * np.sin(np.pi * x[:, 1] / H)
+    keys = [tuple(np.round(x[i, :2] / dx).astype(int)) for i in range(n)]
+    lmp.command("run 150 post no")
+    pos = np.array(lmp.numpy.extract_atom("x")[:n])
+    e = lmp.extract_compute("e", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)
+    out = {k: e[k - 1] for k in (1, 2, 3, 15, 16, 17, 19)}
+    out["evdwl"] = lmp.get_thermo("evdwl")  # the pair's strain energy (pe adds the fix's)
+    lmp.close()
+    return {keys[i]: pos[i, :2] for i in range(n)}, out
+
+
+def test_a_half_body_with_particles_on_the_plane_has_half_the_energies_of_the_whole():
+    """A column of particles on a symmetric plane is shared by the half body and its image: the
+    energy sums count each of them with 1/2 (docs/fix_pfsph_symmetry.md), so that the half
+    body's kinetic and strain energy, external work (body force, prescribed velocities' reactions,
+    fix addforce), D4's and D2's energies and the balance are half of the whole body's, which
+    runs the same trajectory.  Counted fully, the plane's column added about 1 % of the work
+    to the half's balance on the reproducer deck (benchmarks/decks/mirror_balance.in)."""
+    full_x, full = _loaded_block_2d(-0.4, "")
+    half_x, half = _loaded_block_2d(0.0, "fix sym all pfsph/symmetry x 0.0")
+    assert len(full_x) == 17 * 7 and len(half_x) == 9 * 7
+    assert sum(1 for k in half_x if k[0] == 0) == 7  # the column on the plane
+    a = np.array([half_x[k] for k in sorted(half_x)])
+    b = np.array([full_x[k] for k in sorted(half_x)])
+    assert np.abs(a - b).max() <= 1e-11  # the same motion
+    assert half[16] > 0.0 and half[17] > 0.0 and half[15] > 1.0  # D4, D2 and the loads did act
+    scale = abs(full[3]) + abs(full[15])
+    for k in (1, 2, 3, 15, 16, 17, "evdwl"):
+        assert half[k] == pytest.approx(0.5 * full[k], rel=1e-9), (k, half[k], full[k])
+    assert abs(half[19] - 0.5 * full[19]) <= 1e-9 * scale, (half[19], full[19])
