@@ -612,8 +612,7 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
     // leapfrog's shadow energy changes by (exact for a harmonic wall): the f^n half here
     if (have_force_fixes_) {
       measure_fix_power();
-      works_.fixes += 0.5 * dt * fix_power_;
-      fix_power_ = 0.0;
+      book_fix_work(0.5 * dt);
     }
     scheme::drift(a, dt);
     // F drifts with the rate of the kicked velocities inside the step's evaluation, which
@@ -634,10 +633,9 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 void FixPfsphIntegrate::final_integrate()
 {
   const double dt = update->dt;
-  measure_fix_power();
+  measure_fix_power(scheme_ == scheme::VERLET ? 0.5 : 1.0);    // (verlet: the f^(n+1) half, initial_integrate)
   if (scheme_ == scheme::VERLET) {
-    fix_power_ *= 0.5;    // the f^(n+1) half of the force fixes' work (initial_integrate)
-    accumulate(1.0);      // the power at (x^{n+1}, v^{n+1/2})
+    accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
     for (auto bc : bcs) bc->prepare();
     scheme::kick(arrays(), dt);
     apply_bc();

@@ -159,7 +159,8 @@ class FixPfsphIntegrate : public Fix {
   // the same and its integral without the mirror-plane shares (their own energies count every
   // particle fully), rank-local, since this object was made
   double fix_power_full_ = 0.0, fix_work_full_ = 0.0;
-  void measure_fix_power();
+  void measure_fix_power(double factor = 1.0);
+  void book_fix_work(double w);
   bool have_e0_ = false;
   double E0_ = 0.0, KEc0_ = 0.0;    // global: the energy and the prescribed kinetic energy at the first setup
   bool warned_ = false;             // the energy-creation warning of this run was given

@@ -62,6 +62,12 @@ void FixPfsphIntegrate::accumulate(double weight)
   works_.proj += w * proj_power_;
   works_.d4 -= w * pd[0];
   works_.d2 -= w * pd[1];
+  book_fix_work(w);
+}
+
+// the force fixes' power measured last, times w, into their work (with and without the shares)
+void FixPfsphIntegrate::book_fix_work(double w)
+{
   works_.fixes += w * fix_power_;
   fix_work_full_ += w * fix_power_full_;
   fix_power_ = fix_power_full_ = 0.0;
@@ -69,10 +75,11 @@ void FixPfsphIntegrate::accumulate(double weight)
 
 /* ----------------------------------------------------------------------
    the power of the forces LAMMPS's fixes added after the last evaluation (post_force: fix addforce,
-   gravity, walls, springs): sum v . (f - f_body), with the body's own projected force kept then
+   gravity, walls, springs): sum v . (f - f_body), with the body's own projected force kept then,
+   times factor
 ------------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::measure_fix_power()
+void FixPfsphIntegrate::measure_fix_power(double factor)
 {
   fix_power_ = fix_power_full_ = 0.0;
   if (!have_force_fixes_) return;
@@ -81,6 +88,7 @@ void FixPfsphIntegrate::measure_fix_power()
   if (!share) {
     for (int i = 0; i < atom->nlocal; i++)
       for (int a = 0; a < dim_; a++) fix_power_ += v[i][a] * (f[i][a] - fkeep[i][a]);
+    fix_power_ *= factor;
     fix_power_full_ = fix_power_;
     return;
   }
@@ -92,6 +100,8 @@ void FixPfsphIntegrate::measure_fix_power()
       fix_power_full_ += p;
       fix_power_ += share[i] * p;
     }
+  fix_power_ *= factor;
+  fix_power_full_ *= factor;
 }
 
 // the force fixes' work so far (global) without the plane shares, as their energies count it

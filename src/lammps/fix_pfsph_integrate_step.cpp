@@ -20,6 +20,7 @@
 #include "update.h"
 #include "utils.h"
 
+#include <algorithm>
 #include <cmath>
 
 using namespace LAMMPS_NS;
@@ -95,28 +96,39 @@ void FixPfsphIntegrate::take_limited_step()
 
 // the step the limit asks for is below kLeastStepShare of the base step: the body is crushed
 // (J -> 0) or torn at this resolution, and smaller steps only follow it there; the particle of
-// the largest rate is named
+// the largest rate is named, and the one of the smallest J (each the smallest tag of a tie)
 void FixPfsphIntegrate::crushed(double rate, double dt)
 {
-  int imax = -1;
-  for (int i = 0; i < atom->nlocal; i++)
-    if (rate_[i] == rate) imax = i;
-  double rec[2] = {-1.0, 0.0};
-  if (imax >= 0) {
-    const double *Fi = state->defgrad()[imax];
-    rec[0] = (double) atom->tag[imax];
-    rec[1] = dim_ == 1 ? Fi[0] : dim_ == 2 ? pfsph::load_F<2>(Fi).determinant() : pfsph::load_F<3>(Fi).determinant();
+  auto jacobian = [&](int i) {
+    const double *Fi = state->defgrad()[i];
+    return dim_ == 1 ? Fi[0] : dim_ == 2 ? pfsph::load_F<2>(Fi).determinant() : pfsph::load_F<3>(Fi).determinant();
+  };
+  const int nlocal = atom->nlocal;
+  double J_least = 1.0e300, J_least_all = 0.0;
+  for (int i = 0; i < nlocal; i++) J_least = std::min(J_least, jacobian(i));
+  MPI_Allreduce(&J_least, &J_least_all, 1, MPI_DOUBLE, MPI_MIN, world);
+  // the smallest tags of the particles of the largest rate and of the smallest J
+  const tagint none = MAXTAGINT;
+  tagint tags[2] = {none, none}, tags_all[2];
+  for (int i = 0; i < nlocal; i++) {
+    if (rate_[i] == rate) tags[0] = std::min(tags[0], atom->tag[i]);
+    if (jacobian(i) == J_least_all) tags[1] = std::min(tags[1], atom->tag[i]);
   }
-  double all[2];
-  MPI_Allreduce(rec, all, 2, MPI_DOUBLE, MPI_MAX, world);
+  MPI_Allreduce(tags, tags_all, 2, MPI_LMP_TAGINT, MPI_MIN, world);
+  double J_fast = -1.0e300, J_fast_all = 0.0;    // the first one's J, from its owner
+  const int owner = atom->map(tags_all[0]);
+  if (owner >= 0 && owner < nlocal) J_fast = jacobian(owner);
+  MPI_Allreduce(&J_fast, &J_fast_all, 1, MPI_DOUBLE, MPI_MAX, world);
   // (at the start of a step: the state is that of the end of the step before)
   const bigint state_step = update->ntimestep - 1;
-  error->all(FLERR,
-             "fix pfsph/integrate: dstrain {:.3g}: particle {} deforms at the rate {:.4g} /s (J = {:.4g}) at step {} "
-             "(time {:.6g}); its step would be {:.4g}, below {:.3g} of the base step {:.4g}: the body is crushed or "
-             "torn at this resolution (a finer one goes further), or dstrain is too small for its motion",
-             dstrain_, (tagint) all[0], rate, all[1], state_step,
-             update->atime + (double) (state_step - update->atimestep) * update->dt, dt, kLeastStepShare, dt_base_);
+  error->all(
+      FLERR,
+      "fix pfsph/integrate: dstrain {:.3g}: particle {} deforms at the rate {:.4g} /s (J = {:.4g}; the smallest J "
+      "is {:.4g}, particle {}) at step {} (time {:.6g}); its step would be {:.4g}, below {:.3g} of the base step "
+      "{:.4g}: the body is crushed or torn at this resolution (a finer one goes further), or dstrain is too "
+      "small for its motion",
+      dstrain_, tags_all[0], rate, J_fast_all, J_least_all, tags_all[1], state_step,
+      update->atime + (double) (state_step - update->atimestep) * update->dt, dt, kLeastStepShare, dt_base_);
 }
 
 // at a set-up, after its evaluation: the first step of the run.  A state kept from the previous

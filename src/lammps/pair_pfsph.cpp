@@ -384,6 +384,12 @@ void PairPfsph::require_bonds(const char *what)
 void PairPfsph::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
+  // (LAMMPS's per-atom tallies would stay zero: say so instead of giving zeros)
+  if (eflag_atom || vflag_atom || cvflag_atom)
+    error->all(FLERR, "pair pfsph tallies no per-atom {} (compute {}/atom would read zeros); use {}",
+               eflag_atom ? "energy" : "virial", eflag_atom ? "pe" : "stress",
+               eflag_atom ? "compute pfsph/atom energy vol (a particle's energy is V psi)"
+                          : "compute pfsph/atom Pxx ... Pzz pressure (the first Piola-Kirchhoff stress)");
   evaluate(eflag_global && (update->setupflag || energy_in_compute_));
 }
 

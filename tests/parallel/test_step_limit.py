@@ -212,6 +212,10 @@ def test_struck_block_runs_on_to_the_crush(tmp_path, vind):
         m = re.search(r"(?:at|by) step (\d+)", errs)
         assert m and int(m.group(1)) >= 250, errs
         assert "the body is crushed or torn" in errs or "ten times |E0| + |W_ext|" in errs, errs
+        if "the body is crushed or torn" in errs:  # it names the fastest particle and the most crushed
+            m = re.search(r"\(J = ([-0-9.e+]+); the smallest J is ([-0-9.e+]+), particle (\d+)\)", errs)
+            assert m, errs
+            assert 0.0 < float(m.group(2)) <= float(m.group(1)), errs  # (15 m/s: 0.21 against 0.60)
 
 
 @pytest.mark.parametrize("user_dt", [None, 3e-5])

@@ -123,6 +123,17 @@ CASES = [
         edit(BASE, "fix             step", "fix             step all pfsph/integrate scheme euler"),
         [r"scheme", r"euler"],
     ),
+    # LAMMPS's per-atom tallies, which the pair style does not fill (they would read zeros)
+    (
+        "compute-pe-atom",
+        before_run(BASE, "compute pea all pe/atom\ndump d all custom 5 d.txt id c_pea"),
+        [r"no per-atom energy", r"compute pe/atom", r"pfsph/atom energy"],
+    ),
+    (
+        "compute-stress-atom",
+        before_run(BASE, "compute sta all stress/atom NULL\ndump d all custom 5 d.txt id c_sta[1]"),
+        [r"no per-atom virial", r"compute stress/atom", r"pfsph/atom"],
+    ),
     (
         "compute-atom-keyword",
         edit(BASE, "compute         s", "compute         s all pfsph/atom pressure bogus"),

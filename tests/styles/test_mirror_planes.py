@@ -3,8 +3,13 @@ same planes whenever the body runs, and they must reproduce a uniform stress sta
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
+
+from conftest import run_lmp
+from pfsph.io import error_lines
 
 from lammps import LMP_STYLE_ATOM, LMP_TYPE_ARRAY
 
@@ -286,3 +291,47 @@ def test_a_half_body_with_particles_on_the_plane_has_half_the_energies_of_the_wh
     for k in (1, 2, 3, 15, 16, 17, "evdwl"):
         assert half[k] == pytest.approx(0.5 * full[k], rel=1e-9), (k, half[k], full[k])
     assert abs(half[19] - 0.5 * full[19]) <= 1e-9 * scale, (half[19], full[19])
+
+
+WALL = """
+units si
+dimension 3
+boundary s s f
+atom_modify map array
+lattice sc 0.1 origin 0.5 0.5 0
+region box block ${xlo} 0.35 -0.35 0.35 -1.5 0.7 units box
+create_box 1 box
+region body block ${xlo} 0.35 -0.35 0.35 -0.05 0.65 units box
+create_atoms 1 region body
+mass 1 1.0
+pair_style pfsph hratio 1.3
+pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
+neighbor 0.05 bin
+variable vx atom 0.5*x*(1+y*y)
+velocity all set v_vx 0.0 3.0 units box
+${plane}
+fix step all pfsph/integrate angmom no cfl 0.2
+fix w all wall/lj93 zhi 0.7 10.0 0.02 0.05 units box
+fix_modify w energy yes
+compute e all pfsph/global detectors no
+thermo_style custom step c_e[15]
+run 300
+"""
+
+
+def test_a_stiff_wall_is_caught_at_the_same_step_with_a_plane(tmp_path):
+    """A block flying into a wall too stiff for the step (fix wall/lj93): the check of the force
+    fixes' work against their energy stops the whole body and its half (a plane half a spacing
+    outside the particles) at the same step, the half with half the excess work.  (The first
+    version of the plane shares lost the leapfrog's f^n half of that work with a plane: the half
+    warned at the wrong size and ran on to 2.2 times its energy in wall work.)"""
+    found = {}
+    for name, xlo, plane in (("whole", -0.35, ""), ("half", -0.001, "fix sx all pfsph/symmetry x 0.0")):
+        deck = WALL.replace("${xlo}", str(xlo)).replace("${plane}", plane)
+        rc, out = run_lmp(deck, cwd=tmp_path, timeout=120)
+        errs = " ".join(error_lines(out))
+        m = re.search(r"did ([0-9.e+]+) more work on the body by step (\d+)", errs)
+        assert rc != 0 and m, (name, errs, out[-2000:])
+        found[name] = (float(m.group(1)), int(m.group(2)))
+    assert found["half"][1] == found["whole"][1] and found["whole"][1] < 300, found
+    assert found["half"][0] == pytest.approx(0.5 * found["whole"][0], rel=1e-3), found
