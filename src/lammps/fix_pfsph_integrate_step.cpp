@@ -116,7 +116,7 @@ void FixPfsphIntegrate::crushed(double rate, double dt)
   }
   MPI_Allreduce(tags, tags_all, 2, MPI_LMP_TAGINT, MPI_MIN, world);
   double J_fast = -1.0e300, J_fast_all = 0.0;    // the first one's J, from its owner
-  const int owner = atom->map(tags_all[0]);
+  const int owner = tags_all[0] != none ? atom->map(tags_all[0]) : -1;
   if (owner >= 0 && owner < nlocal) J_fast = jacobian(owner);
   MPI_Allreduce(&J_fast, &J_fast_all, 1, MPI_DOUBLE, MPI_MAX, world);
   // (at the start of a step: the state is that of the end of the step before)
