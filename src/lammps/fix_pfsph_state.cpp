@@ -71,7 +71,7 @@ FixPfsphState::~FixPfsphState()
 
 int FixPfsphState::setmask()
 {
-  return POST_NEIGHBOR;
+  return POST_NEIGHBOR | PRE_EXCHANGE;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -90,6 +90,62 @@ void FixPfsphState::init()
   // and, where the store may go without stream B, the ghosts' rows in chunks (communicate_rows)
   comm_forward = built_ ? 3 : std::max(3, layout::correction_size(settings_.dim));
   if (settings_.lean || reverse_b_ || reverse_pending_) comm_forward = std::max(comm_forward, kRowChunk);
+  // a ghost cutoff raised for stretched bonds (reach_bonds) holds for every later run, after a
+  // comm_modify and after read_restart too (the set-up's comm->setup takes it)
+  if (reach_cutoff_ > comm->cutghostuser) comm->cutghostuser = reach_cutoff_;
+}
+
+/* ----------------------------------------------------------------------
+   before the exchange and the borders of a reneighbouring: the ghost cutoff that reach_bonds
+   asked for (Verlet sets the communication up again only when the box changes)
+------------------------------------------------------------------------- */
+
+void FixPfsphState::pre_exchange()
+{
+  if (!(reach_cutoff_ > comm->cutghostuser)) return;
+  comm->cutghostuser = reach_cutoff_;
+  comm->setup();
+}
+
+/* ----------------------------------------------------------------------
+   the bond partners are reachable while they are owned or ghosts, and a partner within the ghost
+   cutoff of a particle is a ghost: when the longest bond of the body passes kReach of the cutoff,
+   the cutoff is raised (at the next reneighbouring) to put it at kReach^2, so that a stretched body
+   runs on any number of ranks as on one.  Only with several ranks or a periodic box (otherwise
+   every partner is owned); one global reduction per reneighbouring.
+------------------------------------------------------------------------- */
+
+void FixPfsphState::reach_bonds()
+{
+  constexpr double kReach = 0.8;
+  const int dim = domain->dimension;    // (a 2D box is periodic in z, without ghosts there)
+  const bool periodic = domain->xperiodic || (dim > 1 && domain->yperiodic) || (dim > 2 && domain->zperiodic);
+  if (comm->nprocs == 1 && !periodic) return;
+  const double *x = atom->nmax > 0 ? atom->x[0] : nullptr;    // (LAMMPS's x is one block)
+  double longest = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    const double *xi = x + 3 * (size_t) i;
+    const int *pj = plocal[i];
+    double mine = 0.0;
+    for (int k = 0; k < npartner_[i]; k++) {
+      const double *xj = x + 3 * (size_t) std::max(pj[k], 0);    // (a missing partner: none here)
+      const double d0 = xj[0] - xi[0], d1 = xj[1] - xi[1], d2 = xj[2] - xi[2];
+      mine = std::max(mine, d0 * d0 + d1 * d1 + d2 * d2);
+    }
+    longest = std::max(longest, mine);
+  }
+  double all = 0.0;
+  MPI_Allreduce(&longest, &all, 1, MPI_DOUBLE, MPI_MAX, world);
+  all = std::sqrt(all);
+  const double cut = std::max(comm->get_comm_cutoff(), reach_cutoff_);
+  if (all <= kReach * cut) return;
+  reach_cutoff_ = all / (kReach * kReach);
+  if (comm->me == 0)
+    utils::logmesg(
+        lmp,
+        "pfsph: the longest bond ({:.6g}) passed {:.0f} % of the ghost cutoff ({:.6g}) at step {}; the ghost "
+        "cutoff is raised to {:.6g} from the next reneighbouring (as comm_modify cutoff)\n",
+        all, 100.0 * kReach, cut, update->ntimestep, reach_cutoff_);
 }
 
 /* ----------------------------------------------------------------------
@@ -246,6 +302,7 @@ void FixPfsphState::map_partners()
   }
   int nall = 0;
   MPI_Allreduce(&nmissing, &nall, 1, MPI_INT, MPI_SUM, world);
+  if (!nall) reach_bonds();
   if (nall) {
     // report the first missing bond of the lowest rank that has one, on every rank
     int mine = nmissing ? comm->me : comm->nprocs, first = 0;
@@ -295,9 +352,10 @@ void FixPfsphState::map_partners()
     }
     error->all(FLERR,
                "pfsph: {} bond partner(s) missing at step {}: particle {} lost its partner {}. "
-               "The partner is farther away than the ghost cutoff ({:.6g}); increase it with "
-               "'comm_modify cutoff <length>' or the pair_style keyword 'stretch', or check "
-               "whether the body has broken apart",
+               "The partner is farther away than the ghost cutoff ({:.6g}), which follows the "
+               "longest bond only from one reneighbouring to the next; increase it with "
+               "'comm_modify cutoff <length>' or the pair_style keyword 'stretch', reneighbour "
+               "more often, or check whether the body has broken apart",
                nall, update->ntimestep, pair[0], pair[1], comm->get_comm_cutoff());
   }
 }
@@ -485,9 +543,13 @@ void FixPfsphState::write_data_header(FILE * /*fp*/, int /*m*/)
 
 void FixPfsphState::write_restart(FILE *fp)
 {
-  std::vector<double> list = {(double) built_,       (double) dim_,  (double) maxpartner,         (double) nbv, h_built,
-                              (double) natoms_built, pressure_peak_, (double) planes_built.size()};
+  // (the plane count is stored as -(count + 1) since the raised ghost cutoff follows the planes;
+  // files before it have the count itself and end with the planes)
+  std::vector<double> list = {
+      (double) built_, (double) dim_,         (double) maxpartner, (double) nbv,
+      h_built,         (double) natoms_built, pressure_peak_,      -(double) planes_built.size() - 1.0};
   for (auto &p : planes_built) list.insert(list.end(), {(double) p.axis, p.coord, (double) p.type});
+  list.push_back(reach_cutoff_);
   if (comm->me == 0) {
     int size = list.size() * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
@@ -501,7 +563,9 @@ void FixPfsphState::restart(char *buf)
   int dim_r = (int) list[1];
   int maxp = (int) list[2];
   planes_built.clear();
-  const int nplanes = (int) list[7];
+  const bool with_reach = list[7] < 0.0;
+  const int nplanes = with_reach ? (int) (-list[7]) - 1 : (int) list[7];
+  reach_cutoff_ = with_reach ? list[8 + 3 * nplanes] : 0.0;
   for (int p = 0; p < nplanes; p++) {
     planes_built.push_back({(int) list[8 + 3 * p], list[9 + 3 * p], (int) list[10 + 3 * p]});
     if (planes_built.back().type != pfsph::SYMMETRIC && planes_built.back().type != pfsph::SKEW)

@@ -48,6 +48,7 @@ class FixPfsphState : public Fix {
   void init() override;
   void setup_post_neighbor() override;
   void post_neighbor() override;
+  void pre_exchange() override;
 
   void grow_arrays(int) override;
   void copy_arrays(int, int, int) override;
@@ -137,7 +138,9 @@ class FixPfsphState : public Fix {
 
   double **X0 = nullptr;
   std::vector<double> share_;    // energy_shares()
-  bool comm_x0_ = false;         // forward communication: X0 (else the corrections)
+  double reach_cutoff_ = 0.0;    // the ghost cutoff the stretched bonds asked for (0: none; restarted)
+  void reach_bonds();
+  bool comm_x0_ = false;    // forward communication: X0 (else the corrections)
   int comm_width_ = 0;
   double *vol = nullptr;
   double **F = nullptr;

@@ -241,3 +241,45 @@ def test_fix_defined_again_keeps_the_base_step(tmp_path, user_dt):
         assert float(lines[0][0]) == pytest.approx(user_dt)
     else:
         assert lines[0][1] == "0.75"
+
+
+@pytest.mark.mpi
+def test_struck_block_on_two_ranks_raises_the_ghost_cutoff(tmp_path):
+    """The struck block's bonds stretch past the ghost cutoff (0.0044 m) long before the crush.
+    One rank does not need ghosts for them; two ranks (split across the indenter) stopped at step
+    52 with "bond partner(s) missing".  The state now raises the ghost cutoff whenever the longest
+    bond passes 80 % of it (seven times here), and two ranks run on to the crush as one rank does
+    (with other particle IDs, so not to the same bits: create_atoms numbers by rank; split along
+    y they are one rank's IDs, and the run is one rank's to the bit, raised cutoffs and all).  A
+    restart written at step 200 keeps the raised cutoff: read on two ranks, the run ends with the
+    uninterrupted run's error, to the bit."""
+    rc, out = run_lmp(INDENTER, np=2, vars={"vind": 15}, cwd=tmp_path, timeout=200)
+    whole = error_lines(out)[:1]
+    raised = sum(1 for line in out.splitlines() if "the ghost cutoff is raised" in line)
+    assert raised == 7, raised
+    m = re.search(r"at step (\d+)", whole[0] if whole else "")
+    assert m and int(m.group(1)) >= 250 and "the body is crushed or torn" in whole[0], whole
+    part = INDENTER.replace("run             400", "run             200\nwrite_restart   struck.restart")
+    rc, out = run_lmp(part, np=2, vars={"vind": 15}, cwd=tmp_path, timeout=200)
+    assert rc == 0 and not error_lines(out), out[-2000:]
+    rest = """
+read_restart    struck.restart
+pair_style      pfsph
+pair_coeff      * * neohookean rho 1100 E 1e6 nu 0.45
+neighbor        5e-4 bin
+region          ind block 0.009 0.015 0.009 INF INF INF units box
+group           ind region ind
+fix             base bot pfsph/velocity 0 0 NULL
+fix             push ind pfsph/velocity 0 -15 NULL
+fix             step all pfsph/integrate
+thermo          1
+run             200
+"""
+    rc, out = run_lmp(rest, np=2, cwd=tmp_path, timeout=200)
+    assert error_lines(out)[:1] == whole, (error_lines(out), out[-2000:])
+    by_y = INDENTER.replace("region          blk block", "processors      1 * 1\nregion          blk block", 1)
+    ends = []
+    for np_ in (1, 2):
+        rc, out = run_lmp(by_y, np=np_, vars={"vind": 15}, cwd=tmp_path, timeout=200)
+        ends.append((error_lines(out)[:1], sum(1 for line in out.splitlines() if "cutoff is raised" in line)))
+    assert ends[0][0] and ends[0][0] == ends[1][0] and ends[0][1] == 0 and ends[1][1] > 0, ends

@@ -160,10 +160,15 @@ run             200
 @pytest.mark.parametrize("np_", [2, 3])
 def test_partner_missing_on_several_ranks(tmp_path, np_):
     """A block pulled apart at 2 x 200 m/s with the smallest ghost cutoff (`stretch 1`) on 2 or 3
-    ranks split along x: bonds across the sub-domain boundary outgrow the ghost cutoff.  The run
-    must stop on every rank with the partner-missing ERROR (naming the step, both particles and
-    the cutoff), within the timeout."""
-    rc, out = run_lmp(PULL, np=np_, cwd=tmp_path, timeout=60)
+    ranks split along x, reneighboured only every 50 steps: the ghost cutoff, which grows with the
+    longest bond at each reneighbouring, cannot follow the bonds across the sub-domain boundary
+    (with LAMMPS's default reneighbouring the same pull runs through on 2 ranks, raising the
+    cutoff six times).  The run must stop on every rank with the partner-missing ERROR (naming
+    the step, both particles and the cutoff), within the timeout."""
+    deck = PULL.replace(
+        "neighbor        0.02 bin", "neighbor        0.02 bin\nneigh_modify    every 50 delay 0 check no"
+    )
+    rc, out = run_lmp(deck, np=np_, cwd=tmp_path, timeout=60)
     errs = _clean_failure(rc, out)
     assert f"{np_} by 1 by 1 MPI processor grid" in out
     text = "\n".join(errs)
@@ -174,8 +179,8 @@ def test_partner_missing_on_several_ranks(tmp_path, np_):
     )
     assert m, text
     assert int(m.group(1)) >= 1 and int(m.group(3)) != int(m.group(4))
-    assert float(m.group(5)) == pytest.approx(2 * 1.3 * 0.1 * 1.0 + 0.02)
-    assert "comm_modify cutoff" in text and "stretch" in text
+    assert float(m.group(5)) >= 2 * 1.3 * 0.1 * 1.0 + 0.02 - 1e-12  # (raised at the set-up)
+    assert "comm_modify cutoff" in text and "stretch" in text and "reneighbour more often" in text
     # the run stopped at the step named in the error (no step after it was printed)
     step = int(m.group(2))
     th = read_thermo(out)
