@@ -149,7 +149,7 @@ FixPfsphIntegrate::~FixPfsphIntegrate()
 
 int FixPfsphIntegrate::setmask()
 {
-  return INITIAL_INTEGRATE | PRE_REVERSE | FINAL_INTEGRATE | POST_RUN;
+  return INITIAL_INTEGRATE | PRE_REVERSE | FINAL_INTEGRATE | END_OF_STEP | POST_RUN;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -533,8 +533,9 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 // the energy bookkeeping of the set-up needs the whole force (the leapfrog's shadow term), which
 // is complete only when every force fix's setup() has run, some of them perhaps after this one:
 // it is settled at the first use (the first step, an output of the balance, the end of the run)
-void FixPfsphIntegrate::setup(int /*vflag*/)
+void FixPfsphIntegrate::setup(int vflag)
 {
+  if (vflag) pair->tally_virial();    // (the set-up's pressure: the state as it is)
   proj_seconds_ = 0.0;
   proj_calls_ = 0;
   loop_start_ = -1.0;

@@ -51,6 +51,7 @@ class FixPfsphIntegrate : public Fix {
   void pre_reverse(int, int) override;
   void initial_integrate(int) override;
   void final_integrate() override;
+  void end_of_step() override;
   void reset_dt() override;
   double compute_scalar() override;
   double compute_vector(int) override;

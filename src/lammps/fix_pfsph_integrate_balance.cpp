@@ -74,6 +74,16 @@ void FixPfsphIntegrate::book_fix_work(double w)
 }
 
 /* ----------------------------------------------------------------------
+   at the end of a step on which LAMMPS wants the virial (thermo press, compute pressure): the
+   pair's virial of the end-of-step F (every scheme has it by then)
+------------------------------------------------------------------------- */
+
+void FixPfsphIntegrate::end_of_step()
+{
+  if (update->vflag_global == update->ntimestep) pair->tally_virial();
+}
+
+/* ----------------------------------------------------------------------
    the power of the forces LAMMPS's fixes added after the last evaluation (post_force: fix addforce,
    gravity, walls, springs): sum v . (f - f_body), with the body's own projected force kept then,
    times factor

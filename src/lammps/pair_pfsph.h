@@ -65,6 +65,9 @@ class PairPfsph : public Pair {
   double laplacian_bound();
   // per-particle detectors: out[i] = {smoothed pressure, hourglass error, pressure}
   void detectors(double **out);
+  // the virial -sum_a V_a P_a F_a^T of the current F (with the mirror-plane shares) into
+  // Pair::virial, for LAMMPS's pressure (fix pfsph/integrate on the steps that ask for it)
+  void tally_virial();
   // the largest angular frequency of the linearised undamped elastic operator and the largest
   // damping rate of D4 per unit kappa4 (power iterations; docs/theory.md §8)
   struct Spectrum {
@@ -173,6 +176,7 @@ class PairPfsph : public Pair {
   template <int D> void defgrad_positions_t();
   template <int D, bool IMG> void gradients(double *const *u, const pfsph::Mat<D> &init, double **out, bool zero_rest);
   template <int D> void detectors_t(double **out);
+  template <int D> void tally_virial_t();
   template <int D, bool IMG> Spectrum spectrum_t();
   Spectrum spectrum_;
   bool spectrum_ready_ = false;

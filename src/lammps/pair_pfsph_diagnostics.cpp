@@ -25,6 +25,38 @@ namespace layout = pfsph::layout;
 using Comm_ = pfsph::layout::Comm;
 
 /* ----------------------------------------------------------------------
+   the internal virial of the body, sum_a x_a (x) f_a = -sum_a V_a J_a sigma_a = -sum_a V_a P_a F_a^T
+   (the Kirchhoff stress; a traction-free body's forces have it, docs/pair_pfsph.md), rank-local,
+   in LAMMPS's order xx yy zz xy xz yz; a 2D body's zz is that of the plane (LAMMPS reads xx yy xy)
+------------------------------------------------------------------------- */
+
+void PairPfsph::tally_virial()
+{
+  if (dim_ == 1) tally_virial_t<1>();
+  else if (dim_ == 2) tally_virial_t<2>();
+  else tally_virial_t<3>();
+}
+
+template <int D> void PairPfsph::tally_virial_t()
+{
+  double **F = state_->defgrad();
+  const double *vol = state_->volume();
+  const double *share = state_->energy_shares();
+  const int *type = atom->type;
+  constexpr int kRow[6] = {0, 1, 2, 0, 0, 1}, kCol[6] = {0, 1, 2, 1, 2, 2};
+  double w[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < atom->nlocal; i++) {
+    const Mat<D> Fi = pfsph::load_F<D>(F[i]);
+    if (!(Fi.determinant() > 0.0)) continue;    // (an inverted particle stops the run anyway)
+    const Mat<D> tau = mat_[type[i]].pk1<D>(Fi) * Fi.transpose();
+    const double s = (share ? share[i] : 1.0) * vol[i];
+    for (int k = 0; k < 6; k++)
+      if (kRow[k] < D && kCol[k] < D) w[k] -= s * tau(kRow[k], kCol[k]);
+  }
+  for (int k = 0; k < 6; k++) virial[k] = w[k];
+}
+
+/* ----------------------------------------------------------------------
    detectors (docs/theory.md (66)-(69)) of the owned particles, from the current state:
    out[i] = {Shepard average of the pressure, hourglass error, pressure}
 ------------------------------------------------------------------------- */
