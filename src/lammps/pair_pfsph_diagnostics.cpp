@@ -27,7 +27,7 @@ using Comm_ = pfsph::layout::Comm;
 /* ----------------------------------------------------------------------
    the internal virial of the body, sum_a x_a (x) f_a = -sum_a V_a J_a sigma_a = -sum_a V_a P_a F_a^T
    (the Kirchhoff stress; a traction-free body's forces have it, docs/pair_pfsph.md), rank-local,
-   in LAMMPS's order xx yy zz xy xz yz; a 2D body's zz is that of the plane (LAMMPS reads xx yy xy)
+   in LAMMPS's order xx yy zz xy xz yz (a 2D body has none out of its plane: LAMMPS reads xx yy xy)
 ------------------------------------------------------------------------- */
 
 void PairPfsph::tally_virial()
