@@ -374,18 +374,22 @@ void FixPfsphState::displacement(int i, double *u) const
   for (int a = 0; a < 3; a++) u[a] = xu[a] - X0[i][a];
 }
 
-// a particle lies on a plane when its reference position is within the bond build's tolerance
-// of it (find_partners gives it no image there)
+// a particle lies on a plane when its reference position is within plane_tolerance() of it
+// (find_partners gives it no image there); the shares change only with the particles' order,
+// that is at a reneighbouring (bond_epoch_) or with the number of owned particles
 const double *FixPfsphState::energy_shares()
 {
   if (!images_.any()) return nullptr;
   const int nlocal = atom->nlocal;
-  const double tol = 1.0e-10 * settings_.h;
+  if (share_epoch_ == bond_epoch_ && share_n_ == nlocal) return share_.data();
+  const double tol = plane_tolerance();
   share_.resize(std::max(nlocal, 1));
   for (int i = 0; i < nlocal; i++)
     share_[i] = settings_.dim == 1   ? images_.energy_share<1>(X0[i], tol)
                 : settings_.dim == 2 ? images_.energy_share<2>(X0[i], tol)
                                      : images_.energy_share<3>(X0[i], tol);
+  share_epoch_ = bond_epoch_;
+  share_n_ = nlocal;
   return share_.data();
 }
 

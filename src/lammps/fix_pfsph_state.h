@@ -111,7 +111,7 @@ class FixPfsphState : public Fix {
   bool bonded_across_periodic_boundary();       // global: a bond reaches a periodic image
   // each owned particle's share in the energy and work sums, 1/2 for each mirror plane it lies on
   // (docs/fix_pfsph_symmetry.md), or nullptr without planes (every share 1); valid until the
-  // particles are reordered or migrate (computed on each call)
+  // particles are reordered or migrate (recomputed after each reneighbouring)
   const double *energy_shares();
   double *volume() const { return vol; }
   double **defgrad() const { return F; }
@@ -137,7 +137,11 @@ class FixPfsphState : public Fix {
   long build_epoch_ = 0;    // changes when the bond rows are built or read again
 
   double **X0 = nullptr;
-  std::vector<double> share_;    // energy_shares()
+  std::vector<double> share_;    // energy_shares(), of the particle order of share_epoch_, share_n_
+  long share_epoch_ = -1;
+  int share_n_ = -1;
+  // a particle within this of a mirror plane lies on it (no image there; a share of 1/2)
+  double plane_tolerance() const { return 1.0e-10 * settings_.h; }
   double reach_cutoff_ = 0.0;    // the ghost cutoff the stretched bonds asked for (0: none; restarted)
   void reach_bonds();
   bool comm_x0_ = false;    // forward communication: X0 (else the corrections)

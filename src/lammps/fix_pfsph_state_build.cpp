@@ -113,7 +113,7 @@ template <int D> void FixPfsphState::find_partners(double support)
   const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
   const std::vector<int> codes = images_.codes(D);
   const double support_sq = support * support;
-  const double tol = 1.0e-10 * settings_.h;
+  const double tol = plane_tolerance();
 
   // cells of edge >= support over the owned and ghost particles (a linked list per cell)
   double lo[3] = {0.0, 0.0, 0.0}, hi[3] = {0.0, 0.0, 0.0};
