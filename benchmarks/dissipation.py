@@ -101,6 +101,16 @@ CANDIDATES = {
     "lf-k32-diff-k2-2": _cand("verlet", "0.75", "0.03125", ("2", "difference", "0.1")),
     "lf-k32-diff-s0.07": _cand("verlet", "0.75", "0.03125", ("0.3", "difference", "0.07")),
     "lf-k32-diff-k2-0.6-s0.07": _cand("verlet", "0.75", "0.03125", ("0.6", "difference", "0.07")),
+    # the default of session 17 (kappa2 1.5, threshold 0.1) with a higher threshold alone: off at
+    # the smooth pressure extrema of coarse fields, but also behind the rod's front
+    "lf-k32-diff-k2-1.5-s0.15": _cand("verlet", "0.75", "0.03125", ("1.5", "difference", "0.15")),
+    "lf-k32-diff-k2-1.5-s0.2": _cand("verlet", "0.75", "0.03125", ("1.5", "difference", "0.2")),
+    # with the curvature test of D2's bonds: a stronger D2 and a lower threshold; the default is
+    # kappa2 3 with the threshold 0.085 (defaults.h), between its two neighbours
+    "lf-k32-diff-k2-3": _cand("verlet", "0.75", "0.03125", ("3", "difference", "0.1")),
+    "lf-k32-diff-k2-3-s0.08": _cand("verlet", "0.75", "0.03125", ("3", "difference", "0.08")),
+    "lf-k32-diff-k2-3-s0.085": _cand("verlet", "0.75", "0.03125", ("3", "difference", "0.085")),
+    "lf-k32-diff-k2-3-s0.09": _cand("verlet", "0.75", "0.03125", ("3", "difference", "0.09")),
     # the volumetric D4 (kappaj) beside a weaker D4 on the momentum
     "lf-k32-diff-kj32": _cand("verlet", "0.75", "0.03125", DIFF, kj="0.03125"),
     "lf-k64-diff-kj32": _cand("verlet", "0.75", "0.015625", DIFF, kj="0.03125"),
@@ -127,6 +137,8 @@ BASE_OF = {
 REFS = ("rk2-old", "lf-k32-diff")  # the bending n = 17 references
 # the finer reference (--fine-reference): the default settings at n = 33 (every 4th point is an
 # n = 9 point), to 0.40 s; its errors are keyed "<label> n=33"
+# (run with the defaults of its day: kappa2 1.5, threshold 0.1, before the curvature test; D2 is
+# off on the bending column either way)
 FINE_REF = ("lf-k32-diff-k2-1.5", 33)
 FINE_KEY = f"{FINE_REF[0]} n={FINE_REF[1]}"
 
@@ -521,9 +533,13 @@ def do_punch(label, cand, n, cfg, workroot, vpunch=10.0):
     h = history(wd / "punch.dat")
     if h is not None and len(h) > 1:
         t, E, minJ, travel, fy = h[:, 1], h[:, 4], h[:, 5], h[:, 6], h[:, 7]
-        # the punch work (examples/punch/analyse.py): power -fy * (-vpunch), trapezoid rule
-        power = fy * vpunch
-        W = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+        # the punch work: compute pfsph/global's external work, the plane's particle counted by
+        # its share as in E (examples/punch/analyse.py; older histories: the trapezoid rule)
+        if h.shape[1] > 14:
+            W = h[:, 14] - h[0, 14]
+        else:
+            power = fy * vpunch
+            W = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
         scale = E[0] + W[-1]
         rec.update(
             E0=float(E[0]),

@@ -5,9 +5,10 @@ the dump for the pressure-smoothness indicator eta_p (docs/theory.md (66)-(69), 
 
 History columns: step t KE SE TE minJ travel fy pmax pmin, where fy is the internal force on the
 punch particles (N per m thickness); the punch pushes with -fy, so its power is -fy * (-vpunch).
-The punch does work, so the energy figure is the budget E(t) - E0 - W(t) (W = punch work):
-spurious energy creation shows as a positive residual.  Then (if present) the detectors of
-compute pfsph/global: eta_p c_N hg rough.
+The punch does work, so the energy figure is the budget E(t) - E0 - W(t) (W = punch work, from
+the last column, compute pfsph/global's external work c_e[15], which weighs the particle on the
+symmetry plane by its share 1/2 as the energies do): spurious energy creation shows as a positive
+residual.  Then (if present) the detectors of compute pfsph/global: eta_p c_N hg rough.
 """
 
 import argparse
@@ -15,6 +16,17 @@ import argparse
 import numpy as np
 
 from pfsph.analysis import plot_histories, print_detectors, print_eta, read_history
+
+
+def punch_work(h: np.ndarray, vpunch: float) -> np.ndarray:
+    """The punch's work since the first row: compute pfsph/global's external work c_e[15] (column
+    14), which counts the particle on the symmetry plane with its share 1/2 like the energies;
+    histories without that column: the trapezoid rule on the power -fy * (-vpunch), which counts
+    it in full."""
+    if h.shape[1] > 14:
+        return h[:, 14] - h[0, 14]
+    power = h[:, 7] * vpunch
+    return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(h[:, 1]))])
 
 
 def main():
@@ -26,8 +38,7 @@ def main():
     a = ap.parse_args()
     h = read_history(a.hist)
     t, E, minJ, travel, fy = h[:, 1], h[:, 4], h[:, 5], h[:, 6], h[:, 7]
-    power = fy * a.vpunch
-    W = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+    W = punch_work(h, a.vpunch)
     resid = E - E[0] - W
     scale = E[0] + W[-1]
     print(f"steps {int(h[-1, 0])}, end time {t[-1]:.6g} s, punch travel {1e3 * travel[-1]:.4g} mm")

@@ -23,10 +23,13 @@ inline int default_scheme(bool pF)
   return scheme::VERLET;
 }
 
-// D2's coefficient with the leapfrog: 1.5 halves the rod's front overshoot against 0.3 (8.0 % /
-// 9.6 % at 200 / 400 particles, against 16.0 % / 18.0 %) and leaves the smooth cases (bending,
-// twisting, spinning) as they were, where the sensor keeps D2 off (docs/choosing_settings.md)
-constexpr double kLeapfrogKappa2 = 1.5;
+// D2's coefficient and sensor threshold with the leapfrog: with the curvature test of D2's bonds
+// (jst::curvature_gate), kappa2 3 and the threshold 0.085 keep the rod's front overshoot at 6.5-8.7 %
+// from 200 to 400 particles and D2 off at the smooth pressure extrema of the 17^3 cube (orders
+// >= 1.9), and leave the smooth cases (bending, twisting, spinning) as they were, where the sensor
+// keeps D2 off (docs/choosing_settings.md)
+constexpr double kLeapfrogKappa2 = 3.0;
+constexpr double kLeapfrogSensor = 0.085;
 // D2's coefficient with rk3 (its study candidate; not re-tuned with the leapfrog's)
 constexpr double kRk3Kappa2 = 0.3;
 // the largest strain increment of one step (formulation pF; 0: no deformation-rate limit)
@@ -42,8 +45,8 @@ inline Defaults defaults(bool pF, int kind)
       return {scheme::kDefaultCfl[kind],     1.0 / 32.0,     kRk3Kappa2, jst::DIFFERENCE,
               jst::kSensorDifferenceDefault, kDefaultDstrain};
     default:
-      return {scheme::kDefaultCfl[kind],     1.0 / 32.0,     kLeapfrogKappa2, jst::DIFFERENCE,
-              jst::kSensorDifferenceDefault, kDefaultDstrain};
+      return {scheme::kDefaultCfl[kind], 1.0 / 32.0,      kLeapfrogKappa2,
+              jst::DIFFERENCE,           kLeapfrogSensor, kDefaultDstrain};
   }
 }
 

@@ -142,7 +142,7 @@ struct Evaluation {
           const Mat<D> l = gv * Fi.inverse();
           jst::store_rigid_rotation_of<D>(wf + layout::kStrideF * i, l, Fi);
           const double phi = jst::compression_share<D>(l);
-          double theta = 0.0, eps = 0.0;
+          double theta = 0.0, eps = 0.0, lap_pi = 0.0;
           if (phi >= phi_min) {
             double loc = 0.0;
             const int *pj2 = b.plocal[i], *pc2 = b.pcode[i];
@@ -153,7 +153,11 @@ struct Evaluation {
             }
             theta = jst::sensor_theta_difference(num, den, loc, pi_i, sums, mat[type[i]].kappa());
             eps = jst::switch_difference(theta, phi, sums, jst);
+            lap_pi = num - pi_i * sums[layout::kSumLap];
           }
+          // L pi, for the curvature test of D2's bonds (0 where the sensor was not evaluated);
+          // the volumetric D4 writes its own L pi here after this pass
+          pwi[layout::kSlotLapPressure] = lap_pi;
           pwi[layout::kSlotTheta] = theta;
           pwi[layout::kSlotCompression] = phi;
           pwi[layout::kSlotSwitch] = eps;
@@ -304,6 +308,9 @@ struct Evaluation {
     double wdx[D] = {};    // sum_b wgt_ab (X_b' - X_a): W F_a enters once, after the loop
     for (int a = 0; a < D; a++) vi[a] = pvi[a];
     const double theta_i = jst2 ? pwi[layout::kSlotSwitch] : 0.0;
+    // the 'difference' form gates each bond by the curvature of pi at its two ends
+    const bool curvature_test = jst2 && jst.form == jst::DIFFERENCE;
+    const double lap_i = curvature_test ? pwi[layout::kSlotLapPressure] : 0.0;
     const double rho_i = mat[type[i]].rho0();
     const double *ba = b.A[i], *bb = b.B[i];
     const int *pj = b.plocal[i], *pc = b.pcode[i];
@@ -338,7 +345,9 @@ struct Evaluation {
       if (jst2) {
         // switched by the larger sensor of the pair: antisymmetric in a, b, so it conserves
         // linear momentum
-        const double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
+        double eps = std::max(theta_i, pwj[layout::kSlotSwitch]);
+        if (eps > 0.0 && curvature_test)
+          eps *= jst::curvature_gate(lap_i, image_scalar<IMG>(pwj[layout::kSlotLapPressure], pc[k]));
         if (eps > 0.0) {
           const double *t = IMG ? images->geom(pc[k]) : ones;
           double ctmp[D + 1];

@@ -49,6 +49,9 @@ namespace jst {
   // the share of the local pressure level in the denominator of the 'difference' sensor: it keeps
   // smooth extrema (where the first differences vanish) below the threshold
   constexpr double kLocalScale = 0.05;
+  // the curvature test's width: a bond whose two ends curve alike to within this fraction has its
+  // D2 switch reduced (0.5, from benchmarks/dissipation.py; docs/choosing_settings.md)
+  constexpr double kCurvatureGate = 0.5;
   inline double sensor_default(int form)
   {
     return form == PEAK ? kSensorDefault : kSensorDifferenceDefault;
@@ -167,6 +170,21 @@ namespace jst {
     const double zmax = c.z2 * sums[layout::kSumD2];
     const double cap = zmax > c.d2_cap ? c.d2_cap / zmax : 1.0;
     return std::min(cap, t * t * (3.0 - 2.0 * t));
+  }
+
+  /* the curvature test of a D2 bond ('difference' form; docs/theory.md (35c)): from the second
+   * differences q = L pi at its two ends, with rho = max(0, q_a q_b) / max(q_a^2, q_b^2) (the
+   * ratio of the smaller to the larger curvature where both curve the same way, else 0), the bond's
+   * switch is multiplied by g = min(1, (1 - rho) / kCurvatureGate). A smooth pressure extremum
+   * curves alike at both ends (rho ~ 1: g ~ 0); a jump or a ripple of a few spacings changes the
+   * sign or the size of the curvature across a bond (g = 1); an end where the sensor was not
+   * evaluated (q = 0) leaves the bond as it was (g = 1). Symmetric in a and b, so the bond's D2
+   * stays antisymmetric; g <= 1, so the stability cap still holds. */
+  inline double curvature_gate(double qa, double qb)
+  {
+    const double qq = qa * qb;
+    if (qq <= 0.0) return 1.0;
+    return std::min(1.0, (1.0 - qq / std::max(qa * qa, qb * qb)) / kCurvatureGate);
   }
 
   // W F with W = skew(grad v F^-1), the spin of the spatial velocity gradient mapped back to the

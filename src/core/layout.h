@@ -115,7 +115,8 @@ namespace layout {
   {
     return D * D + 2 * D + 2;
   }
-  // d2: D2 is on (the switch and W F go with w); dj: the volumetric D4 is on (L pi goes with w);
+  // d2: D2 is on (the switch and W F go with w); dj: L pi goes with w (the volumetric D4, or the
+  // curvature test of the difference sensor's D2);
   // the partners' pressure is sent when either is on
   constexpr int comm_size(Comm c, int D, bool d2, bool dj = false)
   {

@@ -189,7 +189,9 @@ void FixPfsphIntegrate::init()
   jst_.kappa4 = s.kappa4_set ? s.kappa4 : d.kappa4;
   jst_.kappa2 = s.kappa2_set ? s.kappa2 : d.kappa2;
   jst_.form = s.sensor_form >= 0 ? s.sensor_form : d.sensor_form;
-  jst_.sensor = s.sensor > 0.0 ? s.sensor : (s.sensor_form >= 0 ? pfsph::jst::sensor_default(jst_.form) : d.sensor);
+  // without a sensor value: the scheme's default threshold for its own form, else the form's
+  jst_.sensor =
+      s.sensor > 0.0 ? s.sensor : (jst_.form != d.sensor_form ? pfsph::jst::sensor_default(jst_.form) : d.sensor);
   jst_.d2_cap = pfsph::jst::kD2MaxStep;
   jst_.kappaj = s.kappaj;
   if (!pF && jst_.kappaj > 0.0)

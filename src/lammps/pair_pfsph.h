@@ -107,6 +107,12 @@ class PairPfsph : public Pair {
   void set_dissipation(const pfsph::jst::Settings &s) { dissipation_ = s; }
   // the volumetric D4 acts (formulation pF only: it changes F)
   bool volumetric_d4() const { return dissipation_.kappaj > 0.0 && settings_.formulation == PF && kmax_ > 0.0; }
+  // whether the ghosts get L pi (layout::kSlotLapPressure): the volumetric D4's, or the
+  // curvature test of the 'difference' sensor's D2
+  bool lap_pressure_sent() const
+  {
+    return volumetric_d4() || (dissipation_.kappa2 > 0.0 && dissipation_.form == pfsph::jst::DIFFERENCE);
+  }
   void set_body_force(const double *g);
   void set_energy_in_compute(bool yes) { energy_in_compute_ = yes; }
   // the next evaluation drifts F by dt with the rate of the current velocities first (leapfrog)

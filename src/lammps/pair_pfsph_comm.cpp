@@ -60,7 +60,7 @@ Segments segments(Comm_ mode, int D, bool d2, bool dj, double *pv, double *pw, d
 void PairPfsph::forward(Comm_ mode)
 {
   comm_mode = mode;
-  const int width = layout::comm_size(mode, dim_, dissipation_.kappa2 > 0.0, volumetric_d4());
+  const int width = layout::comm_size(mode, dim_, dissipation_.kappa2 > 0.0, lap_pressure_sent());
   comm->forward_comm(this, width);
   halo_calls_++;
   halo_values_ += (bigint) width * atom->nghost;
@@ -69,7 +69,7 @@ void PairPfsph::forward(Comm_ mode)
 int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*/, int * /*pbc*/)
 {
   const Segments segs =
-      segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, volumetric_d4(), pv, pw, wf, uvec, atom->v);
+      segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, lap_pressure_sent(), pv, pw, wf, uvec, atom->v);
   int m = 0;
   for (int ii = 0; ii < n; ii++) {
     const int j = list_[ii];
@@ -82,7 +82,7 @@ int PairPfsph::pack_forward_comm(int n, int *list_, double *buf, int /*pbc_flag*
 void PairPfsph::unpack_forward_comm(int n, int first, double *buf)
 {
   const Segments segs =
-      segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, volumetric_d4(), pv, pw, wf, uvec, atom->v);
+      segments(comm_mode, dim_, dissipation_.kappa2 > 0.0, lap_pressure_sent(), pv, pw, wf, uvec, atom->v);
   int m = 0;
   for (int i = first; i < first + n; i++)
     for (int k = 0; k < segs.n; k++)

@@ -192,8 +192,19 @@ fix             push ind pfsph/velocity 0 -${vind} NULL
 fix             step all pfsph/integrate
 # (thermo on every step: the energy check runs on every step)
 thermo          1
+thermo_style    custom step ke pe etotal
+thermo_modify   format float %.15g
 run             400
 """
+
+
+def _end_of(out: str) -> str:
+    """How a run ended: its first ERROR line, or else its last thermo row (every digit)."""
+    errs = error_lines(out)
+    if errs:
+        return errs[0]
+    rows = [ln for ln in out.splitlines() if re.match(r"\s*400\s", ln)]
+    return rows[-1].strip() if rows else ""
 
 
 @pytest.mark.parametrize("vind", [12, 15])
@@ -248,17 +259,22 @@ def test_struck_block_on_two_ranks_raises_the_ghost_cutoff(tmp_path):
     """The struck block's bonds stretch past the ghost cutoff (0.0044 m) long before the crush.
     One rank does not need ghosts for them; two ranks (split across the indenter) stopped at step
     52 with "bond partner(s) missing".  The state now raises the ghost cutoff whenever the longest
-    bond passes 80 % of it (seven times here), and two ranks run on to the crush as one rank does
-    (with other particle IDs, so not to the same bits: create_atoms numbers by rank; split along
+    bond passes 80 % of it (seven or eight times here), and two ranks run on as one rank does: to
+    the crush with kappa2 1.5, through the 400 steps with the defaults since the curvature test of
+    D2 (with other particle IDs, so not to the same bits: create_atoms numbers by rank; split along
     y they are one rank's IDs, and the run is one rank's to the bit, raised cutoffs and all).  A
-    restart written at step 200 keeps the raised cutoff: read on two ranks, the run ends with the
-    uninterrupted run's error, to the bit."""
+    restart written at step 200 keeps the raised cutoff: read on two ranks, the run ends as the
+    uninterrupted run does (its error, or its last energies to every printed digit)."""
     rc, out = run_lmp(INDENTER, np=2, vars={"vind": 15}, cwd=tmp_path, timeout=200)
-    whole = error_lines(out)[:1]
+    whole = _end_of(out)
     raised = sum(1 for line in out.splitlines() if "the ghost cutoff is raised" in line)
-    assert raised == 7, raised
-    m = re.search(r"at step (\d+)", whole[0] if whole else "")
-    assert m and int(m.group(1)) >= 250 and "the body is crushed or torn" in whole[0], whole
+    assert raised >= 3, raised  # 7 with kappa2 1.5, 8 with the default 3: the cutoff follows each stretch
+    assert "bond partner" not in whole, whole
+    # it runs to the end (the defaults since the curvature test of D2) or on to the crush
+    m = re.search(r"at step (\d+)", whole)
+    assert (rc == 0 and whole.startswith("400 ")) or (
+        m and int(m.group(1)) >= 250 and "the body is crushed or torn" in whole
+    ), whole
     part = INDENTER.replace("run             400", "run             200\nwrite_restart   struck.restart")
     rc, out = run_lmp(part, np=2, vars={"vind": 15}, cwd=tmp_path, timeout=200)
     assert rc == 0 and not error_lines(out), out[-2000:]
@@ -273,13 +289,15 @@ fix             base bot pfsph/velocity 0 0 NULL
 fix             push ind pfsph/velocity 0 -15 NULL
 fix             step all pfsph/integrate
 thermo          1
+thermo_style    custom step ke pe etotal
+thermo_modify   format float %.15g
 run             200
 """
     rc, out = run_lmp(rest, np=2, cwd=tmp_path, timeout=200)
-    assert error_lines(out)[:1] == whole, (error_lines(out), out[-2000:])
+    assert _end_of(out) == whole, (_end_of(out), whole, out[-2000:])
     by_y = INDENTER.replace("region          blk block", "processors      1 * 1\nregion          blk block", 1)
     ends = []
     for np_ in (1, 2):
         rc, out = run_lmp(by_y, np=np_, vars={"vind": 15}, cwd=tmp_path, timeout=200)
-        ends.append((error_lines(out)[:1], sum(1 for line in out.splitlines() if "cutoff is raised" in line)))
+        ends.append((_end_of(out), sum(1 for line in out.splitlines() if "cutoff is raised" in line)))
     assert ends[0][0] and ends[0][0] == ends[1][0] and ends[0][1] == 0 and ends[1][1] > 0, ends

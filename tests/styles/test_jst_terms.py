@@ -300,10 +300,11 @@ def test_difference_sensor_is_off_on_the_smooth_bending_column():
 def test_difference_sensor_switches_on_at_the_rod_front(tmp_path, monkeypatch):
     """The rod's velocity front (docs/theory.md (70)-(72)) at t = T/8, half-way along the rod: the
     switch reaches its cap (the stability cap of (56c)) at the front and is 0 ahead of its smeared
-    tail and nearly everywhere well behind it (at most 5 % of the particles there); it rises
-    continuously (smoothstep), so values strictly between 0 and the cap exist.  The cap is inversely proportional to kappa2
-    (dt kappa2 c h eps 2 sum V w <= 0.75), so D2's strength at the front, kappa2 times the switch,
-    is what does not depend on kappa2: 0.23 here for 0.3 and 1.5 alike."""
+    tail and nearly everywhere well behind it (at most 5 % of the particles there).  The cap is
+    inversely proportional to kappa2 (dt kappa2 c h eps 2 sum V w <= 0.75), so D2's strength at the
+    front, kappa2 times the switch, is what does not depend on kappa2: 0.23 here for 0.3, 1.5 and
+    the default 3 alike.  (With the default kappa2 the cap, 0.077, is below the smoothstep of (35b)
+    wherever the switch is on; its continuity is checked in tests/core/cpp/test_jst.cpp.)"""
     from lammps import lammps
 
     monkeypatch.chdir(tmp_path)
@@ -322,10 +323,43 @@ def test_difference_sensor_switches_on_at_the_rod_front(tmp_path, monkeypatch):
     behind = (X > 0.05) & (X < front - 0.15)
     ahead = X > front + 0.3
     # behind the front the exact field is uniform, but the front leaves dispersive ripples there:
-    # with kappa2 1.5 they switch D2 on at 1 of its 60 particles (X = 0.32, 0.09), with 0.3 at none
+    # with kappa2 1.5 and sensor 0.1 they switched D2 on at 1 of its 60 particles (X = 0.32, 0.09),
+    # with the defaults (kappa2 3, sensor 0.085) at none
     assert np.count_nonzero(sw[behind]) <= 0.05 * np.count_nonzero(behind), (
         X[behind][sw[behind] > 0],
         sw[behind][sw[behind] > 0],
     )
     assert np.all(sw[ahead] == 0.0), (X[ahead][sw[ahead] > 0], sw[ahead][sw[ahead] > 0])
-    assert np.any((sw > 0.0) & (sw < 0.5 * sw[interior].max()))
+
+
+def test_d2_bonds_stay_off_at_a_smooth_pressure_extremum_and_on_at_a_front(tmp_path, monkeypatch):
+    """docs/theory.md (35c): the low-dispersion cube at 13^3 (examples/cube_lowdisp, the exact field
+    is a smooth standing wave) with the defaults: the particle switch of (35b) is on at its
+    pressure extrema, yet the curvature test of the bonds keeps D2 to under 1 % of the energy over
+    3T/8 (1.65 % with the defaults of before it, kappa2 1.5 and sensor 0.1, and 2.3 % with kappa2 3 and
+    sensor 0.085 but no test).  At the rod's front (examples/rod1d, t = T/8), where the curvature
+    changes sign, D2 still takes more than 1 % of the energy and several times D4's share."""
+    from lammps import lammps
+
+    monkeypatch.chdir(tmp_path)
+    args = ["-log", "none", "-screen", "none", "-nocite"]
+    cube = ["-var", "N", "13", "-var", "scheme", "default", "-var", "cfl", "0.75", "-var", "out", "c"]
+    lmp = lammps(cmdargs=args + cube)
+    lmp.file(str(EXAMPLES / "cube_lowdisp" / "in.cube_lowdisp"))
+    e = lmp.numpy.extract_compute("e", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)
+    energy, d4, d2 = e[2], e[15], e[16]
+    lmp.command("compute sw all pfsph/atom sensor")
+    lmp.command("run 0 post no")
+    n = lmp.extract_global("nlocal")
+    switched = np.count_nonzero(lmp.numpy.extract_compute("sw", LMP_STYLE_ATOM, LMP_TYPE_VECTOR)[:n])
+    lmp.close()
+    e0 = energy + d4 + d2  # no external work: the energy at the start
+    assert switched > 0
+    assert 0.0 < d2 < 0.01 * e0, (d2 / e0, d4 / e0)
+
+    lmp = lammps(cmdargs=args + ["-var", "periods", "0.125"])
+    lmp.file(str(EXAMPLES / "rod1d" / "in.rod1d"))
+    e = lmp.numpy.extract_compute("e", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)
+    energy, d4, d2 = e[2], e[15], e[16]
+    lmp.close()
+    assert d2 > 0.01 * (energy + d4 + d2) and d2 > 5 * d4, (d2, d4, energy)

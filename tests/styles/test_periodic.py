@@ -149,7 +149,10 @@ def test_a_periodically_connected_body_stays_without_the_projection_in_later_run
     particles have crossed the face, and the bond whose reference positions are a box length
     apart can join two particles owned by the same rank. The second run must still see that the
     body is connected across the boundary (before: it switched the projection back on), so that
-    300 steps in one run and in two runs of 150 are the same bits."""
+    300 steps in one run and in two runs of 150 give the same velocities to the bit.  The positions
+    agree to round-off only: LAMMPS re-wraps the particles that crossed the face at the second
+    run's set-up, and x - L + dt v is not x + dt v - L in the last bit (the forces of the Total
+    Lagrangian scheme do not depend on x, so v is not affected)."""
     deck = """
 units si
 dimension 3
@@ -182,4 +185,7 @@ fix step all pfsph/integrate
         img = np.array(lmp.numpy.extract_atom("image"))[order]
         lmp.close()
     assert np.any(img != 0)  # particles crossed the face
-    assert np.array_equal(states[0], states[1])
+    assert np.array_equal(states[0][:, 3:], states[1][:, 3:])
+    dx = states[0][:, :3] - states[1][:, :3]
+    dx[:, 0] -= 1.6 * np.round(dx[:, 0] / 1.6)  # the box length along x
+    assert np.abs(dx).max() < 1e-12

@@ -210,3 +210,29 @@ TEST(jst_difference_switch_is_continuous)
   }
   CHECK_MSG(worst < 2e-3, "largest step of the switch " << worst);    // no jump anywhere
 }
+
+// docs/theory.md (35c): the curvature test of a D2 bond is symmetric, lies in [0, 1], is 1 where
+// the curvature changes sign along the bond or one end has none, 0 where both ends curve alike,
+// and rises continuously as the two curvatures part
+TEST(jst_curvature_test_of_a_bond)
+{
+  using pfsph::jst::curvature_gate;
+  CHECK(curvature_gate(2.0, 2.0) == 0.0);
+  CHECK(curvature_gate(-3.0, -3.0) == 0.0);
+  CHECK(curvature_gate(1.0, -1.0) == 1.0);
+  CHECK(curvature_gate(1.0, 0.0) == 1.0);
+  CHECK(curvature_gate(0.0, 0.0) == 1.0);
+  // ratio rho = 0.75: g = (1 - 0.75) / kCurvatureGate
+  CHECK(std::fabs(curvature_gate(4.0, 3.0) - 0.25 / pfsph::jst::kCurvatureGate) < 1e-15);
+  double last = 0.0, worst = 0.0;
+  for (int k = 0; k <= 4000; k++) {
+    const double q = -1.0 + 3.0 * k / 4000;    // q_b from -1 to 2, q_a = 1
+    const double g = curvature_gate(1.0, q);
+    CHECK(g >= 0.0 && g <= 1.0);
+    CHECK(g == curvature_gate(q, 1.0));
+    CHECK(g == curvature_gate(-1.0, -q));    // the mirror image's sign
+    if (k > 0) worst = std::max(worst, std::fabs(g - last));
+    last = g;
+  }
+  CHECK_MSG(worst < 2e-3, "largest step of the gate " << worst);
+}
