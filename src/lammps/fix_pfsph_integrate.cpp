@@ -66,7 +66,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       if (val == "default") {
         s.cfl_set = false;
       } else {
-        s.cfl = utils::numeric(FLERR, val, false, lmp);
+        s.cfl = parse_number(key, val, "a number > 0");
         if (!(s.cfl > 0.0)) error->all(FLERR, "fix pfsph/integrate: cfl must be > 0, got {}", val);
         s.cfl_set = true;
       }
@@ -81,13 +81,9 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
       if (val == "default") s.kappaj = 0.0;
       else parse_coefficient(key, val, s.kappaj, set);
     } else if (key == "sensor") {
-      if (val == "default") {
-        s.sensor = 0.0;
-      } else {
-        s.sensor = utils::numeric(FLERR, val, false, lmp);
-        if (!(s.sensor > 0.0 && s.sensor <= 1.0))
-          error->all(FLERR, "fix pfsph/integrate: sensor must be in (0, 1], got {}", val);
-      }
+      s.sensor = val == "default" ? 0.0 : parse_number(key, val, "a number in (0, 1]");
+      if (val != "default" && !(s.sensor > 0.0 && s.sensor <= 1.0))
+        error->all(FLERR, "fix pfsph/integrate: sensor must be in (0, 1], got {}", val);
     } else if (key == "sensor_form") {
       if (val == "default") s.sensor_form = -1;
       else if (val == "peak") s.sensor_form = pfsph::jst::PEAK;
@@ -104,16 +100,14 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
         s.dstrain = 0.0;
         s.dstrain_set = true;
       } else {
-        if (!utils::is_double(val))
-          error->all(FLERR, "fix pfsph/integrate: dstrain must be in (0, 1), none or default, got {}", val);
-        s.dstrain = utils::numeric(FLERR, val, false, lmp);
+        s.dstrain = parse_number(key, val, "in (0, 1), none or default");
         if (!(s.dstrain > 0.0 && s.dstrain < 1.0))
           error->all(FLERR, "fix pfsph/integrate: dstrain must be in (0, 1), none or default, got {}", val);
         s.dstrain_set = true;
       }
     } else if (key == "body") {
       if (iarg + 4 > narg) utils::missing_cmd_args(FLERR, "fix pfsph/integrate body", error);
-      for (int a = 0; a < 3; a++) s.body[a] = utils::numeric(FLERR, arg[iarg + 1 + a], false, lmp);
+      for (int a = 0; a < 3; a++) s.body[a] = parse_number(key, arg[iarg + 1 + a], "three numbers gx gy gz");
       iarg += 4;
       continue;
     } else {
@@ -128,11 +122,15 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
     error->all(FLERR, "fix pfsph/integrate: cfl {} is above 4, beyond every scheme's stability", s.cfl);
 }
 
-// a dissipation coefficient: a number >= 0
+// a keyword's number ('what' it takes goes into the error); a dissipation coefficient is >= 0
+double FixPfsphIntegrate::parse_number(const std::string &key, const std::string &val, const char *what)
+{
+  if (!utils::is_double(val)) error->all(FLERR, "fix pfsph/integrate: {} must be {}, got {}", key, what, val);
+  return utils::numeric(FLERR, val, false, lmp);
+}
 void FixPfsphIntegrate::parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set)
 {
-  if (!utils::is_double(val)) error->all(FLERR, "fix pfsph/integrate: {} must be a number >= 0, got {}", key, val);
-  value = utils::numeric(FLERR, val, false, lmp);
+  value = parse_number(key, val, "a number >= 0");
   if (!(value >= 0.0)) error->all(FLERR, "fix pfsph/integrate: {} must be >= 0, got {}", key, val);
   set = true;
 }

@@ -188,6 +188,7 @@ class FixPfsphIntegrate : public Fix {
   void check_balance();
   void check_fix_work();
 
+  double parse_number(const std::string &key, const std::string &val, const char *what);
   void parse_coefficient(const std::string &key, const std::string &val, double &value, bool &set);
   void apply_bc();
   bool end_of_step_energy() const;

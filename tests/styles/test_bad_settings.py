@@ -194,6 +194,17 @@ CASES = [
         edit(BASE, "fix             step", "fix             step all pfsph/integrate kappa4 -0.01"),
         [r"kappa4", r"-0\.01"],
     ),
+    # a word where a number belongs: the error names the keyword (not LAMMPS's generic message)
+    (
+        "sensor-not-a-number",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate sensor abc"),
+        [r"pfsph/integrate: sensor must be a number in \(0, 1\], got abc"],
+    ),
+    (
+        "body-not-a-number",
+        edit(BASE, "fix             step", "fix             step all pfsph/integrate body a 0 0"),
+        [r"pfsph/integrate: body must be three numbers gx gy gz, got a"],
+    ),
     # wrong host settings and combinations
     ("run-style-respa", before_run(BASE, "run_style       respa 2 2"), [r"respa"]),
     ("units-metal", edit(BASE, "units", "units           metal"), [r"units metal"]),
@@ -293,7 +304,7 @@ CASES = [
     (
         "cfl-text",
         edit(BASE, "fix             step", "fix             step all pfsph/integrate cfl fast"),
-        [r"floating point", r"'fast'"],
+        [r"pfsph/integrate: cfl must be a number > 0, got fast"],
     ),
     (
         "velocity-text",
