@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pfsph.analysis import energy_figures, plugin_detectors, shepard_eta
+from pfsph.analysis import energy_figures, plugin_detectors, punch_work, shepard_eta
 from pfsph.benchlib import Bench, finite, write_json
 from pfsph.cases import LowDispersionCube, Rod, cube_errors_from_dumps, generic_phase_errors, rod_errors
 from pfsph.io import parse_log, read_frames, read_history, read_thermo
@@ -532,14 +532,8 @@ def do_punch(label, cand, n, cfg, workroot, vpunch=10.0):
     rec, wd = run_case("punch", label, cand, n, cfg, workroot)
     h = history(wd / "punch.dat")
     if h is not None and len(h) > 1:
-        t, E, minJ, travel, fy = h[:, 1], h[:, 4], h[:, 5], h[:, 6], h[:, 7]
-        # the punch work: compute pfsph/global's external work, the plane's particle counted by
-        # its share as in E (examples/punch/analyse.py; older histories: the trapezoid rule)
-        if h.shape[1] > 14:
-            W = h[:, 14] - h[0, 14]
-        else:
-            power = fy * vpunch
-            W = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
+        t, E, minJ, travel = h[:, 1], h[:, 4], h[:, 5], h[:, 6]
+        W = punch_work(h, vpunch)  # (the plane's particle counted by its share, as in E)
         scale = E[0] + W[-1]
         rec.update(
             E0=float(E[0]),
@@ -547,7 +541,7 @@ def do_punch(label, cand, n, cfg, workroot, vpunch=10.0):
             E_end_over_E0_plus_W=float(E[-1] / scale),
             energy_loss=float(1.0 - E[-1] / scale),
             budget_residual_max=float((E - E[0] - W).max() / scale),
-            energy_source="history total energy and the punch work of the history's force",
+            energy_source="history total energy and the punch work c_e[15] of the history",
         )
         rec["travel_reached_mm"] = float(1e3 * travel[-1])
         rec["minJ"] = float(minJ.min())

@@ -15,18 +15,7 @@ import argparse
 
 import numpy as np
 
-from pfsph.analysis import plot_histories, print_detectors, print_eta, read_history
-
-
-def punch_work(h: np.ndarray, vpunch: float) -> np.ndarray:
-    """The punch's work since the first row: compute pfsph/global's external work c_e[15] (column
-    14), which counts the particle on the symmetry plane with its share 1/2 like the energies;
-    histories without that column: the trapezoid rule on the power -fy * (-vpunch), which counts
-    it in full."""
-    if h.shape[1] > 14:
-        return h[:, 14] - h[0, 14]
-    power = h[:, 7] * vpunch
-    return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(h[:, 1]))])
+from pfsph.analysis import plot_histories, print_detectors, print_eta, punch_work, read_history
 
 
 def main():

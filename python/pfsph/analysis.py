@@ -190,3 +190,14 @@ def column_panel(ax, frame, vmax, title, size=4):
     ax.set_xticks([-1, 0, 1])
     ax.set_yticks([-1, 0, 1])
     return sc
+
+
+def punch_work(h, vpunch):
+    """The punch's work since the first row of an examples/punch history: compute pfsph/global's
+    external work c_e[15] (column 14), which counts the particle on the symmetry plane with its
+    share 1/2 like the energies; histories without that column: the trapezoid rule on the power
+    -fy * (-vpunch) (fy column 7, t column 1), which counts it in full."""
+    if h.shape[1] > 14:
+        return h[:, 14] - h[0, 14]
+    power = h[:, 7] * vpunch
+    return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(h[:, 1]))])
