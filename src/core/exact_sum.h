@@ -12,7 +12,7 @@
  * branch, no table); their three 64-bit sums go into the limbs once per chunk.  The rare smaller
  * terms, and chunks at the ends of the exponent range, go into a 64-bit bin of their binade (their
  * signed mantissa, one integer add), moved into the limbs after the chunk.
- * Across ranks the normalised limbs (carries propagated, every limb but the last in [0, 2^32))
+ * Across ranks the normalised limbs (carries propagated, every limb but the last in [-2^31, 2^31))
  * are summed as 64-bit integers, in one reduction of limbs() (the caller's; this core has no
  * MPI), and finish() rounds the exact sums to double once, the same way on every rank. */
 #ifndef PFSPH_CORE_EXACT_SUM_H
@@ -25,8 +25,20 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <type_traits>
 #include <vector>
+
+// the vector width of the sums' loops (ExactSum::wide_vectors): the widest the build has, or 128 bits
+// (not inlined: a caller compiled for other vectors would impose its own width)
+#if defined(__x86_64__) || defined(__i386__)
+#define PFSPH_SUM_VECTORS_WIDE __attribute__((noinline, target("prefer-vector-width=512")))
+#define PFSPH_SUM_VECTORS_NARROW __attribute__((noinline, target("prefer-vector-width=128")))
+#else
+#define PFSPH_SUM_VECTORS_WIDE
+#define PFSPH_SUM_VECTORS_NARROW
+#endif
 
 namespace pfsph {
 
@@ -76,9 +88,17 @@ class ExactSum {
   {
     nth_ = std::max(nth, 1);
     const size_t w = (size_t) n_ * kLimbs;
-    if (acc_.size() < w * nth_) acc_.resize(w * nth_);
+    if (acc_.size() < w * nth_) {
+      acc_.resize(w * nth_, 0);
+      range_.resize((size_t) n_ * nth_);
+    }
     if (bins_.size() < (size_t) kBins * nth_) bins_.assign((size_t) kBins * nth_, 0);
-    std::fill(acc_.begin(), acc_.begin() + w * nth_, 0);
+    // back to zero where the last sums wrote (the rest is zero already)
+    for (size_t q = 0; q < (size_t) n_ * nth_; q++) {
+      Range &r = range_[q];
+      if (r.lo <= r.hi) std::fill(acc_.begin() + q * kLimbs + r.lo, acc_.begin() + q * kLimbs + r.hi + 1, 0);
+      r = Range();
+    }
   }
   void add_block(const double *cols, size_t ld, int n, int t) { add_into(t, cols, ld, 1, n); }
 
@@ -87,20 +107,41 @@ class ExactSum {
   {
     gather_threads();
     for (int k = 0; k < n_; k++) {
-      normalise(&acc_[(size_t) k * kLimbs]);
-      out[k] = to_double(&acc_[(size_t) k * kLimbs]);
+      Range &r = range_[k];
+      normalise(&acc_[(size_t) k * kLimbs], r);
+      out[k] = to_double(&acc_[(size_t) k * kLimbs], r);
     }
   }
 
   // the normalised local limbs (n() * kLimbs int64), ready to be summed over ranks: with every
-  // limb but the last in [0, 2^32), a sum over ranks cannot overflow
+  // limb but the last in [-2^31, 2^31), a sum over ranks cannot overflow
   const int64_t *limbs()
   {
     gather_threads();
-    for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs]);
+    for (int k = 0; k < n_; k++) normalise(&acc_[(size_t) k * kLimbs], range_[k]);
     return acc_.data();
   }
   int n() const { return n_; }
+
+  // whether the sums' loops run in the widest vectors the build has (AVX-512 in the x86-64-v4
+  // copy, AVX2 in the x86-64-v3 one) or in 128-bit ones; the sums are the same integers either
+  // way.  Wide on AMD's cores, where they take half the time or less; narrow on Intel's, whose
+  // AVX-512 server cores slowed the whole step when this short loop, every stage, ran wide
+  // (benchmarks/RESULTS.md, "Scale").  PFSPH_SUM_VECTORS=wide or narrow overrides the vendor.
+  static bool wide_vectors()
+  {
+    static const bool wide = [] {
+      const char *want = std::getenv("PFSPH_SUM_VECTORS");
+      if (want && std::strcmp(want, "wide") == 0) return true;
+      if (want && std::strcmp(want, "narrow") == 0) return false;
+#if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__)
+      return (bool) __builtin_cpu_is("amd");
+#else
+      return false;
+#endif
+    }();
+    return wide;
+  }
   size_t size() const { return (size_t) n_ * kLimbs; }
 
   // the doubles of limb sums over ranks (n() * kLimbs int64, modified), identical on every rank
@@ -108,8 +149,13 @@ class ExactSum {
   {
     for (int k = 0; k < n_; k++) {
       int64_t *a = &summed[(size_t) k * kLimbs];
-      normalise(a);
-      out[k] = to_double(a);
+      Range r;
+      if (!nonzero_range(a, r.lo, r.hi)) {
+        out[k] = 0.0;
+        continue;
+      }
+      normalise(a, r);
+      out[k] = to_double(a, r);
     }
   }
 
@@ -121,17 +167,41 @@ class ExactSum {
   static constexpr int kChunk = 1024;                     // values per chunk: |bin| <= 1024 (2^53 - 1) < 2^63
   static constexpr double kMagic = 6755399441055744.0;    // 1.5 2^52
 
+  // the limbs of one accumulator that may be nonzero, lo .. hi (none: lo > hi)
+  struct Range {
+    int lo = kLimbs, hi = -1;
+    void add(int l0, int l1)
+    {
+      lo = std::min(lo, l0);
+      hi = std::max(hi, l1);
+    }
+  };
+
   int n_;
   int nth_ = 1;                  // the accumulators in use (start), added up by gather_threads
   std::vector<int64_t> acc_;     // nth slices of n_ kLimbs limbs; slice 0 holds the sums
+  std::vector<Range> range_;     // where each of them may be nonzero (its deposits, its carries)
   std::vector<int64_t> bins_;    // nth sets of bins (scratch), zero between chunks
 
-  // n items into thread t's accumulator: quantity k's value of item i is x[ld * k + step * i]
+  // n items into thread t's accumulator: quantity k's value of item i is x[ld * k + step * i];
+  // the loops in the vectors wide_vectors() chooses (the same sums either way)
   void add_into(int t, const double *x, size_t ld, size_t step, int n)
   {
     int64_t *mine = &acc_[(size_t) n_ * kLimbs * t];
-    for (int k = 0; k < n_; k++)
-      add_quantity(x + ld * k, step, n, mine + (size_t) k * kLimbs, &bins_[(size_t) kBins * t]);
+    int64_t *bins = &bins_[(size_t) kBins * t];
+    Range *r = &range_[(size_t) n_ * t];
+    if (wide_vectors()) add_into_wide(mine, r, bins, x, ld, step, n, n_);
+    else add_into_narrow(mine, r, bins, x, ld, step, n, n_);
+  }
+  PFSPH_SUM_VECTORS_WIDE static void add_into_wide(int64_t *mine, Range *r, int64_t *bins, const double *x, size_t ld,
+                                                   size_t step, int n, int nq)
+  {
+    for (int k = 0; k < nq; k++) add_quantity(x + ld * k, step, n, mine + (size_t) k * kLimbs, r[k], bins);
+  }
+  PFSPH_SUM_VECTORS_NARROW static void add_into_narrow(int64_t *mine, Range *r, int64_t *bins, const double *x,
+                                                       size_t ld, size_t step, int n, int nq)
+  {
+    for (int k = 0; k < nq; k++) add_quantity(x + ld * k, step, n, mine + (size_t) k * kLimbs, r[k], bins);
   }
 
   // the threads' accumulators added into the first
@@ -139,18 +209,23 @@ class ExactSum {
   {
     const size_t w = (size_t) n_ * kLimbs;
     for (int t = 1; t < nth_; t++)
-      for (size_t l = 0; l < w; l++) acc_[l] += acc_[w * t + l];
+      for (int k = 0; k < n_; k++) {
+        const Range &r = range_[(size_t) n_ * t + k];
+        for (int l = r.lo; l <= r.hi; l++) acc_[(size_t) k * kLimbs + l] += acc_[w * t + (size_t) k * kLimbs + l];
+        if (r.lo <= r.hi) range_[k].add(r.lo, r.hi);
+      }
     nth_ = 1;
   }
 
   // the n values x[step * i] of one quantity into its limbs a, chunk by chunk (bins: scratch,
-  // zero before and after)
-  static void add_quantity(const double *x, size_t step, int n, int64_t *a, int64_t *bins)
+  // zero before and after); inlined into both kinds of vector code
+  [[gnu::always_inline]] static inline void add_quantity(const double *x, size_t step, int n, int64_t *a, Range &r,
+                                                         int64_t *bins)
   {
     for (int c0 = 0; c0 < n; c0 += kChunk) {
       const int c = std::min(n - c0, kChunk);
-      if (step == 1) chunk(x + c0, 1, c, a, bins);
-      else chunk(x + step * c0, step, c, a, bins);
+      if (step == 1) chunk(x + c0, std::integral_constant<size_t, 1>(), c, a, r, bins);
+      else chunk(x + step * c0, step, c, a, r, bins);
     }
   }
 
@@ -186,7 +261,8 @@ class ExactSum {
   // Smaller nonzero values go to the bins; so does the whole chunk at the ends of the exponent
   // range (e < -850, e > 1000, inf, nan), where the scales below would leave the normal doubles.
   // When no nonzero value is below 2^(e-47) (the usual case), L = e - 99 and two digits do.
-  template <typename Step> static void chunk(const double *x, Step step, int c, int64_t *a, int64_t *bins)
+  template <typename Step> [[gnu::always_inline]] static inline void chunk(const double *x, Step step, int c,
+                                                                           int64_t *a, Range &r, int64_t *bins)
   {
     // the largest high word of |y|, and the smallest less one of a nonzero value (with bit 0 set
     // when the low word is not zero: a zero wraps to the largest, a tiny subnormal stays nonzero)
@@ -204,7 +280,7 @@ class ExactSum {
     if (e < -850 || e > 1000) {
       uint32_t touched = 0;
       for (int i = 0; i < c; i++) bin(bins, touched, x[step * i]);
-      flush(bins, touched, a);
+      flush(bins, touched, a, r);
       return;
     }
     if (e - ((int) (bottom >> 20) - 1023) <= 47) {
@@ -220,8 +296,8 @@ class ExactSum {
         w0 += bits_of(z0);
       }
       const uint64_t bias = (uint64_t) c * bits_of(kMagic);
-      deposit_at(a, (int64_t) (w0 - bias), L + 1074);
-      deposit_at(a, (int64_t) (w1 - bias), L + 1074 + 50);
+      deposit_at(a, (int64_t) (w0 - bias), L + 1074, r);
+      deposit_at(a, (int64_t) (w1 - bias), L + 1074 + 50, r);
       return;
     }
     const int L = e - 149;
@@ -246,16 +322,16 @@ class ExactSum {
     }
     const uint64_t bias = (uint64_t) c * bits_of(kMagic);
     const int pos = L + 1074;
-    deposit_at(a, (int64_t) (w0 - bias), pos);
-    deposit_at(a, (int64_t) (w1 - bias), pos + 50);
-    deposit_at(a, (int64_t) (w2 - bias), pos + 100);
+    deposit_at(a, (int64_t) (w0 - bias), pos, r);
+    deposit_at(a, (int64_t) (w1 - bias), pos + 50, r);
+    deposit_at(a, (int64_t) (w2 - bias), pos + 100, r);
     if (small) {
       uint32_t touched = 0;
       for (int i = 0; i < c; i++) {
         const double y = x[step * i];
         if (std::fabs(y) < thr) bin(bins, touched, y);
       }
-      flush(bins, touched, a);
+      flush(bins, touched, a, r);
     }
   }
 
@@ -274,23 +350,24 @@ class ExactSum {
   }
 
   // the touched bins into the limbs, and the bins back to zero
-  static void flush(int64_t *bins, uint32_t touched, int64_t *a)
+  static void flush(int64_t *bins, uint32_t touched, int64_t *a, Range &r)
   {
     for (uint32_t m = touched; m; m &= m - 1) {
       const int blk = __builtin_ctz(m);
       for (int p = blk * kBlock; p < (blk + 1) * kBlock; p++) {
         if (bins[p] == 0) continue;
-        if (p < kBins - 2) deposit_at(a, bins[p], p);
+        if (p < kBins - 2) deposit_at(a, bins[p], p, r);
         bins[p] = 0;
       }
     }
   }
 
   // a signed integer (|value| < 2^63) of weight 2^(pos - 1074) into its three limbs
-  static void deposit_at(int64_t *a, int64_t value, int pos)
+  static void deposit_at(int64_t *a, int64_t value, int pos, Range &r)
   {
     const uint64_t mag = value < 0 ? (uint64_t) 0 - (uint64_t) value : (uint64_t) value;
     const int limb = pos / kDigit;
+    r.add(limb, limb + 2);
     const unsigned __int128 v = (unsigned __int128) mag << (pos % kDigit);
     const int64_t d0 = (int64_t) (uint64_t) (v & 0xffffffffu);
     const int64_t d1 = (int64_t) (uint64_t) ((v >> 32) & 0xffffffffu);
@@ -306,32 +383,64 @@ class ExactSum {
     }
   }
 
-  // carries upwards: limbs 0 .. kLimbs-2 in [0, 2^32), the last one signed
-  static void normalise(int64_t *a)
+  // the first and last nonzero limbs (false when all are zero)
+  static bool nonzero_range(const int64_t *a, int &lo, int &hi)
   {
-    for (int l = 0; l < kLimbs - 1; l++) {
-      const int64_t carry = a[l] >> kDigit;    // floor division by 2^32 (arithmetic shift)
+    lo = 0;
+    while (lo < kLimbs && a[lo] == 0) lo++;
+    if (lo == kLimbs) return false;
+    hi = kLimbs - 1;
+    while (a[hi] == 0) hi--;
+    return true;
+  }
+
+  // carries upwards into signed digits: limbs 0 .. kLimbs-2 in [-2^31, 2^31), the last one
+  // signed.  Only the limbs r.lo .. r.hi that may be nonzero and the two above them take part (r
+  // grows by those): a carry out of limb r.hi is below 2^31 in size, so the limb above keeps it
+  // and passes on at most one more.  (Digits in [0, 2^32) would carry a negative number's
+  // borrow through every limb to the top.)
+  static void normalise(int64_t *a, Range &r)
+  {
+    if (r.lo > r.hi) return;
+    const int end = std::min(r.hi + 2, kLimbs - 1);
+    for (int l = r.lo; l < end; l++) {
+      const int64_t carry = (a[l] + (INT64_C(1) << (kDigit - 1))) >> kDigit;    // floor (arithmetic shift)
       a[l] -= carry * (INT64_C(1) << kDigit);
       a[l + 1] += carry;
     }
+    r.hi = std::max(r.hi, end);
   }
 
   // the normalised number sum_l a[l] 2^(32 l - 1074), correctly rounded to the nearest double
   // (ties to even) from its leading 96 bits and a sticky bit of the rest; deterministic, so
-  // every rank gets the same double
-  static double to_double(const int64_t *a)
+  // every rank gets the same double.  With signed digits the top nonzero limb carries the sign
+  // (the limbs below it add up to less than half of one of its units).
+  static double to_double(const int64_t *a, const Range &r)
   {
+    // the first and last nonzero limbs within r
+    int first = std::max(r.lo, 0), top = std::min(r.hi, kLimbs - 1);
+    while (first <= top && a[first] == 0) first++;
+    if (first > top) return 0.0;
+    while (a[top] == 0) top--;
+    const bool negative = a[top] < 0;
+    // the magnitude in digits of [0, 2^32): borrows upwards from the first nonzero limb; the
+    // top limb stays positive or becomes zero (then the one below it is the top)
+    // (the borrows lower the top by one at most, so the leading limbs read below start at top - 3
+    // or higher: zero from there up to the first nonzero one)
     int64_t m[kLimbs];
-    const bool negative = a[kLimbs - 1] < 0;
-    for (int l = 0; l < kLimbs; l++) m[l] = negative ? -a[l] : a[l];
-    if (negative) normalise(m);
-    int top = kLimbs - 1;
-    while (top > 0 && m[top] == 0) top--;
+    for (int l = std::max(0, std::min(first, top - 3)); l < first; l++) m[l] = 0;
+    for (int l = first; l <= top; l++) m[l] = negative ? -a[l] : a[l];
+    for (int l = first; l < top; l++) {
+      const int64_t carry = m[l] >> kDigit;
+      m[l] -= carry * (INT64_C(1) << kDigit);
+      m[l + 1] += carry;
+    }
+    while (top > first && m[top] == 0) top--;
     const int lo = top >= 2 ? top - 2 : 0;
     unsigned __int128 lead = 0;
     for (int l = top; l >= lo; l--) lead = (lead << kDigit) | (uint64_t) m[l];
     bool sticky = false;
-    for (int l = lo - 1; l >= 0; l--) sticky |= (m[l] != 0);
+    for (int l = first; l < lo; l++) sticky |= (m[l] != 0);
     const uint64_t high = (uint64_t) (lead >> 64), low = (uint64_t) lead;
     const int bits = high ? 128 - __builtin_clzll(high) : (low ? 64 - __builtin_clzll(low) : 0);
     double v;

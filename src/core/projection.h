@@ -111,16 +111,24 @@ namespace projection {
 
   // the terms of one particle and its lever arm (3, zero beyond dim); the lever arm is x, or
   // x + half_dt (v - vn) with end_of_step
+  // the lever arm x + dt/2 (v - v^n) (its third component's product rounded) or x + 0, zero
+  // beyond dim
+  [[gnu::always_inline]] inline void lever_arm(int dim, const double *x, const double *v, const double *vn,
+                                               bool end_of_step, double half_dt, double *xh)
+  {
+    for (int a = 0; a < 3; a++)
+      xh[a] = a >= dim       ? 0.0
+              : !end_of_step ? x[a] + 0.0
+              : a < 2        ? fused(half_dt, v[a] - vn[a], x[a])
+                             : x[a] + rounded(half_dt * (v[a] - vn[a]));
+  }
+
   [[gnu::always_inline]] inline void particle_terms(int dim, double V, double m, const double *x, const double *v,
                                                     const double *vn, const double *f, const double *body,
                                                     bool end_of_step, double half_dt, double *lever, double *term)
   {
-    // x + dt/2 (v - v^n) (its third component's product rounded) or x + 0
-    double xh[3] = {0.0, 0.0, 0.0};
-    for (int a = 0; a < dim; a++)
-      xh[a] = !end_of_step ? x[a] + 0.0
-              : a < 2      ? fused(half_dt, v[a] - vn[a], x[a])
-                           : x[a] + rounded(half_dt * (v[a] - vn[a]));
+    double xh[3];
+    lever_arm(dim, x, v, vn, end_of_step, half_dt, xh);
     for (int a = 0; a < 3; a++) lever[a] = xh[a];
     terms_at(dim, V, m, xh, f, body, nullptr, term);
   }
@@ -183,16 +191,26 @@ namespace projection {
     }
   }
 
+  // the multipliers as plain numbers, for loops that store through pointers
+  struct Multipliers {
+    double lam[3], beta[3];
+    Multipliers(const Eigen::Vector3d &l, const Eigen::Vector3d &b) : lam{l[0], l[1], l[2]}, beta{b[0], b[1], b[2]} {}
+  };
+
   // f_a += V_a (lambda x xhat_a + beta) for the first dim components
-  [[gnu::always_inline]] inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam,
-                                             const Eigen::Vector3d &beta, double *f)
+  [[gnu::always_inline]] inline void correct(int dim, double V, const double *lever, const Multipliers &m, double *f)
   {
     // lambda x xhat + beta
-    const double *x = lever;
+    const double *x = lever, *lam = m.lam, *beta = m.beta;
     const double corr[3] = {fused(lam[1], x[2], -rounded(lam[2] * x[1])) + beta[0],
                             fused(lam[2], x[0], -rounded(lam[0] * x[2])) + beta[1],
                             fused(lam[0], x[1], -rounded(lam[1] * x[0])) + beta[2]};
     for (int a = 0; a < dim; a++) f[a] = fused(V, corr[a], f[a]);
+  }
+  inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam, const Eigen::Vector3d &beta,
+                      double *f)
+  {
+    correct(dim, V, lever, Multipliers(lam, beta), f);
   }
 
 }    // namespace projection

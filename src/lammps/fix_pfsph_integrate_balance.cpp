@@ -397,8 +397,10 @@ void FixPfsphIntegrate::post_run()
   if (angmom_ && loop_start_ >= 0.0 && comm->me == 0) {
     const double loop = MPI_Wtime() - loop_start_;
     utils::logmesg(lmp,
-                   "pfsph/integrate: the angular-momentum projection took {:.4g} s of the {:.4g} s loop ({:.1f} %)\n",
-                   proj_seconds_, loop, loop > 0.0 ? 100.0 * proj_seconds_ / loop : 0.0);
+                   "pfsph/integrate: the angular-momentum projection took {:.4g} s of the {:.4g} s loop ({:.1f} %; "
+                   "its sums in {} vectors)\n",
+                   proj_seconds_, loop, loop > 0.0 ? 100.0 * proj_seconds_ / loop : 0.0,
+                   pfsph::ExactSum::wide_vectors() ? "wide" : "128-bit");
   }
   // the next run counts afresh, also when it starts with 'pre no' (which skips setup())
   proj_seconds_ = 0.0;

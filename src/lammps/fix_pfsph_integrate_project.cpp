@@ -93,30 +93,59 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // except rk3's last stage, whose torque target is the momentum's
   const bool has_body = body[0] != 0.0 || body[1] != 0.0 || body[2] != 0.0;
   const double *rho0 = pair->rho0_by_type().data();
-  double **vst = vstage;
-  double **lv = lever;
+  // the per-atom arrays as flat rows of 3 (LAMMPS allocates them contiguous): no row pointer to
+  // load per particle (nullptr on a rank without atoms, whose loops run no iteration)
+  auto flat = [nlocal](double **a) { return nlocal > 0 && a ? a[0] : nullptr; };
+  const double *xf = flat(x), *vf = flat(v), *vnf = flat(vn), *vstf = flat(vstage);
+  double *ff = flat(f), *lvf = flat(lever);
+  // the lever arms are stored for the correction only where it cannot compute them again as the
+  // terms did, from x, v and v^n (which the projection leaves alone): with periodic faces
+  // (unwrapped positions) and in rk3's last stage
+  const bool recompute = !periodic && (mode == AT_X || mode == RK2_END);
   // the terms of particles i0 .. i0 + nb - 1 into the block's columns, one loop for each kind of
   // lever arm (P: unwrapped positions, MODE: AT_X, RK2_END or RK3_LAST), so that none of these
-  // tests, nor the call that unwraps, sits in the loops that do not need it
-  auto fill = [=](auto p_c, auto mode_c, int i0, int nb, double *cols) {
+  // tests, nor the call that unwraps, sits in the loops that do not need it.  pw gathers what the
+  // power of the correction needs: sum V v (D) and sum V xhat x v (the torque's components)
+  auto fill = [=](auto p_c, auto mode_c, int i0, int nb, double *cols, double *pw) {
     constexpr bool P = decltype(p_c)::value;
     constexpr int MODE = decltype(mode_c)::value;
-    for (int j = 0; j < nb; j++) {
+    constexpr bool store = P || MODE == RK3_LAST;
+    // one particle's terms; s: its power sums, sum V v (0-2) and sum V xhat x v (3-5)
+    auto one = [&](int j, double *s) __attribute__((always_inline)) {
       const int i = i0 + j;
       const double m = (has_body || MODE == RK3_LAST) ? vol[i] * rho0[type[i]] : 0.0;
+      const double *fi = ff + 3 * i, *vi = vf + 3 * i;
+      for (int a = 0; a < D; a++) s[a] += vol[i] * vi[a];
       if constexpr (D == 1) {    // the force only, in every mode (no lever arm: the torque has no meaning)
-        cols[j] = pr::fused(-m, body[0], f[i][0]);    // terms_at's, for dim 1
+        cols[j] = pr::fused(-m, body[0], fi[0]);    // terms_at's, for dim 1
       } else {
         double xu[3];
         if constexpr (P) state->unwrapped(i, xu);
-        const double *xi = P ? xu : x[i];
-        double term[pr::kTerms];
+        const double *xi = P ? xu : xf + 3 * i;
+        double term[pr::kTerms], lv[3];
         if constexpr (MODE == RK3_LAST)
-          pr::rk3_last_stage_terms(D, vol[i], m, xi, v[i], vn[i], vst[i], f[i], body, 2.0 * half_dt, lv[i], term);
-        else pr::particle_terms(D, vol[i], m, xi, v[i], vn[i], f[i], body, MODE == RK2_END, half_dt, lv[i], term);
+          pr::rk3_last_stage_terms(D, vol[i], m, xi, vi, vnf + 3 * i, vstf + 3 * i, fi, body, 2.0 * half_dt, lv, term);
+        else pr::particle_terms(D, vol[i], m, xi, vi, vnf + 3 * i, fi, body, MODE == RK2_END, half_dt, lv, term);
+        if constexpr (store)
+          for (int a = 0; a < D; a++) lvf[3 * i + a] = lv[a];
         for (int k = 0; k < nsum; k++) cols[kBlock * k + j] = term[k + 1];
+        s[5] += vol[i] * (lv[0] * vi[1] - lv[1] * vi[0]);
+        if constexpr (D == 3) {
+          s[3] += vol[i] * (lv[1] * vi[2] - lv[2] * vi[1]);
+          s[4] += vol[i] * (lv[2] * vi[0] - lv[0] * vi[2]);
+        }
       }
+    };
+    // (the power sums of even and odd particles apart: one set carried through every particle
+    // would make the loop wait on its additions)
+    double even[6] = {}, odd[6] = {};
+    int j = 0;
+    for (; j + 1 < nb; j += 2) {
+      one(j, even);
+      one(j + 1, odd);
     }
+    if (j < nb) one(j, even);
+    for (int k = 0; k < 6; k++) pw[k] += even[k] + odd[k];
   };
   using yes = std::true_type;
   using no = std::false_type;
@@ -125,18 +154,22 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   using rk3_last = std::integral_constant<int, RK3_LAST>;
   pfsph::ExactSum &sums_of = projection_sums;
   sums_of.start(nth);
+  double pw_few[8 * 6] = {};    // each thread's power sums (no allocation for the usual thread counts)
+  std::vector<double> pw_many(nth > 8 ? 6 * nth : 0, 0.0);
+  double *pw = nth > 8 ? pw_many.data() : pw_few;
   over_particles(nlocal, nth, [=, &sums_of](int t, int lo, int hi) {
     double cols[nsum * kBlock];    // this block's terms, one column per sum
+    double *mine = pw + 6 * t;
     for (int b0 = lo; b0 < hi; b0 += kBlock) {
       const int nb = std::min(kBlock, hi - b0);
       if (periodic) {
-        if (mode == RK3_LAST) fill(yes(), rk3_last(), b0, nb, cols);
-        else if (mode == RK2_END) fill(yes(), rk2_end(), b0, nb, cols);
-        else fill(yes(), at_x(), b0, nb, cols);
+        if (mode == RK3_LAST) fill(yes(), rk3_last(), b0, nb, cols, mine);
+        else if (mode == RK2_END) fill(yes(), rk2_end(), b0, nb, cols, mine);
+        else fill(yes(), at_x(), b0, nb, cols, mine);
       } else {
-        if (mode == RK3_LAST) fill(no(), rk3_last(), b0, nb, cols);
-        else if (mode == RK2_END) fill(no(), rk2_end(), b0, nb, cols);
-        else fill(no(), at_x(), b0, nb, cols);
+        if (mode == RK3_LAST) fill(no(), rk3_last(), b0, nb, cols, mine);
+        else if (mode == RK2_END) fill(no(), rk2_end(), b0, nb, cols, mine);
+        else fill(no(), at_x(), b0, nb, cols, mine);
       }
       sums_of.add_block(cols, kBlock, nb, t);
     }
@@ -157,40 +190,44 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   projection_sums.finish(limb_sums.data(), sums + 1);
   Eigen::Vector3d lam, beta;
   pr::solve(D, sums, lam, beta);
-  // the work rate of the correction (a diagnostic of the energy balance; threads may change
-  // its last bits, never the trajectory)
-  double tp_few[8] = {};    // (no allocation per call for the usual thread counts)
-  std::vector<double> tp_many(nth > 8 ? nth : 0, 0.0);
-  double *tp = nth > 8 ? tp_many.data() : tp_few;
   // (in 1D, correct()'s lambda x xhat + beta with the lever arm (x, 0, 0) and lambda = 0 is one
   // number for all particles)
   const double zero[3] = {0.0, 0.0, 0.0};
   const double c1d = pr::fused(lam[1], zero[2], -pr::rounded(lam[2] * zero[1])) + beta[0];
-  over_particles(nlocal, nth, [=](int t, int lo, int hi) {
-    // the correction of one particle, returning its power v . (its change of f)
-    auto one = [&](int i) {
-      double *fi = f[i];
-      const double before[3] = {fi[0], fi[1], fi[2]};
-      if constexpr (D == 1) fi[0] = pr::fused(vol[i], c1d, fi[0]);
-      else pr::correct(D, vol[i], lv[i], lam, beta, fi);
-      const double *vi = v[i];
-      double q = vi[0] * (fi[0] - before[0]);
-      for (int a = 1; a < D; a++) q += vi[a] * (fi[a] - before[a]);
-      return q;
-    };
-    // the power in two partial sums (pairs of particles): one sum carried through every
-    // particle would make the loop wait on its additions
-    double p0 = 0.0, p1 = 0.0;
-    int i = lo;
-    for (; i + 1 < hi; i += 2) {
-      p0 += one(i);
-      p1 += one(i + 1);
+  // (the multipliers as plain numbers: the loop's stores into f could alias an Eigen vector
+  // captured by the closure, which would then be read again for every particle)
+  const pr::Multipliers mul(lam, beta);
+  const bool end_of_step = mode == RK2_END;
+  over_particles(nlocal, nth, [=](int, int lo, int hi) {
+    const pr::Multipliers mu = mul;
+    for (int i = lo; i < hi; i++) {
+      double *fi = ff + 3 * i;
+      if constexpr (D == 1) {
+        fi[0] = pr::fused(vol[i], c1d, fi[0]);
+      } else if (recompute) {    // the lever arm of the terms (its third component zero in 2D)
+        double xh[3];
+        pr::lever_arm(D, xf + 3 * i, vf + 3 * i, vnf + 3 * i, end_of_step, half_dt, xh);
+        pr::correct(D, vol[i], xh, mu, fi);
+      } else {
+        const double *li = lvf + 3 * i;
+        const double xh[3] = {li[0], li[1], D == 2 ? 0.0 : li[2]};
+        pr::correct(D, vol[i], xh, mu, fi);
+      }
     }
-    if (i < hi) p0 += one(i);
-    tp[t] = p0 + p1;
   });
+  // the work rate of the correction, sum v . V (lambda x xhat + beta) = beta . sum V v +
+  // lambda . sum V xhat x v (a diagnostic of the energy balance: the threads may change its last
+  // bits, never the trajectory)
   double p = 0.0;
-  for (int t = 0; t < std::max(nth, 1); t++) p += tp[t];
+  for (int t = 0; t < std::max(nth, 1); t++) {
+    const double *mine = pw + 6 * t;
+    if (D == 1) {
+      p += c1d * mine[0];
+    } else {
+      for (int a = 0; a < D; a++) p += beta[a] * mine[a];
+      for (int a = 0; a < 3; a++) p += lam[a] * mine[3 + a];
+    }
+  }
   proj_power_ = p;
 }
 

@@ -150,3 +150,19 @@ def test_the_x86_64_v4_copy_gives_the_x86_64_v3_bits(tmp_path):
     _agree_to_round_off(v4, base, "x86-64-v4 against the baseline")
     for c in ("x", "y", "z", "vx", "vy", "vz"):
         assert np.array_equal(v4.take([c]), v3.take([c])), f"{c}: the x86-64-v4 and x86-64-v3 copies differ"
+
+
+@needs_v4
+def test_the_projection_sums_give_the_same_bits_in_wide_and_128_bit_vectors(tmp_path):
+    """The exact sums of the angular-momentum projection run in the widest vectors the copy has
+    on AMD's cores and in 128-bit ones on Intel's (PFSPH_SUM_VECTORS overrides the vendor;
+    docs/install.md).  They are integer sums, so the width must change no bit of the motion; the
+    log line of the projection says which width ran, so the two runs are not one run twice."""
+    out_w, wide = _run(tmp_path, "wide", {"PFSPH_SUM_VECTORS": "wide"})
+    out_n, narrow = _run(tmp_path, "narrow", {"PFSPH_SUM_VECTORS": "narrow"})
+    assert "its sums in wide vectors" in out_w, out_w[-2000:]
+    assert "its sums in 128-bit vectors" in out_n, out_n[-2000:]
+    v = wide.take(["vx", "vy", "vz"])
+    assert np.abs(v).max() > 1.0, "the column hardly moved: the comparison would say nothing"
+    for c in ("x", "y", "z", "vx", "vy", "vz"):
+        assert np.array_equal(wide.take([c]), narrow.take([c])), f"{c}: the two vector widths differ"

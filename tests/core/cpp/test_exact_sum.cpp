@@ -214,3 +214,49 @@ TEST(exact_sum_blocks_every_path_and_chunk_boundary)
     }
   }
 }
+
+TEST(exact_sum_reused_across_magnitudes_threads_and_signs)
+{
+  // one accumulator used again and again, as the projection does at every stage: sums of very
+  // different sizes and signs in turn, on 3, 1 and 2 thread accumulators, must each equal the
+  // reference (start() clears only the limbs the previous sums wrote, and the signed digits
+  // carry only across the limbs in use); and parts of opposite sign summed as ranks would
+  std::mt19937 rng(41);
+  std::normal_distribution<double> n01;
+  pfsph::ExactSum s(2), part(2);
+  const int exps[] = {-600, 0, 300, -40, 900, -1000, 60};
+  for (int round = 0; round < 21; round++) {
+    const int e = exps[round % 7], n = 50 + 97 * round, nth = 1 + round % 3;
+    std::vector<double> rec(2 * (size_t) n);
+    std::vector<double> q0, q1;
+    for (int i = 0; i < n; i++) {
+      // quantity 0 mostly negative around 2^e, quantity 1 positive and spread over 60 binades
+      rec[2 * i] = std::ldexp(-std::fabs(n01(rng)) + 0.1 * n01(rng), e);
+      rec[2 * i + 1] = std::ldexp(std::fabs(n01(rng)), e - 30 + (int) (60 * std::fabs(n01(rng))) % 60);
+      q0.push_back(rec[2 * i]);
+      q1.push_back(rec[2 * i + 1]);
+    }
+    s.add_all(rec.data(), n, nth);
+    double out[2];
+    s.local(out);
+    CHECK_MSG(out[0] == reference_sum(q0) && out[1] == reference_sum(q1), "round " << round);
+    // the records split into three parts with the sign of quantity 0 flipped in the middle one
+    std::vector<int64_t> total;
+    std::vector<double> r0;
+    for (int p = 0; p < 3; p++) {
+      const int lo = p * n / 3, hi = (p + 1) * n / 3;
+      std::vector<double> chunk(rec.begin() + 2 * lo, rec.begin() + 2 * hi);
+      for (int i = 0; i < hi - lo; i++) {
+        if (p == 1) chunk[2 * i] = -chunk[2 * i];
+        r0.push_back(chunk[2 * i]);
+      }
+      part.add_all(chunk.data(), hi - lo, nth);
+      const int64_t *l = part.limbs();
+      if (total.empty()) total.assign(l, l + part.size());
+      else
+        for (size_t k = 0; k < part.size(); k++) total[k] += l[k];
+    }
+    part.finish(total.data(), out);
+    CHECK_MSG(out[0] == reference_sum(r0) && out[1] == reference_sum(q1), "round " << round << " in parts");
+  }
+}
