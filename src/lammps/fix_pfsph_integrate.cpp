@@ -615,6 +615,9 @@ void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
       measure_fix_power();
       book_fix_work(0.5 * dt);
     }
+    // and the prescribed velocities' reaction work the same way, v^(n+1/2) . (f^n + f^(n+1))/2 dt
+    // (second order; the f^(n+1) half in final_integrate)
+    if (!bcs.empty()) book_reaction_work(0.5 * dt);
     scheme::drift(a, dt);
     // F drifts with the rate of the kicked velocities inside the step's evaluation, which
     // computes that rate in its first bond pass (pair pfsph, evaluate_leapfrog_t)
@@ -636,7 +639,7 @@ void FixPfsphIntegrate::final_integrate()
   const double dt = update->dt;
   measure_fix_power(scheme_ == scheme::VERLET ? 0.5 : 1.0);    // (verlet: the f^(n+1) half, initial_integrate)
   if (scheme_ == scheme::VERLET) {
-    accumulate(1.0);    // the power at (x^{n+1}, v^{n+1/2})
+    accumulate(1.0, 0.5);    // the powers at (x^{n+1}, v^{n+1/2}); the reaction's f^(n+1) half
     for (auto bc : bcs) bc->prepare();
     scheme::kick(arrays(), dt);
     apply_bc();

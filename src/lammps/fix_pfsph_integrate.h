@@ -182,7 +182,10 @@ class FixPfsphIntegrate : public Fix {
   uint64_t state_hash();
   bool restore_kept_force();
   std::string last_summary_;    // the settings line last printed
-  void accumulate(double weight);
+  // the stage's powers times weight dt into the works (the prescribed velocities' reaction with
+  // reaction_weight dt instead, when given)
+  void accumulate(double weight, double reaction_weight = -1.0);
+  void book_reaction_work(double w);
   double prescribed_ke();
   double energy_now(double *shadow = nullptr);
   void check_balance();

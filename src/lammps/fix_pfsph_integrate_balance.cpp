@@ -42,7 +42,7 @@ constexpr int kAtomRestart = 7;
 
 /* ---------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::accumulate(double weight)
+void FixPfsphIntegrate::accumulate(double weight, double reaction_weight)
 {
   const double w = weight * update->dt;
   double **v = atom->v, **f = atom->f;
@@ -54,15 +54,22 @@ void FixPfsphIntegrate::accumulate(double weight)
     const double m = (share ? share[i] : 1.0) * vol[i] * pair->rho0(atom->type[i]);
     for (int a = 0; a < dim_; a++) pb += m * body[a] * v[i][a];
   }
-  double pc = 0.0;
-  for (auto bc : bcs) pc += bc->reaction_power(v, f, share, dim_);
+  book_reaction_work(reaction_weight < 0.0 ? w : reaction_weight * update->dt);
   const double *pd = pair->dissipation_power();
   works_.body += w * pb;
-  works_.bc += w * pc;
   works_.proj += w * proj_power_;
   works_.d4 -= w * pd[0];
   works_.d2 -= w * pd[1];
   book_fix_work(w);
+}
+
+// the power of the prescribed velocities' reactions, - sum v . f over the prescribed components
+// at the current (v, f), times w, into their work
+void FixPfsphIntegrate::book_reaction_work(double w)
+{
+  double pc = 0.0;
+  for (auto bc : bcs) pc += bc->reaction_power(atom->v, atom->f, state->energy_shares(), dim_);
+  works_.bc += w * pc;
 }
 
 // the force fixes' power measured last, times w, into their work (with and without the shares)

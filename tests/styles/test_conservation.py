@@ -455,6 +455,24 @@ def test_leapfrog_shadow_energy_is_exact_for_a_clamped_linear_block():
         lmp.close()
 
 
+def _driven_block(scheme, cfl, extra):
+    """A linear block clamped at its base, its top layer driven sideways at v = sin(300 t) by
+    fix pfsph/velocity, without D4, D2 or the projection; extra goes before the set-up run."""
+    return make_block(
+        3,
+        6,
+        material=LINEAR,
+        extra="region base block INF INF INF INF INF 0.05 units box\n"
+        "region top block INF INF INF INF 0.45 INF units box\n"
+        "group base region base\n"
+        "group top region top\n"
+        "variable vd equal sin(300*time)\n"
+        "fix clamp base pfsph/velocity 0 0 0\n"
+        "fix drive top pfsph/velocity v_vd NULL NULL\n"
+        f"fix step all pfsph/integrate scheme {scheme} cfl {cfl} kappa4 0 kappa2 0 angmom no\n" + extra + "run 0\n",
+    )
+
+
 @pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
 def test_a_time_dependent_prescribed_velocity_is_followed_to_second_order(scheme):
     """fix pfsph/velocity with v_name: the driven layer's displacement follows the integral of the
@@ -464,21 +482,7 @@ def test_a_time_dependent_prescribed_velocity_is_followed_to_second_order(scheme
     order)."""
     errs = []
     for cfl in (0.6, 0.3):
-        lmp = make_block(
-            3,
-            6,
-            material=LINEAR,
-            extra="region base block INF INF INF INF INF 0.05 units box\n"
-            "region top block INF INF INF INF 0.45 INF units box\n"
-            "group base region base\n"
-            "group top region top\n"
-            "variable vd equal sin(300*time)\n"
-            "fix clamp base pfsph/velocity 0 0 0\n"
-            "fix drive top pfsph/velocity v_vd NULL NULL\n"
-            f"fix step all pfsph/integrate scheme {scheme} cfl {cfl} kappa4 0 kappa2 0 angmom no\n"
-            "variable xt equal xcm(top,x)\n"
-            "run 0\n",
-        )
+        lmp = _driven_block(scheme, cfl, "variable xt equal xcm(top,x)\n")
         try:
             dt = lmp.extract_global("dt")
             steps = int(round(0.01 / dt))
@@ -491,3 +495,30 @@ def test_a_time_dependent_prescribed_velocity_is_followed_to_second_order(scheme
             lmp.close()
     assert errs[0] < 0.05 * (2.0 / 300.0), errs  # the peak displacement is 2/w
     assert errs[1] < 0.28 * errs[0], errs  # second order: a quarter per halving (first order: a half)
+
+
+@pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
+def test_the_work_of_a_driven_layer_closes_the_balance_to_second_order(scheme):
+    """A layer driven by fix pfsph/velocity (v = sin(300 t), no D4 or D2) does work on a linear
+    block; E - E0 - W_ext (c_e[19]) is the time-integration error of the scheme.  rk2 and rk3:
+    it shrinks at least as dt^2.  The leapfrog takes the reaction's work as
+    v^(n+1/2) . (f^n + f^(n+1))/2 dt, as its kicks apply the force, which with the shadow term
+    makes the balance of a linear body exact: round-off (measured 9e-16 and 3e-16 of the work;
+    with f^(n+1) alone it was 15 % and 8 %, first order)."""
+    res = []
+    for cfl in (0.6, 0.3):
+        lmp = _driven_block(scheme, cfl, "compute e all pfsph/global\n")
+        try:
+            dt = lmp.extract_global("dt")
+            lmp.command(f"run {int(round(0.01 / dt))}")
+            e = global_vector(lmp, "e", 19)
+            wext, bal = e[14], e[18]
+            assert abs(wext) > 1e-3, "the driven layer did no work: the test would say nothing"
+            res.append(abs(bal) / abs(wext))
+        finally:
+            lmp.close()
+    if scheme == "verlet":
+        assert max(res) < 1e-12, res
+        return
+    assert res[0] < 0.1, res  # (rk2 without dissipation gains energy: 7.5 % here at cfl 0.6)
+    assert res[1] < 0.3 * res[0], res  # second order: a quarter per halving (first order: a half)
