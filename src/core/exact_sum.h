@@ -23,6 +23,7 @@
 #endif
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -131,9 +132,8 @@ class ExactSum {
   static bool wide_vectors()
   {
     static const bool wide = [] {
-      const char *want = std::getenv("PFSPH_SUM_VECTORS");
-      if (want && std::strcmp(want, "wide") == 0) return true;
-      if (want && std::strcmp(want, "narrow") == 0) return false;
+      const int asked = vectors_requested(std::getenv("PFSPH_SUM_VECTORS"));
+      if (asked >= 0) return asked == 1;
 #if (defined(__x86_64__) || defined(__i386__)) && defined(__GNUC__)
       return (bool) __builtin_cpu_is("amd");
 #else
@@ -141,6 +141,22 @@ class ExactSum {
 #endif
     }();
     return wide;
+  }
+  // what a value of PFSPH_SUM_VECTORS asks for, in any case: 1 wide, 0 narrow, -1 the vendor's
+  // choice (unset, empty or auto), -2 not a value (the vendor's choice too; the plugin warns)
+  static int vectors_requested(const char *want)
+  {
+    if (!want || !*want) return -1;
+    auto is = [want](const char *word) {
+      size_t k = 0;
+      for (; want[k] && word[k]; k++)
+        if (std::tolower((unsigned char) want[k]) != word[k]) return false;
+      return !want[k] && !word[k];
+    };
+    if (is("auto")) return -1;
+    if (is("wide")) return 1;
+    if (is("narrow")) return 0;
+    return -2;
   }
   size_t size() const { return (size_t) n_ * kLimbs; }
 

@@ -19,6 +19,8 @@
 #include "fix_pfsph_velocity.h"
 #include "pair_pfsph.h"
 
+#include "exact_sum.h"
+
 #include "comm.h"
 #include "lammps.h"
 #include "utils.h"
@@ -158,6 +160,13 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
 #ifdef PFSPH_HAVE_ISA_VARIANTS
   if (hand_over_to_variant(lmp, regfunc)) return;
 #endif
+  // (in the copy that registers the styles, so once)
+  const char *sums = std::getenv("PFSPH_SUM_VECTORS");
+  if (pfsph::ExactSum::vectors_requested(sums) == -2 && ((LAMMPS *) lmp)->comm->me == 0)
+    utils::logmesg((LAMMPS *) lmp,
+                   "pfsph: WARNING: PFSPH_SUM_VECTORS='{}' is not auto, wide or narrow; using auto ({} vectors on "
+                   "this CPU)\n",
+                   sums, pfsph::ExactSum::wide_vectors() ? "wide" : "128-bit");
   auto reg = (lammpsplugin_regfunc) regfunc;
   add(reg, lmp, handle, "pair", "pfsph", "p-F JST-CSPH corrected-kernel solid pair style",
       (lammpsplugin_factory1 *) &pair_pfsph_creator, nullptr);

@@ -166,3 +166,13 @@ def test_the_projection_sums_give_the_same_bits_in_wide_and_128_bit_vectors(tmp_
     assert np.abs(v).max() > 1.0, "the column hardly moved: the comparison would say nothing"
     for c in ("x", "y", "z", "vx", "vy", "vz"):
         assert np.array_equal(wide.take([c]), narrow.take([c])), f"{c}: the two vector widths differ"
+
+
+@needs_v4
+def test_a_sum_vectors_value_in_any_case_is_taken_and_a_bad_one_warns(tmp_path):
+    """PFSPH_SUM_VECTORS is read in any case, as PFSPH_ISA is; a value that is not auto, wide or
+    narrow gets a WARNING naming it, and the CPU's own choice runs."""
+    out, _ = _run(tmp_path, "upper", {"PFSPH_SUM_VECTORS": "NARROW"})
+    assert "its sums in 128-bit vectors" in out and "WARNING" not in out, out[-2000:]
+    out, _ = _run(tmp_path, "bad", {"PFSPH_SUM_VECTORS": "avx"})
+    assert "PFSPH_SUM_VECTORS='avx' is not auto, wide or narrow; using auto" in out, out[-2000:]
