@@ -250,12 +250,19 @@ template <int D> void FixPfsphState::check_volumes()
   MPI_Allreduce(loc, all, 2, MPI_DOUBLE, MPI_SUM, world);
   if (!(all[1] > 0.0)) return;
   const double ratio = all[0] / all[1];
+  // in a periodic box a body that fills it to its outer particles (a data file's tight box, or
+  // the default boundary p p p) meets its own image across the box, closer than the spacing
+  const bool periodic = domain->xperiodic || (D > 1 && domain->yperiodic) || (D > 2 && domain->zperiodic);
   if ((ratio < 0.85 || ratio > 1.25) && comm->me == 0)
     error->warning(FLERR,
                    "pair pfsph: the particle volumes m / rho0 do not match the particle positions: the nearest "
                    "particles are {:.3g} times the spacing V^(1/{}) apart on average (about 1 on a lattice); set "
-                   "each mass to rho0 dx^{} for a lattice spacing dx",
-                   ratio, D, D);
+                   "each mass to rho0 dx^{} for a lattice spacing dx{}",
+                   ratio, D, D,
+                   ratio < 0.85 && periodic
+                       ? "; or, in this periodic box, the body meets its own image across a face: use boundary s "
+                         "(or f) on the body's free faces, or a box one spacing wider"
+                       : "");
 }
 
 /* ---------------------------------------------------------------------- */

@@ -189,3 +189,36 @@ fix step all pfsph/integrate
     dx = states[0][:, :3] - states[1][:, :3]
     dx[:, 0] -= 1.6 * np.round(dx[:, 0] / 1.6)  # the box length along x
     assert np.abs(dx).max() < 1e-12
+
+
+def test_a_body_in_a_tight_periodic_box_gets_the_hint_about_its_image(tmp_path):
+    """A data file whose box ends at the outer particles, read with LAMMPS's default periodic
+    boundary: each face meets the opposite one's image closer than the spacing.  The volume
+    check's warning names that cause as well as the masses (a new user's trial read it as a mass
+    problem)."""
+    from conftest import run_lmp
+
+    n, dx = 10, 0.1
+    rows = [
+        f"{1 + i * n * n + j * n + k} 1 {i * dx} {j * dx} {k * dx}"
+        for i in range(n)
+        for j in range(n)
+        for k in range(n)
+    ]
+    hi = (n - 1) * dx + 1e-9
+    (tmp_path / "body.data").write_text(
+        f"body\n\n{n**3} atoms\n1 atom types\n\n0 {hi} xlo xhi\n0 {hi} ylo yhi\n0 {hi} zlo zhi\n\n"
+        f"Masses\n\n1 {RHO * dx**3}\n\nAtoms # atomic\n\n" + "\n".join(rows) + "\n"
+    )
+    deck = (
+        "units si\natom_modify map array\nread_data body.data\npair_style pfsph hratio 1.3\n"
+        f"pair_coeff * * neohookean rho {RHO} E 17e6 nu 0.45\nneighbor 0.1 bin\n"
+        "fix step all pfsph/integrate\nrun 0\n"
+    )
+    rc, out = run_lmp(deck, cwd=tmp_path)
+    assert rc == 0, out[-2000:]
+    assert "the particle volumes m / rho0 do not match" in out, out[-2000:]
+    assert "the body meets its own image across a face: use boundary s" in out, out[-2000:]
+    # with the free faces the body is a plain block: no warning at all
+    rc, out = run_lmp(deck.replace("read_data", "boundary s s s\nread_data"), cwd=tmp_path)
+    assert rc == 0 and "do not match" not in out, out[-2000:]
