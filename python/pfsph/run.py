@@ -181,6 +181,24 @@ class Result:
         return iter((self.returncode, self.output))
 
 
+def _drop_own_plugin_dir(env: dict[str, str]) -> None:
+    """The venv's ``lmp`` launcher (the lammps wheel's) puts the entry points' plugin folders in
+    front of ``LAMMPS_PLUGIN_PATH`` itself.  A parent process that imported ``lammps`` has them
+    there already, so the child's path would name pfsph's folder twice and LAMMPS load the plugin
+    twice (each of its log lines twice): leave the launcher to add it."""
+    path = env.get("LAMMPS_PLUGIN_PATH")
+    if not path:
+        return
+    from pfsph import plugin_dir
+
+    own = os.path.realpath(plugin_dir())
+    keep = [p for p in path.split(os.pathsep) if p and os.path.realpath(p) != own]
+    if keep:
+        env["LAMMPS_PLUGIN_PATH"] = os.pathsep.join(keep)
+    else:
+        del env["LAMMPS_PLUGIN_PATH"]
+
+
 def run(
     deck: PathLike | None,
     *,
@@ -239,6 +257,8 @@ def run(
         full_env.setdefault(k, v)
     full_env.update(pinned.env if pinned else {})
     full_env.update(env or {})
+    if lmp is None and pinned is None:
+        _drop_own_plugin_dir(full_env)
     if omp_threads > 0:
         full_env["OMP_NUM_THREADS"] = str(omp_threads)
     t0 = time.perf_counter()

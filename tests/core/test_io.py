@@ -234,3 +234,15 @@ def test_frames_after_step_0_and_generic_phases(tmp_path):
         {"phase": 0.375 + 1e-9, "e_v": 5, "e_P": 6},
     ]
     assert cases.generic_phase_errors(errs) == {"e_v_T8": 1.0, "e_P_T8": 2.0, "e_v_3T8": 5.0, "e_P_3T8": 6.0}
+
+
+def test_a_parent_that_imported_lammps_does_not_make_its_children_load_the_plugin_twice(monkeypatch):
+    """The lammps wheel's launcher puts pfsph's plugin folder in front of LAMMPS_PLUGIN_PATH;
+    a parent that imported lammps has it there already (lammps.executable sets it in os.environ),
+    and a child would load the plugin twice.  pfsph.run leaves it to the launcher."""
+    import pfsph
+
+    monkeypatch.setenv("LAMMPS_PLUGIN_PATH", pfsph.plugin_dir() + os.pathsep + "/elsewhere")
+    r = prun.run("print hello\n", timeout=120)
+    assert r.returncode == 0, r.output[-2000:]
+    assert r.output.count("Loaded 1 plugins") == 1, r.output[:3000]
