@@ -109,8 +109,6 @@ namespace projection {
     }
   }
 
-  // the terms of one particle and its lever arm (3, zero beyond dim); the lever arm is x, or
-  // x + half_dt (v - vn) with end_of_step
   // the lever arm x + dt/2 (v - v^n) (its third component's product rounded) or x + 0, zero
   // beyond dim
   [[gnu::always_inline]] inline void lever_arm(int dim, const double *x, const double *v, const double *vn,
@@ -123,6 +121,8 @@ namespace projection {
                              : x[a] + rounded(half_dt * (v[a] - vn[a]));
   }
 
+  // the terms of one particle and its lever arm (3, zero beyond dim); the lever arm is x, or
+  // x + half_dt (v - vn) with end_of_step
   [[gnu::always_inline]] inline void particle_terms(int dim, double V, double m, const double *x, const double *v,
                                                     const double *vn, const double *f, const double *body,
                                                     bool end_of_step, double half_dt, double *lever, double *term)
@@ -206,11 +206,6 @@ namespace projection {
                             fused(lam[2], x[0], -rounded(lam[0] * x[2])) + beta[1],
                             fused(lam[0], x[1], -rounded(lam[1] * x[0])) + beta[2]};
     for (int a = 0; a < dim; a++) f[a] = fused(V, corr[a], f[a]);
-  }
-  inline void correct(int dim, double V, const double *lever, const Eigen::Vector3d &lam, const Eigen::Vector3d &beta,
-                      double *f)
-  {
-    correct(dim, V, lever, Multipliers(lam, beta), f);
   }
 
 }    // namespace projection

@@ -182,9 +182,9 @@ class FixPfsphIntegrate : public Fix {
   uint64_t state_hash();
   bool restore_kept_force();
   std::string last_summary_;    // the settings line last printed
-  // the stage's powers times weight dt into the works (the prescribed velocities' reaction with
-  // reaction_weight dt instead, when given)
-  void accumulate(double weight, double reaction_weight = -1.0);
+  // the stage's powers times weight dt into the works, the prescribed velocities' reaction with
+  // reaction_share of that (the leapfrog books its other half after the first kick)
+  void accumulate(double weight, double reaction_share = 1.0);
   void book_reaction_work(double w);
   double prescribed_ke();
   double energy_now(double *shadow = nullptr);

@@ -42,7 +42,7 @@ constexpr int kAtomRestart = 7;
 
 /* ---------------------------------------------------------------------- */
 
-void FixPfsphIntegrate::accumulate(double weight, double reaction_weight)
+void FixPfsphIntegrate::accumulate(double weight, double reaction_share)
 {
   const double w = weight * update->dt;
   double **v = atom->v, **f = atom->f;
@@ -54,7 +54,7 @@ void FixPfsphIntegrate::accumulate(double weight, double reaction_weight)
     const double m = (share ? share[i] : 1.0) * vol[i] * pair->rho0(atom->type[i]);
     for (int a = 0; a < dim_; a++) pb += m * body[a] * v[i][a];
   }
-  book_reaction_work(reaction_weight < 0.0 ? w : reaction_weight * update->dt);
+  book_reaction_work(reaction_share * w);
   const double *pd = pair->dissipation_power();
   works_.body += w * pb;
   works_.proj += w * proj_power_;

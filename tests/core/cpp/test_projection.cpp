@@ -54,7 +54,7 @@ void project(Cloud &c, bool end_of_step, double half_dt, double &eforce, double 
   sums.local(all);
   Eigen::Vector3d lam, beta;
   pr::solve(c.dim, all, lam, beta);
-  for (int i = 0; i < c.n; i++) pr::correct(c.dim, c.V[i], &c.lever[3 * i], lam, beta, &c.f[3 * i]);
+  for (int i = 0; i < c.n; i++) pr::correct(c.dim, c.V[i], &c.lever[3 * i], pr::Multipliers(lam, beta), &c.f[3 * i]);
   Eigen::Vector3d F(0, 0, 0), T(0, 0, 0), Fe(0, 0, 0), Te(0, 0, 0);
   double scale = 0.0;
   for (int i = 0; i < c.n; i++) {
