@@ -34,7 +34,7 @@ ComputePfsphGlobal::ComputePfsphGlobal(LAMMPS *lmp, int narg, char **arg) : Comp
     else error->all(FLERR, "compute pfsph/global: detectors must be yes or no, got {}", val);
   }
   vector_flag = 1;
-  size_vector = 19;
+  size_vector = 21;
   extvector = 0;
   vector = new double[size_vector];
 }
@@ -126,6 +126,7 @@ void ComputePfsphGlobal::compute_vector()
     for (int k = 10; k < 14; k++) vector[k] = std::numeric_limits<double>::quiet_NaN();
 
   // the energy balance of the whole body since the first run (fix pfsph/integrate)
+  // (without the fix every element of it is 0)
   double b[8] = {0.0, 0.0, 0.0, 0.0, 0.0, vector[2], 0.0, 0.0};
   if (integrate) integrate->balance(b);
   vector[14] = b[0] + b[1] + b[7];    // W_ext: body force, prescribed velocities, force fixes, input between runs
@@ -133,6 +134,8 @@ void ComputePfsphGlobal::compute_vector()
   vector[16] = b[4];                  // energy removed by D2
   vector[17] = b[2];                  // work of the angular-momentum projection
   vector[18] = vector[2] + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
+  vector[19] = integrate ? b[5] : 0.0;                  // E0: E (+ shadow) at the first run's setup
+  vector[20] = b[6];                                    // the leapfrog's shadow term (0 for rk2, rk3)
 }
 
 // elements [11]-[14]: the detectors' bond pass and their global sums

@@ -4,7 +4,7 @@
  *
  *   compute ID group pfsph/global detectors no    (elements [11]-[14] NaN, no bond pass)
  *
- * Global vector of 19: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
+ * Global vector of 21: [1] kinetic energy sum 1/2 m v^2, [2] strain energy sum V psi(F),
  * [3] total energy, [4-6] linear momentum sum m v, [7-9] angular momentum sum m x cross v
  * (about the origin), [10] min J = det F, and the detectors of docs/theory.md (66)-(69):
  * [11] eta_p = |p - S(p)|_V / |p - pbar|_V, the pressure roughness against its Shepard average
@@ -16,8 +16,9 @@
  * [14] |p - S(p)|_V / max |p|, the roughness with a fixed normaliser;
  * the energy balance of the whole body since the first run (docs/theory.md (27)):
  * [15] W_ext, the work of the body force and the prescribed velocities, [16] the energy removed
- * by D4, [17] by D2, [18] the work of the angular-momentum projection, [19] E - E0 - W_ext: the
- * energy the numerics removed (< 0) or created (> 0). */
+ * by D4, [17] by D2, [18] the work of the angular-momentum projection, [19] E (+ [21]) - E0 -
+ * W_ext: the energy the numerics removed (< 0) or created (> 0), [20] E0, E (+ [21]) at the first
+ * run's setup, [21] the leapfrog's shadow term of the kinetic energy (0 under rk2 and rk3). */
 #ifdef COMPUTE_CLASS
 #else
 #ifndef PFSPH_COMPUTE_PFSPH_GLOBAL_H

@@ -16,9 +16,9 @@
 import numpy as np
 import pytest
 
-from _physics_helpers import DX, LINEAR, NEOHOOKEAN, F_view, atom_view, global_vector, make_block, order_by_tag
+from _physics_helpers import DX, LINEAR, NEOHOOKEAN, RHO, F_view, atom_view, global_vector, make_block, order_by_tag
 
-from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
 
 # (model dimension, particles per edge): a 6^3 block, a 10^2 plane-strain block, a 20-particle rod
 BODIES = [(3, 6), (2, 10), (1, 20)]
@@ -522,3 +522,49 @@ def test_the_work_of_a_driven_layer_closes_the_balance_to_second_order(scheme):
         return
     assert res[0] < 0.1, res  # (rk2 without dissipation gains energy: 7.5 % here at cfl 0.6)
     assert res[1] < 0.3 * res[0], res  # second order: a quarter per halving (first order: a half)
+
+
+@pytest.mark.parametrize("scheme", ["verlet", "rk2"])
+def test_the_balance_is_the_sum_of_the_elements_beside_it(scheme):
+    """compute pfsph/global reports the parts of its balance: c_e[19] = c_e[3] + c_e[21] - c_e[20]
+    - c_e[15] at every step, with E0 (c_e[20]) the energy (with its shadow term) at the first
+    run's setup, kept by later runs, and the leapfrog's shadow term (c_e[21]) -sum dt^2 |f|^2 / (8 m) over the particles from
+    the force of the last kick (0 under rk2).  A spinning, vibrating 2D block with D4, D2, the
+    projection and a force fix, whose velocities are set before the first run."""
+    dim, n = 2, 10
+    lmp = make_block(
+        dim,
+        n,
+        extra=f"fix step all pfsph/integrate scheme {scheme}\n"
+        "fix push all addforce 50.0 -20.0 0.0\n"
+        "compute e all pfsph/global detectors no\n"
+        "compute vol all pfsph/atom vol\n"
+        "thermo_style custom step c_e[3] c_e[19]\n",
+    )
+    try:
+        _set_velocity(lmp, dim, n, "spin+vibrate")  # (its 'run 0' is the first setup)
+        e = global_vector(lmp, "e", 21)
+        E0 = e[19]  # (the fix's own sum of the energy: the last bits may differ from c_e[3]'s)
+        assert E0 > 0.0 and E0 == pytest.approx(e[2] + e[20], rel=1e-14) and abs(e[18]) <= 1e-14 * E0
+        lmp.command("fix ev all vector 1 c_e[3] c_e[15] c_e[19] c_e[20] c_e[21]")
+        lmp.command("run 100")
+        hist = np.array([[lmp.extract_fix("ev", LMP_STYLE_GLOBAL, 2, i, j) for j in range(5)] for i in range(101)])
+        E, W, bal, e0, shadow = hist.T
+        assert np.all(e0 == E0), "E0 changed during the run"
+        assert np.abs(bal - (E + shadow - e0 - W)).max() <= 1e-12 * E0
+        assert abs(W[-1]) > 1e-3 * E0 and bal[-1] < 0.0  # the force fix worked, the dissipation took energy
+        # the shadow term from the force the integrator left in f (the last kick's)
+        m = RHO * np.array(
+            lmp.numpy.extract_compute("vol", LMP_STYLE_ATOM, LMP_TYPE_VECTOR)[: len(atom_view(lmp, "f"))]
+        )
+        f = atom_view(lmp, "f")[:, :dim]
+        dt = lmp.extract_global("dt")
+        expect = -np.sum(dt * dt * np.sum(f * f, axis=1) / (8.0 * m)) if scheme == "verlet" else 0.0
+        assert shadow[-1] == pytest.approx(expect, rel=1e-12, abs=1e-300)
+        if scheme == "verlet":
+            assert shadow[-1] < -1e-9 * E0  # the term the test compares is not a zero
+        # a second run keeps E0
+        lmp.command("run 10")
+        assert global_vector(lmp, "e", 21)[19] == E0
+    finally:
+        lmp.close()
