@@ -22,6 +22,7 @@
 #include "exact_sum.h"
 
 #include "comm.h"
+#include "force.h"
 #include "lammps.h"
 #include "utils.h"
 
@@ -157,6 +158,17 @@ bool hand_over_to_variant(void *lmp, void *regfunc)
 
 extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 {
+  // a second load into the same LAMMPS instance (LAMMPS_PLUGIN_PATH names this folder twice: the
+  // lammps wheel's launcher adds it in front of the path it inherits, and a parent process that
+  // imported lammps has it there already) registers nothing new; without this its messages came
+  // twice.  (Another LAMMPS instance in the process has its own style maps: it is registered.)
+  auto *l = (LAMMPS *) lmp;
+  if (l->force && l->force->pair_map && l->force->pair_map->count("pfsph")) {
+    if (l->comm->me == 0)
+      utils::logmesg(l, "pfsph: the plugin is registered in this LAMMPS already (its folder is in "
+                        "LAMMPS_PLUGIN_PATH more than once, or a plugin load named it); this load adds nothing\n");
+    return;
+  }
 #ifdef PFSPH_HAVE_ISA_VARIANTS
   if (hand_over_to_variant(lmp, regfunc)) return;
 #endif

@@ -107,3 +107,32 @@ def test_entry_python(tmp_path):
     rc, out1 = run_lmp(DECK, np=1, cwd=tmp_path / "lmp", timeout=60)
     etot1, _ = _check_deck_output(out1)
     assert etot_log == etot1
+
+
+def test_a_folder_twice_in_the_plugin_path_loads_the_plugin_once(tmp_path):
+    """The lammps wheel's launcher puts pfsph's folder in front of the LAMMPS_PLUGIN_PATH it
+    inherits, so a child of a process that imported lammps (which did the same) names the folder
+    twice and LAMMPS loads the plugin twice.  The second load adds nothing: each of the plugin's
+    messages comes once (here the warning about a bad PFSPH_SUM_VECTORS), the log says why, and
+    the deck runs.  The launcher is run directly, not through pfsph.run (which avoids the double
+    path)."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, LAMMPS_PLUGIN_PATH=pfsph.plugin_dir(), PFSPH_SUM_VECTORS="bogus")
+    lmp = os.path.join(os.path.dirname(sys.executable), "lmp")
+    proc = subprocess.run(
+        [lmp, "-in", str(DECK), "-screen", "none", "-log", "log.lammps", "-nocite"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    out = (tmp_path / "log.lammps").read_text()
+    assert proc.returncode == 0, out[-3000:] + proc.stderr[-2000:]
+    assert out.count("Loaded 1 plugins from") == 2, "the folder was not named twice: the test would say nothing"
+    assert out.count("PFSPH_SUM_VECTORS='bogus'") == 1, out[:3000]
+    assert "this load adds nothing" in out
+    _check_deck_output(out)
