@@ -220,9 +220,9 @@ def parse_log(path: PathLike) -> dict:
             + _F
             + r", kappa2 = "
             + _F
-            + r" \(sensor (?:([a-z]+) )?"
+            + r" \((?:off|sensor (?:([a-z]+) )?"
             + _F
-            + r"\), angmom (\w+)",
+            + r")\), angmom (\w+)",
             text,
         )
     )
@@ -235,8 +235,9 @@ def parse_log(path: PathLike) -> dict:
             "dt_cp_dx": float(m.group(4)),
             "kappa4": float(m.group(5)),
             "kappa2": float(m.group(6)),
-            "sensor_form": m.group(7) or "peak",
-            "sensor": float(m.group(8)),
+            # (none with kappa2 0: the line says "off"; older logs without a form had the peak one)
+            "sensor_form": None if m.group(8) is None else (m.group(7) or "peak"),
+            "sensor": None if m.group(8) is None else float(m.group(8)),
             "angmom": m.group(9),
         }
     ms = list(

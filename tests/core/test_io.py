@@ -141,6 +141,10 @@ def test_thermo_and_log(tmp_path):
     }
     log.write_text(LOG.split("pfsph/integrate: scheme verlet")[0])
     assert io.parse_log(log)["pfsph"]["sensor_form"] == "peak"
+    # with kappa2 0 the line says the sensor is off
+    log.write_text(LOG.replace("kappa2 = 0.3 (sensor difference 0.1)", "kappa2 = 0 (off)"))
+    off = io.parse_log(log)["pfsph"]
+    assert off["kappa2"] == 0.0 and off["sensor"] is None and off["sensor_form"] is None and off["angmom"] == "yes"
     assert rec["error"].startswith("ERROR: something")
 
 
