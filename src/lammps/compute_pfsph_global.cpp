@@ -58,7 +58,7 @@ void ComputePfsphGlobal::init()
    energies, momenta and min J: [0] kinetic, [1] strain, [3-5] linear, [6-8] angular momentum
 ------------------------------------------------------------------------- */
 
-void ComputePfsphGlobal::totals(double *sum, double &minJ)
+void ComputePfsphGlobal::totals(double *sum, double &minJ, int bits)
 {
   const int nlocal = atom->nlocal;
   const int *mask = atom->mask;
@@ -70,7 +70,7 @@ void ComputePfsphGlobal::totals(double *sum, double &minJ)
   const double *share = state->energy_shares();    // (mirror planes: the energies' shares)
   const int D = pair->dim();
   for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
+    if (!(mask[i] & bits)) continue;
     const pfsph::Material &m = pair->material(type[i]);
     const double V = vol[i] > 0.0 ? vol[i] : state->particle_volume(i);
     const double mass = V * m.rho0();
@@ -108,7 +108,7 @@ void ComputePfsphGlobal::compute_vector()
   const int nlocal = atom->nlocal;
   double sum[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
   double minJ = 1.0e300;
-  totals(sum, minJ);
+  totals(sum, minJ, groupbit);
   double all[9];
   MPI_Allreduce(sum, all, 8, MPI_DOUBLE, MPI_SUM, world);
   double minall;
@@ -133,9 +133,17 @@ void ComputePfsphGlobal::compute_vector()
   vector[15] = b[3];                  // energy removed by D4
   vector[16] = b[4];                  // energy removed by D2
   vector[17] = b[2];                  // work of the angular-momentum projection
-  vector[18] = vector[2] + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
-  vector[19] = integrate ? b[5] : 0.0;                  // E0: E (+ shadow) at the first run's setup
-  vector[20] = b[6];                                    // the leapfrog's shadow term (0 for rk2, rk3)
+  // the balance is the whole body's: for a group, with the energy of all particles
+  double E = vector[2];
+  if (integrate && igroup != 0) {
+    double whole[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, two[2], unused = 1.0e300;
+    totals(whole, unused, 1);    // (group all's bit)
+    MPI_Allreduce(whole, two, 2, MPI_DOUBLE, MPI_SUM, world);
+    E = two[0] + two[1];
+  }
+  vector[18] = E + b[6] - b[5] - vector[14];    // E (+ shadow) - E0 - W_ext: < 0 removed, > 0 created
+  vector[19] = integrate ? b[5] : 0.0;          // E0: E (+ shadow) at the first run's setup
+  vector[20] = b[6];                            // the leapfrog's shadow term (0 for rk2, rk3)
 }
 
 // elements [11]-[14]: the detectors' bond pass and their global sums

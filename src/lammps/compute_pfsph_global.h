@@ -42,7 +42,7 @@ class ComputePfsphGlobal : public Compute {
   double **det = nullptr;
   int nmax = 0;
   bool detectors_ = true;    // keyword detectors: elements [11]-[14] (a bond pass per evaluation)
-  void totals(double *sum, double &minJ);
+  void totals(double *sum, double &minJ, int bits);    // over the particles in the groups of bits
   void detector_elements(int nlocal);
 };
 

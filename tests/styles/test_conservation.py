@@ -530,7 +530,8 @@ def test_the_balance_is_the_sum_of_the_elements_beside_it(scheme):
     - c_e[15] at every step, with E0 (c_e[20]) the energy (with its shadow term) at the first
     run's setup, kept by later runs, and the leapfrog's shadow term (c_e[21]) -sum dt^2 |f|^2 / (8 m) over the particles from
     the force of the last kick (0 under rk2).  A spinning, vibrating 2D block with D4, D2, the
-    projection and a force fix, whose velocities are set before the first run."""
+    projection and a force fix, whose velocities are set before the first run; the balance of a
+    compute of a group is the whole body's too."""
     dim, n = 2, 10
     lmp = make_block(
         dim,
@@ -538,6 +539,8 @@ def test_the_balance_is_the_sum_of_the_elements_beside_it(scheme):
         extra=f"fix step all pfsph/integrate scheme {scheme}\n"
         "fix push all addforce 50.0 -20.0 0.0\n"
         "compute e all pfsph/global detectors no\n"
+        "group half id <= 50\n"
+        "compute eg half pfsph/global detectors no\n"
         "compute vol all pfsph/atom vol\n"
         "thermo_style custom step c_e[3] c_e[19]\n",
     )
@@ -563,6 +566,10 @@ def test_the_balance_is_the_sum_of_the_elements_beside_it(scheme):
         assert shadow[-1] == pytest.approx(expect, rel=1e-12, abs=1e-300)
         if scheme == "verlet":
             assert shadow[-1] < -1e-9 * E0  # the term the test compares is not a zero
+        # a compute of a group reports the same whole-body balance (its energies are the group's)
+        e, eg = global_vector(lmp, "e", 21), global_vector(lmp, "eg", 21)
+        assert eg[2] < 0.9 * e[2]
+        assert np.all(eg[14:] == e[14:]), (eg[14:], e[14:])
         # a second run keeps E0
         lmp.command("run 10")
         assert global_vector(lmp, "e", 21)[19] == E0
