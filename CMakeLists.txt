@@ -83,6 +83,7 @@ set(PFSPH_PLUGIN_SOURCES
   src/lammps/pair_pfsph_comm.cpp
   src/lammps/fix_pfsph_integrate.cpp
   src/lammps/fix_pfsph_integrate_balance.cpp
+  src/lammps/fix_pfsph_integrate_bodies.cpp
   src/lammps/fix_pfsph_integrate_project.cpp
   src/lammps/fix_pfsph_integrate_step.cpp
   src/lammps/fix_pfsph_traction.cpp

@@ -193,7 +193,8 @@ namespace projection {
 
   // the multipliers as plain numbers, for loops that store through pointers
   struct Multipliers {
-    double lam[3], beta[3];
+    double lam[3] = {0.0, 0.0, 0.0}, beta[3] = {0.0, 0.0, 0.0};
+    Multipliers() = default;
     Multipliers(const Eigen::Vector3d &l, const Eigen::Vector3d &b) : lam{l[0], l[1], l[2]}, beta{b[0], b[1], b[2]} {}
   };
 

@@ -47,6 +47,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
   extscalar = 0;
   extvector = 0;
   restart_peratom = 1;
+  comm_forward = 1;    // (find_bodies' labels)
   atom->add_callback(Atom::GROW);
   atom->add_callback(Atom::RESTART);
   FixPfsphIntegrate::grow_arrays(atom->nmax);
@@ -143,6 +144,7 @@ FixPfsphIntegrate::~FixPfsphIntegrate()
   memory->destroy(rate_);
   memory->destroy(lever);
   memory->destroy(fkeep);
+  memory->destroy(body_);
 }
 
 int FixPfsphIntegrate::setmask()
@@ -241,11 +243,10 @@ void FixPfsphIntegrate::set_timestep()
 {
   const Settings &s = settings_;
   dt_stable = cfl_ * pair->h() / pair->cmax();
-  // update->dt is a step a fix pfsph/integrate set (this one in an earlier run, one defined
-  // before it, or the run that wrote the restart file this one was read from; the record is kept
-  // by the state fix, which outlives the integrator): it is the user's only if that fix had its
-  // base from the user, and a step the deformation-rate limit shortened stays for the set-up's
-  // evaluation, which then repeats the last one of that run
+  // update->dt is a step a fix pfsph/integrate set (this one in an earlier run, one defined before
+  // it, or the run that wrote the restart file read; the state fix, which outlives the integrator,
+  // keeps the record): the user's only if that fix had its base from the user, and a step the
+  // deformation-rate limit shortened stays for the set-up's evaluation (the last one of that run)
   take_restored_step();
   const FixPfsphState::IntegratorStep prev = state->integrator_step();
   const bool ours = prev.dt > 0.0 && update->dt == prev.dt;
@@ -262,9 +263,8 @@ void FixPfsphIntegrate::set_timestep()
   state->set_integrator_step({update->dt, dt_base_, dt_mode_cfl == 0});
 }
 
-// after read_restart: the step the writing run's fix pfsph/integrate set last, from the
-// particles' restart records, becomes the state fix's record (its base taken as a timestep
-// given, as LAMMPS's restart file gives the step)
+// after read_restart: the step the writing run's fix set last, from the particles' restart
+// records, becomes the state fix's record (its base a timestep given, as the file gives it)
 void FixPfsphIntegrate::take_restored_step()
 {
   // (once per instance, on every rank: a rank may own no particle of the file)
@@ -507,8 +507,8 @@ void FixPfsphIntegrate::check_stability()
 
 void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
 {
-  // a body connected across a periodic boundary has no rigid rotations: the angular momentum
-  // about a point, and so the projection, has no meaning there
+  // a body connected across a periodic boundary has no rigid rotations: no angular momentum about
+  // a point, no projection
   if (angmom_ && state->bonded_across_periodic_boundary()) {
     if (settings_.angmom == 1)
       error->all(FLERR, "fix pfsph/integrate: angmom yes: the body is connected across a periodic boundary, where "
@@ -523,6 +523,7 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
+  if (angmom_) find_bodies();
   project(AT_X);
   const bool kept = restore_kept_force();
   keep_internal_force();
@@ -530,9 +531,8 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
   // the force fixes add theirs in their own setup(), which LAMMPS calls after this
 }
 
-// the energy bookkeeping of the set-up needs the whole force (the leapfrog's shadow term), which
-// is complete only when every force fix's setup() has run, some of them perhaps after this one:
-// it is settled at the first use (the first step, an output of the balance, the end of the run)
+// the set-up's energy bookkeeping needs the whole force (the leapfrog's shadow term), complete only
+// after every force fix's setup(): settled at the first use (a step, the balance, the run's end)
 void FixPfsphIntegrate::setup(int vflag)
 {
   if (vflag) pair->tally_virial();    // (the set-up's pressure: the state as it is)
@@ -585,7 +585,7 @@ void FixPfsphIntegrate::evaluate_stage(bool energy, int lever)
 }
 
 // the body's own force (projected), kept to tell the force fixes' part from it (their work, the
-// leapfrog's kept force); only when there are force fixes
+// leapfrog's kept force)
 void FixPfsphIntegrate::keep_internal_force()
 {
   if (!have_force_fixes_) return;

@@ -63,6 +63,8 @@ class FixPfsphIntegrate : public Fix {
   void copy_arrays(int, int, int) override;
   int pack_exchange(int, double *) override;
   int unpack_exchange(int, double *) override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;    // (find_bodies' labels)
+  void unpack_forward_comm(int, int, double *) override;
   int pack_restart(int, double *) override;
   void unpack_restart(int, int) override;
   int size_restart(int) override;
@@ -136,8 +138,11 @@ class FixPfsphIntegrate : public Fix {
   int nmax_lever = 0;
   double **vstage = nullptr;    // rk3: the stage-1 velocity, within one final_integrate
   int nmax_stage = 0;
-  pfsph::ExactSum projection_sums{0};    // their exact global sums
-  std::vector<int64_t> limb_sums;
+  std::vector<pfsph::ExactSum> projection_sums;    // their exact global sums, one set per body
+  std::vector<int64_t> limb_sums, limb_send;
+  std::vector<pfsph::projection::Multipliers> proj_mul_;    // each body's multipliers, of the last projection
+  std::vector<double> proj_c1d_;
+  std::vector<Eigen::Vector3d> proj_lam_, proj_beta_;
 
   // the energy bookkeeping: rank-local integrals of the powers since the first run, with the
   // quadrature weights of the scheme's stages
@@ -149,12 +154,23 @@ class FixPfsphIntegrate : public Fix {
   Works works_;
   static constexpr int kWorks = 7;
   void sum_works(double *all) const;
-  double proj_power_ = 0.0;         // rank-local power of the last projection's correction
-  double proj_seconds_ = 0.0;       // wall time of the projections of this run (logged at its end)
-  double loop_start_ = -1.0;        // wall clock at the run's first step
-  bigint proj_calls_ = 0;           // projections of this run (its global sums)
-  bool have_volume_sum_ = false;    // the exact sum of the volumes, taken at the first projection of a run
-  double volume_sum_ = 0.0;
+  double proj_power_ = 0.0;            // rank-local power of the last projection's correction
+  double proj_seconds_ = 0.0;          // wall time of the projections of this run (logged at its end)
+  double loop_start_ = -1.0;           // wall clock at the run's first step
+  bigint proj_calls_ = 0;              // projections of this run (its global sums)
+  bool have_volume_sum_ = false;       // the exact sums of the volumes, taken at the first projection of a run
+  std::vector<double> volume_sums_;    // (per body)
+  // the bodies (fix_pfsph_integrate_bodies.cpp): the parts of the particles that no chain of
+  // bonds joins, each with its own momentum and angular momentum, which the projection keeps
+  // body by body; labelled by the smallest particle ID in each, found at every set-up
+  void find_bodies();
+  int nbodies_ = 1;
+  std::vector<tagint> body_ids_;    // the bodies' labels, ascending (the same on every rank)
+  double *body_ = nullptr;          // per atom: the index of its body (owned particles; moves with them)
+  std::vector<double> label_;       // find_bodies' labels of the owned and ghost particles
+  std::vector<int> body_order_;     // the owned particles grouped by body (projections of several)
+  std::vector<int> body_start_;     // where each body's particles begin in it (nbodies_ + 1)
+  void group_by_body();
   void report_communication() const;
   double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation
   // the same and its integral without the mirror-plane shares (their own energies count every

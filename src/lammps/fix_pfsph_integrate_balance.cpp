@@ -45,7 +45,7 @@ constexpr int kAtomRestart = 7;
 void FixPfsphIntegrate::accumulate(double weight, double reaction_share)
 {
   const double w = weight * update->dt;
-  double **v = atom->v, **f = atom->f;
+  double **v = atom->v;
   const double *vol = state->volume();
   const double *body = settings_.body;
   const double *share = state->energy_shares();    // (nullptr: every particle counts fully)
@@ -493,26 +493,30 @@ void FixPfsphIntegrate::grow_arrays(int nmax)
 {
   memory->grow(fkeep, nmax, 3, "pfsph/integrate:fkeep");
   memory->grow(rate_, nmax, "pfsph/integrate:rate");
+  memory->grow(body_, nmax, "pfsph/integrate:body");
 }
 
 void FixPfsphIntegrate::copy_arrays(int i, int j, int /*delflag*/)
 {
   for (int a = 0; a < 3; a++) fkeep[j][a] = fkeep[i][a];
   rate_[j] = rate_[i];
+  body_[j] = body_[i];
 }
 
 int FixPfsphIntegrate::pack_exchange(int i, double *buf)
 {
   for (int a = 0; a < 3; a++) buf[a] = fkeep[i][a];
   buf[3] = rate_[i];
-  return 4;
+  buf[4] = body_[i];
+  return 5;
 }
 
 int FixPfsphIntegrate::unpack_exchange(int nlocal, double *buf)
 {
   for (int a = 0; a < 3; a++) fkeep[nlocal][a] = buf[a];
   rate_[nlocal] = buf[3];
-  return 4;
+  body_[nlocal] = buf[4];
+  return 5;
 }
 
 int FixPfsphIntegrate::pack_restart(int i, double *buf)
@@ -575,7 +579,8 @@ void FixPfsphIntegrate::report_communication() const
   if (comm->me != 0) return;
   const int nranks = comm->nprocs;
   const double reductions = (double) (pair->reductions() + proj_calls_) / steps;
-  const int proj_bytes = angmom_ ? (pfsph::projection::used_count(dim_) - 1) * pfsph::ExactSum::kLimbs * 8 : 0;
+  const int proj_bytes =
+      angmom_ ? nbodies_ * (pfsph::projection::used_count(dim_) - 1) * pfsph::ExactSum::kLimbs * 8 : 0;
   utils::logmesg(lmp,
                  "pfsph/integrate: per step and rank: {:.4g} halo values received ({:.3g} kB; min {:.4g}, max {:.4g}) "
                  "in {:.3g} forward communications, for {:.4g} ghosts (min {:.4g}, max {:.4g}); {:.3g} global "

@@ -83,7 +83,12 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   // body's volume (term 0) does not change, so its sum is taken once per run, and the stage sums
   // the other nsum
   constexpr int nused = pr::used_count(D), nsum = nused - 1;
-  if (projection_sums.n() != nsum) projection_sums = pfsph::ExactSum(nsum);
+  const int nb_all = nbodies_;
+  if ((int) projection_sums.size() != nb_all || projection_sums[0].n() != nsum)
+    projection_sums.assign(nb_all, pfsph::ExactSum(nsum));
+  // several bodies: each one's particles in turn (order: their local indices, grouped by body)
+  if (nb_all > 1) group_by_body();
+  const int *order = nb_all > 1 ? body_order_.data() : nullptr;
   const int nth = pair->nthreads();
   // the lever arms from the unwrapped positions (a body moving across a periodic face stays whole)
   // (only the body's own axes: a 2D box is always periodic in z)
@@ -112,7 +117,7 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
     constexpr bool store = P || MODE == RK3_LAST;
     // one particle's terms; s: its power sums, sum V v (0-2) and sum V xhat x v (3-5)
     auto one = [&](int j, double *s) __attribute__((always_inline)) {
-      const int i = i0 + j;
+      const int i = order ? order[i0 + j] : i0 + j;
       const double m = (has_body || MODE == RK3_LAST) ? vol[i] * rho0[type[i]] : 0.0;
       const double *fi = ff + 3 * i, *vi = vf + 3 * i;
       for (int a = 0; a < D; a++) s[a] += vol[i] * vi[a];
@@ -152,82 +157,134 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
   using at_x = std::integral_constant<int, AT_X>;
   using rk2_end = std::integral_constant<int, RK2_END>;
   using rk3_last = std::integral_constant<int, RK3_LAST>;
-  pfsph::ExactSum &sums_of = projection_sums;
-  sums_of.start(nth);
-  double pw_few[8 * 6] = {};    // each thread's power sums (no allocation for the usual thread counts)
-  std::vector<double> pw_many(nth > 8 ? 6 * nth : 0, 0.0);
-  double *pw = nth > 8 ? pw_many.data() : pw_few;
-  over_particles(nlocal, nth, [=, &sums_of](int t, int lo, int hi) {
-    double cols[nsum * kBlock];    // this block's terms, one column per sum
-    double *mine = pw + 6 * t;
-    for (int b0 = lo; b0 < hi; b0 += kBlock) {
-      const int nb = std::min(kBlock, hi - b0);
-      if (periodic) {
-        if (mode == RK3_LAST) fill(yes(), rk3_last(), b0, nb, cols, mine);
-        else if (mode == RK2_END) fill(yes(), rk2_end(), b0, nb, cols, mine);
-        else fill(yes(), at_x(), b0, nb, cols, mine);
-      } else {
-        if (mode == RK3_LAST) fill(no(), rk3_last(), b0, nb, cols, mine);
-        else if (mode == RK2_END) fill(no(), rk2_end(), b0, nb, cols, mine);
-        else fill(no(), at_x(), b0, nb, cols, mine);
+  // each thread's power sums, per body (no allocation for the usual thread counts and one body)
+  const int nt1 = std::max(nth, 1), npw = 6 * nt1 * nb_all;
+  double pw_few[8 * 6] = {};
+  std::vector<double> pw_many(npw > 8 * 6 ? npw : 0, 0.0);
+  double *pw_all = npw > 8 * 6 ? pw_many.data() : pw_few;
+  // body bi's particles: order[first .. first + count) (all particles in local order for one body)
+  auto range = [&](int bi, int &first, int &count) {
+    first = order ? body_start_[bi] : 0;
+    count = order ? body_start_[bi + 1] - first : nlocal;
+  };
+  for (int bi = 0; bi < nb_all; bi++) {
+    pfsph::ExactSum &sums_of = projection_sums[bi];
+    sums_of.start(nth);
+    int first, count;
+    range(bi, first, count);
+    double *pw = pw_all + 6 * nt1 * bi;
+    over_particles(count, nth, [=, &sums_of](int t, int lo, int hi) {
+      double cols[nsum * kBlock];    // this block's terms, one column per sum
+      double *mine = pw + 6 * t;
+      for (int b0 = first + lo; b0 < first + hi; b0 += kBlock) {
+        const int nb = std::min(kBlock, first + hi - b0);
+        if (periodic) {
+          if (mode == RK3_LAST) fill(yes(), rk3_last(), b0, nb, cols, mine);
+          else if (mode == RK2_END) fill(yes(), rk2_end(), b0, nb, cols, mine);
+          else fill(yes(), at_x(), b0, nb, cols, mine);
+        } else {
+          if (mode == RK3_LAST) fill(no(), rk3_last(), b0, nb, cols, mine);
+          else if (mode == RK2_END) fill(no(), rk2_end(), b0, nb, cols, mine);
+          else fill(no(), at_x(), b0, nb, cols, mine);
+        }
+        sums_of.add_block(cols, kBlock, nb, t);
       }
-      sums_of.add_block(cols, kBlock, nb, t);
-    }
-  });
+    });
+  }
   if (!have_volume_sum_) {
-    pfsph::ExactSum vsum(1);
-    vsum.add_all(vol, nlocal, nth);
-    int64_t all_limbs[pfsph::ExactSum::kLimbs];
-    MPI_Allreduce(vsum.limbs(), all_limbs, pfsph::ExactSum::kLimbs, MPI_INT64_T, MPI_SUM, world);
-    vsum.finish(all_limbs, &volume_sum_);
+    volume_sums_.assign(nb_all, 0.0);
+    std::vector<double> vb;
+    for (int bi = 0; bi < nb_all; bi++) {
+      int first, count;
+      range(bi, first, count);
+      const double *vv = vol;
+      if (order) {
+        vb.resize(count);
+        for (int k = 0; k < count; k++) vb[k] = vol[order[first + k]];
+        vv = vb.data();
+      }
+      pfsph::ExactSum vsum(1);
+      vsum.add_all(vv, count, nth);
+      int64_t all_limbs[pfsph::ExactSum::kLimbs];
+      MPI_Allreduce(vsum.limbs(), all_limbs, pfsph::ExactSum::kLimbs, MPI_INT64_T, MPI_SUM, world);
+      vsum.finish(all_limbs, &volume_sums_[bi]);
+    }
     have_volume_sum_ = true;
   }
-  const int64_t *limbs = projection_sums.limbs();
-  limb_sums.resize(projection_sums.size());
-  MPI_Allreduce(limbs, limb_sums.data(), (int) limb_sums.size(), MPI_INT64_T, MPI_SUM, world);
-  double sums[pr::kTerms] = {};
-  sums[0] = volume_sum_;
-  projection_sums.finish(limb_sums.data(), sums + 1);
-  Eigen::Vector3d lam, beta;
-  pr::solve(D, sums, lam, beta);
-  // (in 1D, correct()'s lambda x xhat + beta with the lever arm (x, 0, 0) and lambda = 0 is one
-  // number for all particles)
-  const double zero[3] = {0.0, 0.0, 0.0};
-  const double c1d = pr::fused(lam[1], zero[2], -pr::rounded(lam[2] * zero[1])) + beta[0];
-  // (the multipliers as plain numbers: the loop's stores into f could alias an Eigen vector
-  // captured by the closure, which would then be read again for every particle)
-  const pr::Multipliers mul(lam, beta);
-  const bool end_of_step = mode == RK2_END;
-  over_particles(nlocal, nth, [=](int, int lo, int hi) {
-    const pr::Multipliers mu = mul;
-    for (int i = lo; i < hi; i++) {
-      double *fi = ff + 3 * i;
-      if constexpr (D == 1) {
-        fi[0] = pr::fused(vol[i], c1d, fi[0]);
-      } else if (recompute) {    // the lever arm of the terms (its third component zero in 2D)
-        double xh[3];
-        pr::lever_arm(D, xf + 3 * i, vf + 3 * i, vnf + 3 * i, end_of_step, half_dt, xh);
-        pr::correct(D, vol[i], xh, mu, fi);
-      } else {
-        const double *li = lvf + 3 * i;
-        const double xh[3] = {li[0], li[1], D == 2 ? 0.0 : li[2]};
-        pr::correct(D, vol[i], xh, mu, fi);
-      }
+  // one reduction for all bodies
+  const size_t width = projection_sums[0].size();
+  limb_sums.resize(width * nb_all);
+  if (nb_all == 1) {
+    MPI_Allreduce(projection_sums[0].limbs(), limb_sums.data(), (int) width, MPI_INT64_T, MPI_SUM, world);
+  } else {
+    limb_send.resize(width * nb_all);
+    for (int bi = 0; bi < nb_all; bi++) {
+      const int64_t *l = projection_sums[bi].limbs();
+      std::copy(l, l + width, limb_send.begin() + width * bi);
     }
-  });
+    MPI_Allreduce(limb_send.data(), limb_sums.data(), (int) (width * nb_all), MPI_INT64_T, MPI_SUM, world);
+  }
+  // each body's multipliers (as plain numbers: the loop's stores into f could alias an Eigen
+  // vector captured by the closure, which would then be read again for every particle), and in 1D
+  // correct()'s lambda x xhat + beta with the lever arm (x, 0, 0) and lambda = 0, one number per body
+  std::vector<pr::Multipliers> &muls = proj_mul_;
+  std::vector<double> &c1ds = proj_c1d_;
+  std::vector<Eigen::Vector3d> &lams = proj_lam_, &betas = proj_beta_;
+  if ((int) muls.size() != nb_all) {
+    muls.resize(nb_all);
+    c1ds.resize(nb_all);
+    lams.resize(nb_all);
+    betas.resize(nb_all);
+  }
+  for (int bi = 0; bi < nb_all; bi++) {
+    double sums[pr::kTerms] = {};
+    sums[0] = volume_sums_[bi];
+    projection_sums[bi].finish(limb_sums.data() + width * bi, sums + 1);
+    pr::solve(D, sums, lams[bi], betas[bi]);
+    const double zero[3] = {0.0, 0.0, 0.0};
+    c1ds[bi] = pr::fused(lams[bi][1], zero[2], -pr::rounded(lams[bi][2] * zero[1])) + betas[bi][0];
+    muls[bi] = pr::Multipliers(lams[bi], betas[bi]);
+  }
+  const bool end_of_step = mode == RK2_END;
+  const pr::Multipliers *mul = muls.data();
+  const double *c1d = c1ds.data();
+  for (int bi = 0; bi < nb_all; bi++) {
+    int first, count;
+    range(bi, first, count);
+    over_particles(count, nth, [=](int, int lo, int hi) {
+      const pr::Multipliers mu = mul[bi];
+      const double c = c1d[bi];
+      for (int k = first + lo; k < first + hi; k++) {
+        const int i = order ? order[k] : k;
+        double *fi = ff + 3 * i;
+        if constexpr (D == 1) {
+          fi[0] = pr::fused(vol[i], c, fi[0]);
+        } else if (recompute) {    // the lever arm of the terms (its third component zero in 2D)
+          double xh[3];
+          pr::lever_arm(D, xf + 3 * i, vf + 3 * i, vnf + 3 * i, end_of_step, half_dt, xh);
+          pr::correct(D, vol[i], xh, mu, fi);
+        } else {
+          const double *li = lvf + 3 * i;
+          const double xh[3] = {li[0], li[1], D == 2 ? 0.0 : li[2]};
+          pr::correct(D, vol[i], xh, mu, fi);
+        }
+      }
+    });
+  }
   // the work rate of the correction, sum v . V (lambda x xhat + beta) = beta . sum V v +
   // lambda . sum V xhat x v (a diagnostic of the energy balance: the threads may change its last
   // bits, never the trajectory)
   double p = 0.0;
-  for (int t = 0; t < std::max(nth, 1); t++) {
-    const double *mine = pw + 6 * t;
-    if (D == 1) {
-      p += c1d * mine[0];
-    } else {
-      for (int a = 0; a < D; a++) p += beta[a] * mine[a];
-      for (int a = 0; a < 3; a++) p += lam[a] * mine[3 + a];
+  for (int bi = 0; bi < nb_all; bi++)
+    for (int t = 0; t < nt1; t++) {
+      const double *mine = pw_all + 6 * (nt1 * bi + t);
+      if (D == 1) {
+        p += c1d[bi] * mine[0];
+      } else {
+        for (int a = 0; a < D; a++) p += betas[bi][a] * mine[a];
+        for (int a = 0; a < 3; a++) p += lams[bi][a] * mine[3 + a];
+      }
     }
-  }
   proj_power_ = p;
 }
 

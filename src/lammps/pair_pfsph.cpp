@@ -253,6 +253,15 @@ void PairPfsph::init_style()
                       "run dynamics with fix viscous (or fix langevin) until the body is at rest");
   if (strstr(update->integrate_style, "respa"))
     error->all(FLERR, "pair_style pfsph does not support run_style {}; use run_style verlet", update->integrate_style);
+  // every particle is a pfsph particle, and its force the body's own: fix pfsph/integrate would
+  // take another style's forces as the body's internal ones (the projection cancels their net force
+  // and torque on each body, the energy balance misses their work)
+  if (force->pair != this)
+    error->all(FLERR,
+               "pair_style pfsph cannot be a sub-style of pair_style {}: fix pfsph/integrate would take the "
+               "other styles' forces as the body's own; use pair_style pfsph alone, and LAMMPS's force "
+               "fixes (fix wall/region, fix addforce, ...) for external loads (docs/lammps_commands.md)",
+               force->pair_style);
 
   // pfsph/omp: as many threads as 'package omp' (which -sf omp issues) gave LAMMPS
   nthreads_ = omp_style_ ? std::max(1, comm->nthreads) : 1;

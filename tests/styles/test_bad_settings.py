@@ -216,6 +216,15 @@ CASES = [
     ),
     ("two-integrators", before_run(BASE, "fix             extra all nve"), [r"nve", r"integrat"]),
     (
+        "pair-hybrid-overlay",
+        edit(
+            edit(BASE, "pair_style", "pair_style      hybrid/overlay pfsph hratio 1.3 soft 0.09"),
+            "pair_coeff",
+            "pair_coeff      * * pfsph neohookean rho 1000 E 1e6 nu 0.3\npair_coeff      * * soft 1.0",
+        ),
+        [r"sub-style of pair_style hybrid/overlay", r"fix wall/region"],
+    ),
+    (
         "pF-with-fix-nve-only",
         BASE.replace("fix             step all pfsph/integrate\n", "fix             step all nve\n"),
         [r"formulation pF needs fix pfsph/integrate", r"\(nve\)"],

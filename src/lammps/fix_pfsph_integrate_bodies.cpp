@@ -1,0 +1,123 @@
+/* pfsph -- fix pfsph/integrate: the bodies of the simulation, for the angular-momentum projection.
+ *
+ * Particles that no chain of reference bonds joins exert no force on each other (pfsph has no
+ * contact), so each such part is a body of its own, with its own linear and angular momentum.
+ * The projection keeps them body by body (fix_pfsph_integrate_project.cpp): one projection over
+ * all particles would move a body at rest to correct the torque of another.  A body is labelled by
+ * the smallest ID among its particles: a union-find over each rank's owned particles and the
+ * ghosts their bonds reach, then rounds in which the ghosts take their owners' labels and every
+ * part of a rank the smallest label in it, until no label changes on any rank. */
+#include "fix_pfsph_integrate.h"
+
+#include "fix_pfsph_state.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "utils.h"
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+#include <vector>
+
+using namespace LAMMPS_NS;
+
+namespace {
+// beyond this many bodies the projection's sums (70 integers per sum and body, in one reduction
+// per stage) would cost more than the step
+constexpr int kMaxBodies = 1024;
+}    // namespace
+
+void FixPfsphIntegrate::find_bodies()
+{
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
+  const tagint *tag = atom->tag;
+  label_.assign(std::max(atom->nmax, 1), 0.0);    // (IDs as doubles: exact below 2^53)
+  for (int i = 0; i < nlocal; i++) label_[i] = (double) tag[i];
+  // the parts of this rank: the owned particles joined through their bonds, to owned partners
+  // or to ghosts
+  std::vector<int> up(nall);
+  std::iota(up.begin(), up.end(), 0);
+  auto root = [&up](int i) {
+    while (up[i] != i) i = up[i] = up[up[i]];
+    return i;
+  };
+  for (int i = 0; i < nlocal; i++)
+    for (int k = 0; k < state->npartner(i); k++) {
+      const int j = atom->map(state->partner(i, k));
+      if (j < 0) continue;    // (the partners are present once mapped; the mapping reports the rest)
+      const int a = root(i), b = root(j);
+      if (a != b) up[std::max(a, b)] = std::min(a, b);
+    }
+  std::vector<double> least(nall);
+  for (;;) {
+    comm->forward_comm(this, 1);
+    std::fill(least.begin(), least.end(), std::numeric_limits<double>::infinity());
+    for (int i = 0; i < nall; i++) {
+      double &l = least[root(i)];
+      l = std::min(l, label_[i]);
+    }
+    int changed = 0, any = 0;
+    for (int i = 0; i < nlocal; i++) {
+      const double l = least[root(i)];
+      if (l < label_[i]) label_[i] = l, changed = 1;
+    }
+    MPI_Allreduce(&changed, &any, 1, MPI_INT, MPI_MAX, world);
+    if (!any) break;
+  }
+  // the labels of all bodies, on every rank
+  std::vector<tagint> mine;
+  for (int i = 0; i < nlocal; i++) mine.push_back((tagint) label_[i]);
+  std::sort(mine.begin(), mine.end());
+  mine.erase(std::unique(mine.begin(), mine.end()), mine.end());
+  int n = (int) mine.size();
+  std::vector<int> counts(comm->nprocs), starts(comm->nprocs, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, world);
+  for (int r = 1; r < comm->nprocs; r++) starts[r] = starts[r - 1] + counts[r - 1];
+  std::vector<tagint> all(starts.back() + counts.back());
+  MPI_Allgatherv(mine.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), starts.data(), MPI_LMP_TAGINT, world);
+  std::sort(all.begin(), all.end());
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  const int before = nbodies_;
+  const bool first = body_ids_.empty();
+  body_ids_ = all;
+  nbodies_ = std::max((int) all.size(), 1);
+  if (nbodies_ > kMaxBodies)
+    error->all(FLERR,
+               "fix pfsph/integrate: angmom yes: the particles form {} separate bodies (no chain of bonds joins "
+               "them), more than the projection keeps apart ({}); use angmom no",
+               nbodies_, kMaxBodies);
+  for (int i = 0; i < nlocal; i++)
+    body_[i] = (double) (std::lower_bound(body_ids_.begin(), body_ids_.end(), (tagint) label_[i]) - body_ids_.begin());
+  if (comm->me == 0 && nbodies_ > 1 && (first || before != nbodies_))
+    utils::logmesg(lmp,
+                   "pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): the "
+                   "projection keeps each one's momentum and angular momentum; pfsph has no contact between "
+                   "them (docs/lammps_commands.md)\n",
+                   nbodies_);
+}
+
+// the owned particles grouped by body, in local order within each (projections of several bodies)
+void FixPfsphIntegrate::group_by_body()
+{
+  const int nlocal = atom->nlocal;
+  body_start_.assign(nbodies_ + 1, 0);
+  for (int i = 0; i < nlocal; i++) body_start_[(int) body_[i] + 1]++;
+  for (int b = 0; b < nbodies_; b++) body_start_[b + 1] += body_start_[b];
+  body_order_.resize(nlocal);
+  std::vector<int> next(body_start_.begin(), body_start_.end() - 1);
+  for (int i = 0; i < nlocal; i++) body_order_[next[(int) body_[i]]++] = i;
+}
+
+int FixPfsphIntegrate::pack_forward_comm(int n, int *list, double *buf, int /*pbc_flag*/, int * /*pbc*/)
+{
+  for (int ii = 0; ii < n; ii++) buf[ii] = label_[list[ii]];
+  return n;
+}
+
+void FixPfsphIntegrate::unpack_forward_comm(int n, int first, double *buf)
+{
+  for (int ii = 0; ii < n; ii++) label_[first + ii] = buf[ii];
+}
