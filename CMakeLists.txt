@@ -87,6 +87,7 @@ set(PFSPH_PLUGIN_SOURCES
   src/lammps/fix_pfsph_integrate_project.cpp
   src/lammps/fix_pfsph_integrate_step.cpp
   src/lammps/fix_pfsph_traction.cpp
+  src/lammps/fix_pfsph_contact.cpp
   src/lammps/fix_pfsph_velocity.cpp
   src/lammps/fix_pfsph_symmetry.cpp
   src/lammps/compute_pfsph_global.cpp

@@ -28,6 +28,7 @@ STYLES = (
     ("fix", "pfsph/velocity"),
     ("fix", "pfsph/symmetry"),
     ("fix", "pfsph/traction"),
+    ("fix", "pfsph/contact"),
     ("fix", "PFSPH_STATE"),
     ("compute", "pfsph/global"),
     ("compute", "pfsph/atom"),

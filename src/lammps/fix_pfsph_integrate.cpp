@@ -523,7 +523,7 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
-  if (angmom_) find_bodies();
+  find_bodies();
   project(AT_X);
   const bool kept = restore_kept_force();
   keep_internal_force();

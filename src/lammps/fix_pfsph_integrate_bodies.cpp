@@ -15,6 +15,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "modify.h"
 #include "utils.h"
 
 #include <algorithm>
@@ -84,19 +85,19 @@ void FixPfsphIntegrate::find_bodies()
   const bool first = body_ids_.empty();
   body_ids_ = all;
   nbodies_ = std::max((int) all.size(), 1);
-  if (nbodies_ > kMaxBodies)
+  if (angmom_ && nbodies_ > kMaxBodies)
     error->all(FLERR,
                "fix pfsph/integrate: angmom yes: the particles form {} separate bodies (no chain of bonds joins "
                "them), more than the projection keeps apart ({}); use angmom no",
                nbodies_, kMaxBodies);
   for (int i = 0; i < nlocal; i++)
     body_[i] = (double) (std::lower_bound(body_ids_.begin(), body_ids_.end(), (tagint) label_[i]) - body_ids_.begin());
+  const bool contact = !modify->get_fix_by_style("^pfsph/contact$").empty();
   if (comm->me == 0 && nbodies_ > 1 && (first || before != nbodies_))
-    utils::logmesg(lmp,
-                   "pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): the "
-                   "projection keeps each one's momentum and angular momentum; pfsph has no contact between "
-                   "them (docs/lammps_commands.md)\n",
-                   nbodies_);
+    utils::logmesg(lmp, "pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): {}{}\n",
+                   nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "",
+                   contact ? "fix pfsph/contact acts between them"
+                           : "they pass through each other: add fix pfsph/contact (docs/fix_pfsph_contact.md)");
 }
 
 // the owned particles grouped by body, in local order within each (projections of several bodies)

@@ -259,8 +259,9 @@ void PairPfsph::init_style()
   if (force->pair != this)
     error->all(FLERR,
                "pair_style pfsph cannot be a sub-style of pair_style {}: fix pfsph/integrate would take the "
-               "other styles' forces as the body's own; use pair_style pfsph alone, and LAMMPS's force "
-               "fixes (fix wall/region, fix addforce, ...) for external loads (docs/lammps_commands.md)",
+               "other styles' forces as the body's own; use pair_style pfsph alone, fix pfsph/contact for "
+               "contact between bodies, and LAMMPS's force fixes (fix wall/region, fix addforce, ...) for "
+               "external loads (docs/lammps_commands.md)",
                force->pair_style);
 
   // pfsph/omp: as many threads as 'package omp' (which -sf omp issues) gave LAMMPS

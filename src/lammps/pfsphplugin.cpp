@@ -12,6 +12,7 @@
 #include "command_pfsph_set.h"
 #include "compute_pfsph_atom.h"
 #include "compute_pfsph_global.h"
+#include "fix_pfsph_contact.h"
 #include "fix_pfsph_integrate.h"
 #include "fix_pfsph_state.h"
 #include "fix_pfsph_symmetry.h"
@@ -194,6 +195,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphTraction>);
   add(reg, lmp, handle, "fix", "pfsph/symmetry", "pfsph mirror-ghost symmetry planes", nullptr,
       (lammpsplugin_factory2 *) &fix_creator<FixPfsphSymmetry>);
+  add(reg, lmp, handle, "fix", "pfsph/contact", "pfsph penalty contact between unbonded particles", nullptr,
+      (lammpsplugin_factory2 *) &fix_creator<FixPfsphContact>);
   add(reg, lmp, handle, "command", "pfsph/set", "set the pfsph deformation gradient",
       (lammpsplugin_factory1 *) &command_pfsph_set_creator, nullptr);
   add(reg, lmp, handle, "compute", "pfsph/global", "pfsph energies, momenta, min J", nullptr,

@@ -60,3 +60,32 @@ def test_two_bodies_give_the_same_bits_on_1_and_2_ranks(tmp_path, scheme):
     assert np.ptp(a.col("vy")) > 0.5  # both bodies move and turn
     for c in ["x", "y", "z", "vx", "vy", "vz"]:
         assert np.array_equal(a.col(c), b.col(c)), c
+
+
+# the two blocks 0.3 m apart, the left one at 3 m/s towards the right one and turning: they meet
+# under fix pfsph/contact (its forces summed in the order of the partners' IDs)
+CONTACT = (
+    DECK.replace("region          b block 9.5 15 0 4.5 0 4.5", "region          b block 8.5 14 0 4.5 0 4.5")
+    .replace(
+        "velocity        a set v_ax v_ay NULL units box",
+        "variable        cx atom 3.0-1.0*(y-0.2)\nvelocity        a set v_cx NULL NULL units box",
+    )
+    .replace("fix             step all", "fix             touch all pfsph/contact\nfix             step all")
+)
+
+
+@pytest.mark.mpi
+def test_a_contact_gives_the_same_bits_on_1_and_2_ranks(tmp_path):
+    finals = {}
+    for nz in (1, 2):
+        wd = tmp_path / f"np{nz}"
+        wd.mkdir()
+        deck = CONTACT.format(nz=nz, scheme="verlet").replace("run             120", "run             150")
+        rc, out = run_lmp(deck, np=nz, cwd=wd, timeout=120)
+        assert rc == 0 and not error_lines(out), out[-3000:]
+        finals[nz] = read_dump(wd / "final.dump")[0].sorted("id")
+    a, b = finals[1], finals[2]
+    right = a.col("x") > 0.6
+    assert a.col("vx")[right].mean() > 0.5  # the right block was struck
+    for c in ["x", "y", "z", "vx", "vy", "vz"]:
+        assert np.array_equal(a.col(c), b.col(c)), c

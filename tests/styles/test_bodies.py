@@ -106,4 +106,4 @@ def test_the_log_names_the_bodies(tmp_path):
         lmp.close()
     text = log.read_text()
     assert text.count("the particles form 2 separate bodies") == 1  # (once, not at every set-up)
-    assert "pfsph has no contact between them" in text
+    assert "they pass through each other: add fix pfsph/contact" in text

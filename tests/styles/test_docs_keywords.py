@@ -330,6 +330,15 @@ SPECS = [
         command=r"^fix\s+\S+\s+\S+\s+pfsph/symmetry\b",
     ),
     Spec(
+        "fix pfsph/contact",
+        "fix_pfsph_contact.md",
+        "fix_pfsph_contact.cpp",
+        r"\bFixPfsphContact::FixPfsphContact\s*\(",
+        key=frozenset({"key"}),
+        val=frozenset({"val"}),
+        command=r"^fix\s+\S+\s+\S+\s+pfsph/contact\b",
+    ),
+    Spec(
         "compute pfsph/global",
         "compute_pfsph_global.md",
         "compute_pfsph_global.cpp",
@@ -373,6 +382,7 @@ PAGE_BASE = {
     "fix_pfsph_integrate.md": BASE3D + PAIR,
     "fix_pfsph_velocity.md": BASE3D + PAIR,
     "fix_pfsph_symmetry.md": BASE3D + PAIR,
+    "fix_pfsph_contact.md": BASE3D + PAIR,
     "compute_pfsph_global.md": BASE3D + PAIR,
     "compute_pfsph_atom.md": BASE3D + PAIR,
     "pfsph_set.md": BASE3D + PAIR,

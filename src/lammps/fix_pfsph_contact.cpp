@@ -1,0 +1,163 @@
+/* pfsph -- fix pfsph/contact, see fix_pfsph_contact.h */
+#include "fix_pfsph_contact.h"
+
+#include "fix_pfsph_state.h"
+#include "pair_pfsph.h"
+
+#include "atom.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "utils.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+FixPfsphContact::FixPfsphContact(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+{
+  for (int iarg = 3; iarg < narg; iarg += 2) {
+    const std::string key = arg[iarg];
+    if (key != "stiffness" && key != "distance")
+      error->all(FLERR, "fix pfsph/contact: unknown keyword {} (stiffness or distance)", key);
+    if (iarg + 1 >= narg) error->all(FLERR, "fix pfsph/contact: {} needs a value", key);
+    const std::string val = arg[iarg + 1];
+    double x = 0.0;
+    try {
+      size_t used = 0;
+      x = std::stod(val, &used);
+      if (used != val.size()) x = -1.0;
+    } catch (...) {
+      x = -1.0;
+    }
+    if (!(x > 0.0) || !std::isfinite(x))
+      error->all(FLERR, "fix pfsph/contact: {} must be a number > 0, got {}", key, val);
+    (key == "stiffness" ? kc_ : distance_) = x;
+  }
+  scalar_flag = 1;
+  vector_flag = 1;
+  size_vector = 2;
+  global_freq = 1;
+  extscalar = 1;
+  extvector = 0;
+  energy_global_flag = 1;    // the contact energy: fix pfsph/integrate checks the fix's work against it
+}
+
+int FixPfsphContact::setmask()
+{
+  return POST_FORCE;
+}
+
+void FixPfsphContact::init()
+{
+  pair_ = dynamic_cast<PairPfsph *>(force->pair_match("^pfsph", 0));
+  if (!pair_) error->all(FLERR, "fix pfsph/contact needs pair_style pfsph");
+  if (modify->get_fix_by_style("^pfsph/integrate").empty())
+    error->all(FLERR, "fix pfsph/contact needs fix pfsph/integrate");
+  state_ = pair_->state();
+  const int D = pair_->dim();
+  if (D == 1) error->all(FLERR, "fix pfsph/contact: a 1D body (pair_style pfsph dim 1) has no contact");
+  // the stiffest material's p-wave modulus: the contact's frequency sqrt(2 k / m) is then about
+  // c_p / dx, below the step's stability limit (docs/fix_pfsph_contact.md)
+  double M = 0.0;
+  for (int t = 1; t <= atom->ntypes; t++) {
+    const pfsph::Material &m = pair_->material(t);
+    M = std::max(M, m.rho0() * m.cp() * m.cp());
+  }
+  const double dx = pair_->dx();
+  d_ = distance_ > 0.0 ? distance_ : dx;
+  k_ = kc_ * M * std::pow(dx, D - 2);
+  support_ = 2.0 * pair_->h();
+  if (d_ >= support_)
+    error->all(FLERR,
+               "fix pfsph/contact: distance {} is not below the kernel support 2h = {}: bonded neighbours would "
+               "be taken for contacts",
+               d_, support_);
+  neighbor->add_request(this, NeighConst::REQ_FULL);
+}
+
+void FixPfsphContact::init_list(int /*id*/, NeighList *ptr)
+{
+  list_ = ptr;
+}
+
+void FixPfsphContact::setup(int vflag)
+{
+  post_force(vflag);
+}
+
+void FixPfsphContact::post_force(int /*vflag*/)
+{
+  energy_ = pairs_ = 0.0;
+  closest_ = 1.0;
+  if (!state_ || !state_->built() || !list_) return;
+  double **x = atom->x, **f = atom->f, **X0 = state_->x0();
+  const int *mask = atom->mask;
+  const tagint *tag = atom->tag;
+  const int D = pair_->dim();
+  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
+  const double d2 = d_ * d_, s2 = support_ * support_;
+  for (int ii = 0; ii < list_->inum; ii++) {
+    const int i = list_->ilist[ii];
+    if (!(mask[i] & groupbit)) continue;
+    const int *jlist = list_->firstneigh[i];
+    touching_.clear();
+    for (int jj = 0; jj < list_->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      if (!(mask[j] & groupbit)) continue;
+      double r2 = 0.0;
+      for (int a = 0; a < D; a++) r2 += (x[i][a] - x[j][a]) * (x[i][a] - x[j][a]);
+      if (r2 >= d2) continue;
+      // joined by a bond (reference distance below the support): the body's own business
+      double dX[3] = {X0[i][0] - X0[j][0], X0[i][1] - X0[j][1], X0[i][2] - X0[j][2]};
+      if (periodic) domain->minimum_image_big(FLERR, dX);
+      double R2 = 0.0;
+      for (int a = 0; a < D; a++) R2 += dX[a] * dX[a];
+      if (R2 < s2) continue;
+      touching_.emplace_back(tag[j], j);
+    }
+    if (touching_.empty()) continue;
+    // in the order of the partners' IDs, whatever order the neighbour list has on this rank
+    std::sort(touching_.begin(), touching_.end());
+    double fi[3] = {0.0, 0.0, 0.0};
+    for (const auto &t : touching_) {
+      const int j = t.second;
+      double del[3] = {0.0, 0.0, 0.0}, r2 = 0.0;
+      for (int a = 0; a < D; a++) {
+        del[a] = x[i][a] - x[j][a];
+        r2 += del[a] * del[a];
+      }
+      const double r = std::sqrt(r2), over = d_ - r;
+      // (two particles at one point: no direction, no force)
+      const double fr = r > 0.0 ? k_ * over / r : 0.0;
+      for (int a = 0; a < D; a++) fi[a] += fr * del[a];
+      energy_ += 0.25 * k_ * over * over;    // (half of the pair's energy, from each side)
+      pairs_ += 0.5;
+      closest_ = std::min(closest_, r / d_);
+    }
+    for (int a = 0; a < D; a++) f[i][a] += fi[a];
+  }
+}
+
+// the contact energy sum 1/2 k (d - r)^2 over the pairs in contact (global)
+double FixPfsphContact::compute_scalar()
+{
+  double all = 0.0;
+  MPI_Allreduce(&energy_, &all, 1, MPI_DOUBLE, MPI_SUM, world);
+  return all;
+}
+
+// [1] the pairs in contact, [2] the smallest r / d among them (1: none), of the last evaluation
+double FixPfsphContact::compute_vector(int n)
+{
+  double all = 0.0;
+  if (n == 0) MPI_Allreduce(&pairs_, &all, 1, MPI_DOUBLE, MPI_SUM, world);
+  else MPI_Allreduce(&closest_, &all, 1, MPI_DOUBLE, MPI_MIN, world);
+  return all;
+}

@@ -1,0 +1,53 @@
+/* pfsph -- fix pfsph/contact: a penalty contact between particles that no reference bond joins.
+ *
+ *   fix ID group pfsph/contact [stiffness kc] [distance d]
+ *
+ * Two particles of the group whose reference positions are at least the kernel support 2h apart
+ * (so joined by no bond: of two bodies, or of one body folded onto itself) and whose current
+ * distance r is below d (default the particle spacing dx) repel each other with
+ *   f = k (d - r) along the line between them,   k = kc M dx^(D-2),
+ * M the largest p-wave modulus rho0 c_p^2 of the materials (kc default 0.25); the contact energy
+ * 1/2 k (d - r)^2 is the fix's scalar.  Each particle's contact forces are summed in the order of
+ * its neighbours' IDs, so the trajectory is the same bits on any number of ranks.  A LAMMPS
+ * post_force fix: fix pfsph/integrate applies it at every stage, after the projection of each
+ * body's own forces, and counts its work in W_ext (docs/fix_pfsph_contact.md). */
+#ifdef FIX_CLASS
+#else
+#ifndef PFSPH_FIX_PFSPH_CONTACT_H
+#define PFSPH_FIX_PFSPH_CONTACT_H
+
+#include "fix.h"
+
+#include <utility>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixPfsphContact : public Fix {
+ public:
+  FixPfsphContact(class LAMMPS *, int, char **);
+  int setmask() override;
+  void init() override;
+  void init_list(int, class NeighList *) override;
+  void setup(int) override;
+  void post_force(int) override;
+  double compute_scalar() override;
+  double compute_vector(int) override;
+
+ private:
+  double kc_ = 0.25;            // stiffness factor (keyword stiffness)
+  double distance_ = 0.0;       // contact distance (keyword distance; 0: the particle spacing)
+  double k_ = 0.0, d_ = 0.0;    // in use (init)
+  double support_ = 0.0;        // reference distance from which two particles are not bonded
+  class NeighList *list_ = nullptr;
+  class PairPfsph *pair_ = nullptr;
+  class FixPfsphState *state_ = nullptr;
+  double energy_ = 0.0;                             // rank-local contact energy of the last call
+  double pairs_ = 0.0;                              // rank-local particles in contact (counted from each side)
+  double closest_ = 0.0;                            // rank-local smallest r / d of a contact (1: none)
+  std::vector<std::pair<tagint, int>> touching_;    // scratch: one particle's contacts, by ID
+};
+
+}    // namespace LAMMPS_NS
+#endif
+#endif

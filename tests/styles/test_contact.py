@@ -1,0 +1,134 @@
+"""fix pfsph/contact (docs/fix_pfsph_contact.md): a penalty contact between particles that no
+bond joins.  Two blocks that meet head-on: without the fix they pass through each other; with
+it they touch and part again, the total momentum is kept to round-off (the contact forces are
+equal and opposite), no particle of one comes closer than half the contact distance to one of
+the other, the struck block leaves faster than the striker, and the energy balance is not
+positive (the fix's work is in W_ext, its energy drop matches it)."""
+
+import numpy as np
+import pytest
+
+from _physics_helpers import DX, NEOHOOKEAN, RHO, new_lmp
+
+from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR
+
+
+def _collision(dim, contact=True, scheme="verlet"):
+    """a 5^dim block at 2 m/s towards a block at rest 0.3 m away along x"""
+    if dim == 3:
+        head = """dimension 3
+boundary s s s
+lattice sc 0.1
+region box block -1 14 -1 6 -1 6
+region a block 0 4 0 4 0 4
+region b block 8 12 0 4 0 4
+"""
+    else:
+        head = """dimension 2
+boundary s s p
+lattice sq 0.1
+region box block -1 14 -1 6 -0.5 0.5
+region a block 0 4 0 4 -0.5 0.5
+region b block 8 12 0 4 -0.5 0.5
+"""
+    lmp = new_lmp()
+    lmp.commands_string(
+        f"""units si
+atom_modify map array
+{head}create_box 1 box
+create_atoms 1 region a
+create_atoms 1 region b
+group a region a
+group b region b
+mass 1 {RHO * DX**dim!r}
+pair_style pfsph
+pair_coeff * * {NEOHOOKEAN}
+neighbor {0.5 * DX} bin
+velocity a set 2.0 0 0 units box
+fix step all pfsph/integrate scheme {scheme}
+{"fix touch all pfsph/contact" if contact else ""}
+compute e all pfsph/global detectors no
+variable xa equal xcm(a,x)
+variable xb equal xcm(b,x)
+variable va equal vcm(a,x)
+variable vb equal vcm(b,x)
+run 0
+"""
+    )
+    return lmp
+
+
+def _gvec(lmp, cid, n):
+    return np.array([lmp.extract_compute(cid, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR)[i] for i in range(n)])
+
+
+@pytest.mark.parametrize("scheme", ["verlet", "rk3"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_two_blocks_touch_and_part(dim, scheme):
+    lmp = _collision(dim, scheme=scheme)
+    try:
+        P0 = _gvec(lmp, "e", 21)[3]
+        dt = lmp.extract_global("dt")
+        closest, touched, rises = 1.0, 0, 0.0
+        steps = int(round(0.3 / dt))
+        chunk = 2
+        for _ in range(steps // chunk):
+            lmp.command(f"run {chunk} pre no post no")
+            c = lmp.extract_fix("touch", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 1)
+            closest = min(closest, c)
+            touched += lmp.extract_fix("touch", LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR, 0) > 0
+            rises = max(rises, _gvec(lmp, "e", 21)[18])
+        e = _gvec(lmp, "e", 21)
+        va, vb = lmp.extract_variable("va"), lmp.extract_variable("vb")
+        assert touched >= 2, "the blocks never touched: the test would say nothing"
+        assert lmp.extract_fix("touch", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR) == 0.0  # they parted
+        assert closest > 0.5, closest  # no particle went through the other block's surface
+        assert abs(e[3] - P0) <= 1e-12 * abs(P0), (P0, e[3])  # equal and opposite forces
+        assert vb > va and vb > 1.0 and va < 1.0, (va, vb)  # the struck block leaves faster
+        assert lmp.extract_variable("xb") - lmp.extract_variable("xa") > 0.35
+        # no energy created: under the leapfrog the balance never rises (its quadrature of the
+        # fix's work is the kicks'), under rk3 by a few 1e-4 of E0 while the blocks touch, below
+        # the integrator's warning level
+        assert rises <= (1e-12 if scheme == "verlet" else 1e-3) * e[19], rises / e[19]
+        assert e[18] < 0.0, e[18]
+    finally:
+        lmp.close()
+
+
+def test_without_the_fix_the_blocks_pass_through_each_other():
+    lmp = _collision(3, contact=False)
+    try:
+        dt = lmp.extract_global("dt")
+        lmp.command(f"run {int(round(0.6 / dt))}")
+        assert lmp.extract_variable("xa") > lmp.extract_variable("xb")  # the striker came out behind
+        assert lmp.extract_variable("vb") == 0.0  # and the other block never felt it
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize(
+    "line,message",
+    [
+        ("fix touch all pfsph/contact stiffness -1", r"stiffness must be a number > 0, got -1"),
+        ("fix touch all pfsph/contact distance abc", r"distance must be a number > 0, got abc"),
+        ("fix touch all pfsph/contact stifness 1", r"unknown keyword stifness"),
+        ("fix touch all pfsph/contact distance", r"distance needs a value"),
+    ],
+)
+def test_bad_keywords_are_errors(line, message):
+    lmp = _collision(3, contact=False)
+    try:
+        with pytest.raises(Exception, match=message):
+            lmp.command(line)
+    finally:
+        lmp.close()
+
+
+def test_a_distance_at_the_support_is_an_error():
+    lmp = _collision(3, contact=False)
+    try:
+        lmp.command("fix touch all pfsph/contact distance 0.3")
+        with pytest.raises(Exception, match=r"distance 0.3 is not below the kernel support"):
+            lmp.command("run 1")
+    finally:
+        lmp.close()
