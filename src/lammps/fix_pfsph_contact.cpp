@@ -5,6 +5,7 @@
 #include "pair_pfsph.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "force.h"
@@ -63,21 +64,26 @@ void FixPfsphContact::init()
   state_ = pair_->state();
   const int D = pair_->dim();
   if (D == 1) error->all(FLERR, "fix pfsph/contact: a 1D body (pair_style pfsph dim 1) has no contact");
-  // the stiffest material's p-wave modulus: the contact's frequency sqrt(2 k / m) is then about
-  // c_p / dx, below the step's stability limit (docs/fix_pfsph_contact.md)
-  double M = 0.0;
+  // the fastest wave speed (which sets the step) and the lightest material: the frequency
+  // sqrt(2 k / m) of a contact of the lightest particles is then about c_max / dx, within the
+  // step's stability limit (docs/fix_pfsph_contact.md)
+  double rho_min = 0.0;
   for (int t = 1; t <= atom->ntypes; t++) {
-    const pfsph::Material &m = pair_->material(t);
-    M = std::max(M, m.rho0() * m.cp() * m.cp());
+    const double r = pair_->material(t).rho0();
+    rho_min = t == 1 ? r : std::min(rho_min, r);
   }
   const double dx = pair_->dx();
   d_ = distance_ > 0.0 ? distance_ : dx;
-  k_ = kc_ * M * std::pow(dx, D - 2);
+  k_ = kc_ * rho_min * pair_->cmax() * pair_->cmax() * std::pow(dx, D - 2);
+  for (auto f : modify->get_fix_by_style("^pfsph/contact$"))
+    if (f != this)
+      error->all(FLERR, "fix pfsph/contact: fixes {} and {} would both act (twice the stiffness); define one", f->id,
+                 id);
   support_ = 2.0 * pair_->h();
   if (d_ >= support_)
     error->all(FLERR,
-               "fix pfsph/contact: distance {} is not below the kernel support 2h = {}: bonded neighbours would "
-               "be taken for contacts",
+               "fix pfsph/contact: distance {:.6g} is not below the kernel support 2h = {:.6g}: bonded neighbours "
+               "would be taken for contacts",
                d_, support_);
   neighbor->add_request(this, NeighConst::REQ_FULL);
 }
@@ -97,6 +103,9 @@ void FixPfsphContact::post_force(int /*vflag*/)
   energy_ = pairs_ = 0.0;
   closest_ = 1.0;
   if (!state_ || !state_->built() || !list_) return;
+  // the ghosts' positions of this stage: LAMMPS sends them once per step, and rk2's and rk3's
+  // later stages move the owned particles again (pair pfsph itself needs no ghost positions)
+  comm->forward_comm();
   double **x = atom->x, **f = atom->f, **X0 = state_->x0();
   const int *mask = atom->mask;
   const tagint *tag = atom->tag;

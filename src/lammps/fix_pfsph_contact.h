@@ -5,8 +5,9 @@
  * Two particles of the group whose reference positions are at least the kernel support 2h apart
  * (so joined by no bond: of two bodies, or of one body folded onto itself) and whose current
  * distance r is below d (default the particle spacing dx) repel each other with
- *   f = k (d - r) along the line between them,   k = kc M dx^(D-2),
- * M the largest p-wave modulus rho0 c_p^2 of the materials (kc default 0.25); the contact energy
+ *   f = k (d - r) along the line between them,   k = kc rho_min c_max^2 dx^(D-2),
+ * rho_min the smallest density and c_max the fastest p-wave speed of the materials (kc default
+ * 0.25: a contact's frequency within the step's stability limit); the contact energy
  * 1/2 k (d - r)^2 is the fix's scalar.  Each particle's contact forces are summed in the order of
  * its neighbours' IDs, so the trajectory is the same bits on any number of ranks.  A LAMMPS
  * post_force fix: fix pfsph/integrate applies it at every stage, after the projection of each

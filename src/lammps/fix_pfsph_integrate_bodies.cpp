@@ -15,6 +15,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "group.h"
 #include "modify.h"
 #include "utils.h"
 
@@ -92,12 +93,15 @@ void FixPfsphIntegrate::find_bodies()
                nbodies_, kMaxBodies);
   for (int i = 0; i < nlocal; i++)
     body_[i] = (double) (std::lower_bound(body_ids_.begin(), body_ids_.end(), (tagint) label_[i]) - body_ids_.begin());
-  const bool contact = !modify->get_fix_by_style("^pfsph/contact$").empty();
+  const auto contacts = modify->get_fix_by_style("^pfsph/contact$");
+  const std::string contact =
+      contacts.empty() ? std::string("they pass through each other: add fix pfsph/contact (docs/fix_pfsph_contact.md)")
+      : contacts[0]->igroup == 0 ? std::string("fix pfsph/contact acts between them")
+                                 : fmt::format("fix pfsph/contact acts between the particles of its group {} only",
+                                               group->names[contacts[0]->igroup]);
   if (comm->me == 0 && nbodies_ > 1 && (first || before != nbodies_))
     utils::logmesg(lmp, "pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): {}{}\n",
-                   nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "",
-                   contact ? "fix pfsph/contact acts between them"
-                           : "they pass through each other: add fix pfsph/contact (docs/fix_pfsph_contact.md)");
+                   nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "", contact);
 }
 
 // the owned particles grouped by body, in local order within each (projections of several bodies)

@@ -237,22 +237,41 @@ template <int D> void FixPfsphState::find_partners(double support)
 template <int D> void FixPfsphState::check_volumes()
 {
   double **x = atom->x;
-  double loc[2] = {0.0, 0.0}, all[2];
+  double loc[3] = {0.0, 0.0, 0.0}, all[3];
+  double close[3] = {0.0, 0.0, 0.0};    // the first particle here with a neighbour on top of it: IDs, distance
   for (int i = 0; i < atom->nlocal; i++) {
     double nn2 = 1e300;
-    for (int k = 0; k < npartner_[i]; k++)
-      if (pcode_[i][k] == 0)
-        nn2 = std::min(nn2, (pfsph::vec_of<D>(x[plocal[i][k]]) - pfsph::vec_of<D>(x[i])).squaredNorm());
-    if (nn2 == 1e300) continue;
-    loc[0] += std::sqrt(nn2) / std::pow(vol[i], 1.0 / D);
+    int near = -1;
+    for (int k = 0; k < npartner_[i]; k++) {
+      if (pcode_[i][k] != 0) continue;
+      const double r2 = (pfsph::vec_of<D>(x[plocal[i][k]]) - pfsph::vec_of<D>(x[i])).squaredNorm();
+      if (r2 < nn2) nn2 = r2, near = k;
+    }
+    if (near < 0) continue;
+    const double r = std::sqrt(nn2) / std::pow(vol[i], 1.0 / D);
+    loc[0] += r;
     loc[1] += 1.0;
+    if (r < 0.25 && loc[2]++ == 0.0)
+      close[0] = (double) atom->tag[i], close[1] = (double) partner_[i][near], close[2] = r;
   }
-  MPI_Allreduce(loc, all, 2, MPI_DOUBLE, MPI_SUM, world);
+  MPI_Allreduce(loc, all, 3, MPI_DOUBLE, MPI_SUM, world);
   if (!(all[1] > 0.0)) return;
   const double ratio = all[0] / all[1];
   // in a periodic box a body that fills it to its outer particles (a data file's tight box, or
   // the default boundary p p p) meets its own image across the box, closer than the spacing
   const bool periodic = domain->xperiodic || (D > 1 && domain->yperiodic) || (D > 2 && domain->zperiodic);
+  // particles on top of each other (overlapping create_atoms regions, duplicated rows of a data
+  // file) double the mass there: no lattice has neighbours closer than 0.87 spacings
+  if (all[2] > 0.0 && !periodic) {
+    int mine = loc[2] > 0.0 ? comm->me : comm->nprocs, first = 0;
+    MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, world);
+    MPI_Bcast(close, 3, MPI_DOUBLE, first, world);
+    error->all(FLERR,
+               "pair pfsph: {} particle(s) have a neighbour closer than a quarter of the spacing V^(1/{}): "
+               "particles {} and {} are {:.3g} spacings apart. Particles lie on top of each other (two "
+               "create_atoms regions that overlap, or duplicated rows of a data file); remove the duplicates",
+               (bigint) all[2], D, (tagint) close[0], (tagint) close[1], close[2]);
+  }
   if ((ratio < 0.85 || ratio > 1.25) && comm->me == 0)
     error->warning(FLERR,
                    "pair pfsph: the particle volumes m / rho0 do not match the particle positions: the nearest "

@@ -75,12 +75,16 @@ CONTACT = (
 
 
 @pytest.mark.mpi
-def test_a_contact_gives_the_same_bits_on_1_and_2_ranks(tmp_path):
+@pytest.mark.parametrize("scheme", ["verlet", "rk2", "rk3"])
+def test_a_contact_gives_the_same_bits_on_1_and_2_ranks(tmp_path, scheme):
+    """(rk2's and rk3's later stages move the particles again: the contact sends the ghosts' new
+    positions first; with the positions of the step's start on the ghosts, a helper's 2D blocks
+    gained 15 % of their momentum on 2 ranks)"""
     finals = {}
     for nz in (1, 2):
         wd = tmp_path / f"np{nz}"
         wd.mkdir()
-        deck = CONTACT.format(nz=nz, scheme="verlet").replace("run             120", "run             150")
+        deck = CONTACT.format(nz=nz, scheme=scheme).replace("run             120", "run             150")
         rc, out = run_lmp(deck, np=nz, cwd=wd, timeout=120)
         assert rc == 0 and not error_lines(out), out[-3000:]
         finals[nz] = read_dump(wd / "final.dump")[0].sorted("id")

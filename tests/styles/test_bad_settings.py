@@ -216,6 +216,11 @@ CASES = [
     ),
     ("two-integrators", before_run(BASE, "fix             extra all nve"), [r"nve", r"integrat"]),
     (
+        "particles-on-top-of-each-other",
+        edit(BASE, "create_atoms", "create_atoms    1 region body\ncreate_atoms    1 single 0.1 0.1 0.1 units box"),
+        [r"2 particle\(s\) have a neighbour closer than a quarter of the spacing", r"on top of each other"],
+    ),
+    (
         "pair-hybrid-overlay",
         edit(
             edit(BASE, "pair_style", "pair_style      hybrid/overlay pfsph hratio 1.3 soft 0.09"),

@@ -132,3 +132,13 @@ def test_a_distance_at_the_support_is_an_error():
             lmp.command("run 1")
     finally:
         lmp.close()
+
+
+def test_two_contact_fixes_are_an_error():
+    lmp = _collision(3)
+    try:
+        lmp.command("fix touch2 all pfsph/contact")
+        with pytest.raises(Exception, match=r"fixes touch2? and touch2? would both act \(twice the stiffness\)"):
+            lmp.command("run 1")
+    finally:
+        lmp.close()
