@@ -151,8 +151,11 @@ void FixPfsphIntegrate::limit_step_at_setup(bool kept)
 void FixPfsphIntegrate::report_step_limit()
 {
   if (!(dstrain_ > 0.0) || comm->me != 0 || update->nsteps <= 0) return;
+  // (a rigid motion deforms nothing: no step to name)
   const std::string peak =
-      fmt::format("the largest strain increment of a step was {:.3g} (step {})", strain_peak_, strain_peak_step_);
+      strain_peak_ > 0.0
+          ? fmt::format("the largest strain increment of a step was {:.3g} (step {})", strain_peak_, strain_peak_step_)
+          : std::string("no step deformed the body");
   if (limited_steps_ == 0) {
     utils::logmesg(lmp, "pfsph/integrate: dstrain {:.3g}: {}; no step was shortened\n", dstrain_, peak);
     return;

@@ -107,3 +107,18 @@ def test_the_log_names_the_bodies(tmp_path):
     text = log.read_text()
     assert text.count("the particles form 2 separate bodies") == 1  # (once, not at every set-up)
     assert "they pass through each other: add fix pfsph/contact" in text
+
+
+def test_a_rigid_motion_names_no_step_in_the_strain_line(tmp_path):
+    """The end-of-run line of the deformation-rate limit names the step of the largest strain
+    increment; a body moving rigidly has none ('step -1' before)."""
+    log = tmp_path / "log.lammps"
+    lmp = _two_blocks(3, log=log)
+    try:
+        lmp.command("velocity all set 0.5 0 0 units box")
+        lmp.command("run 20")
+    finally:
+        lmp.close()
+    text = log.read_text()
+    assert "dstrain 0.2: no step deformed the body; no step was shortened" in text
+    assert "(step -1)" not in text
