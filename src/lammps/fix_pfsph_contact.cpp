@@ -5,7 +5,6 @@
 #include "pair_pfsph.h"
 
 #include "atom.h"
-#include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "force.h"
@@ -103,9 +102,7 @@ void FixPfsphContact::post_force(int /*vflag*/)
   energy_ = pairs_ = 0.0;
   closest_ = 1.0;
   if (!state_ || !state_->built() || !list_) return;
-  // the ghosts' positions of this stage: LAMMPS sends them once per step, and rk2's and rk3's
-  // later stages move the owned particles again (pair pfsph itself needs no ghost positions)
-  comm->forward_comm();
+  // (the ghosts are at this stage's positions: fix pfsph/integrate sends them before its own stages)
   double **x = atom->x, **f = atom->f, **X0 = state_->x0();
   const int *mask = atom->mask;
   const tagint *tag = atom->tag;

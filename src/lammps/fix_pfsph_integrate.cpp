@@ -170,8 +170,7 @@ void FixPfsphIntegrate::init()
                  "integrator (to prescribe the motion of particles use fix pfsph/velocity, which takes "
                  "constants and variables)",
                  f->id, f->style);
-  // the time step is this fix's (cfl, the stability check, dstrain); a fix that resets it at
-  // every step would change it behind the bookkeeping of the energy and the leapfrog's kept force
+  // the time step is this fix's: a fix that resets it would go behind the bookkeeping and kept force
   for (auto f : modify->get_fix_by_style("^dt/reset"))
     error->all(FLERR,
                "fix pfsph/integrate sets the time step itself; fix {} (dt/reset) cannot be used with it: to "
@@ -222,8 +221,7 @@ void FixPfsphIntegrate::init()
   for (auto f : modify->get_fix_list())
     if (f != this && (f->setmask() & FixConst::POST_FORCE)) force_fixes_.push_back(f);
   have_force_fixes_ = !force_fixes_.empty();
-  // when every one of them reports its potential energy (walls, springs, gravity, addforce) in a
-  // box without periodic axes, their work must match its change (check_balance)
+  // with every one's potential energy (walls, springs, gravity) and no periodic axis, their work must match it
   fix_energies_known_ = have_force_fixes_ && !(domain->xperiodic || domain->yperiodic || domain->zperiodic);
   for (auto f : force_fixes_) fix_energies_known_ = fix_energies_known_ && f->energy_global_flag && f->scalar_flag;
   // rk3 keeps the angular momentum exactly when nothing else changes it (docs/theory.md (49b))
@@ -263,8 +261,8 @@ void FixPfsphIntegrate::set_timestep()
   state->set_integrator_step({update->dt, dt_base_, dt_mode_cfl == 0});
 }
 
-// after read_restart: the step the writing run's fix set last, from the particles' restart
-// records, becomes the state fix's record (its base a timestep given, as the file gives it)
+// after read_restart: the writing run's last step (particles' restart records) becomes the state
+// fix's record (its base a timestep given, as the file gives it)
 void FixPfsphIntegrate::take_restored_step()
 {
   // (once per instance, on every rank: a rank may own no particle of the file)
@@ -575,17 +573,19 @@ void FixPfsphIntegrate::pre_reverse(int /*eflag*/, int /*vflag*/)
 }
 
 // an evaluation of the integrator's own (a stage LAMMPS does not ask for): the residual, its
-// projection, then the force fixes, as after LAMMPS's evaluation
+// projection, then the force fixes, as after LAMMPS's evaluation, with the ghosts at this stage's
+// positions (LAMMPS sends them once per step; fix pfsph/contact reads them)
 void FixPfsphIntegrate::evaluate_stage(bool energy, int lever)
 {
   pair->evaluate(energy);
   project(lever);
   keep_internal_force();
-  if (have_force_fixes_) modify->post_force(0);
+  if (!have_force_fixes_) return;
+  comm->forward_comm();
+  modify->post_force(0);
 }
 
-// the body's own force (projected), kept to tell the force fixes' part from it (their work, the
-// leapfrog's kept force)
+// the body's own force (projected), kept to tell the force fixes' part from it (work, kept force)
 void FixPfsphIntegrate::keep_internal_force()
 {
   if (!have_force_fixes_) return;

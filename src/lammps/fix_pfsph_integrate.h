@@ -140,9 +140,6 @@ class FixPfsphIntegrate : public Fix {
   int nmax_stage = 0;
   std::vector<pfsph::ExactSum> projection_sums;    // their exact global sums, one set per body
   std::vector<int64_t> limb_sums, limb_send;
-  std::vector<pfsph::projection::Multipliers> proj_mul_;    // each body's multipliers, of the last projection
-  std::vector<double> proj_c1d_;
-  std::vector<Eigen::Vector3d> proj_lam_, proj_beta_;
 
   // the energy bookkeeping: rank-local integrals of the powers since the first run, with the
   // quadrature weights of the scheme's stages
@@ -170,6 +167,7 @@ class FixPfsphIntegrate : public Fix {
   std::vector<double> label_;       // find_bodies' labels of the owned and ghost particles
   std::vector<int> body_order_;     // the owned particles grouped by body (projections of several)
   std::vector<int> body_start_;     // where each body's particles begin in it (nbodies_ + 1)
+  long grouped_epoch_ = -1;         // the state's bond epoch of that grouping (-1: none)
   void group_by_body();
   void report_communication() const;
   double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation

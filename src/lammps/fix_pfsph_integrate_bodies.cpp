@@ -85,6 +85,7 @@ void FixPfsphIntegrate::find_bodies()
   const int before = nbodies_;
   const bool first = body_ids_.empty();
   body_ids_ = all;
+  grouped_epoch_ = -1;    // (body_ changed: group again)
   nbodies_ = std::max((int) all.size(), 1);
   if (angmom_ && nbodies_ > kMaxBodies)
     error->all(FLERR,
@@ -104,10 +105,13 @@ void FixPfsphIntegrate::find_bodies()
                    nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "", contact);
 }
 
-// the owned particles grouped by body, in local order within each (projections of several bodies)
+// the owned particles grouped by body, in local order within each (projections of several
+// bodies); the particles move only at reneighbouring, which changes the state's bond epoch
 void FixPfsphIntegrate::group_by_body()
 {
   const int nlocal = atom->nlocal;
+  if (grouped_epoch_ == state->bond_epoch() && (int) body_order_.size() == nlocal) return;
+  grouped_epoch_ = state->bond_epoch();
   body_start_.assign(nbodies_ + 1, 0);
   for (int i = 0; i < nlocal; i++) body_start_[(int) body_[i] + 1]++;
   for (int b = 0; b < nbodies_; b++) body_start_[b + 1] += body_start_[b];

@@ -224,36 +224,26 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
     }
     MPI_Allreduce(limb_send.data(), limb_sums.data(), (int) (width * nb_all), MPI_INT64_T, MPI_SUM, world);
   }
-  // each body's multipliers (as plain numbers: the loop's stores into f could alias an Eigen
-  // vector captured by the closure, which would then be read again for every particle), and in 1D
-  // correct()'s lambda x xhat + beta with the lever arm (x, 0, 0) and lambda = 0, one number per body
-  std::vector<pr::Multipliers> &muls = proj_mul_;
-  std::vector<double> &c1ds = proj_c1d_;
-  std::vector<Eigen::Vector3d> &lams = proj_lam_, &betas = proj_beta_;
-  if ((int) muls.size() != nb_all) {
-    muls.resize(nb_all);
-    c1ds.resize(nb_all);
-    lams.resize(nb_all);
-    betas.resize(nb_all);
-  }
+  // body by body: its multipliers, the correction of its particles, and the work rate of the
+  // correction, sum v . V (lambda x xhat + beta) = beta . sum V v + lambda . sum V xhat x v (a
+  // diagnostic of the energy balance: the threads may change its last bits, never the trajectory)
+  const bool end_of_step = mode == RK2_END;
+  double p = 0.0;
   for (int bi = 0; bi < nb_all; bi++) {
     double sums[pr::kTerms] = {};
     sums[0] = volume_sums_[bi];
     projection_sums[bi].finish(limb_sums.data() + width * bi, sums + 1);
-    pr::solve(D, sums, lams[bi], betas[bi]);
+    Eigen::Vector3d lam, beta;
+    pr::solve(D, sums, lam, beta);
+    // (the multipliers as plain numbers: the loop's stores into f could alias an Eigen vector
+    // captured by the closure, which would then be read again for every particle; in 1D,
+    // correct()'s lambda x xhat + beta with the lever arm (x, 0, 0) and lambda = 0 is one number)
+    const pr::Multipliers mu(lam, beta);
     const double zero[3] = {0.0, 0.0, 0.0};
-    c1ds[bi] = pr::fused(lams[bi][1], zero[2], -pr::rounded(lams[bi][2] * zero[1])) + betas[bi][0];
-    muls[bi] = pr::Multipliers(lams[bi], betas[bi]);
-  }
-  const bool end_of_step = mode == RK2_END;
-  const pr::Multipliers *mul = muls.data();
-  const double *c1d = c1ds.data();
-  for (int bi = 0; bi < nb_all; bi++) {
+    const double c = pr::fused(lam[1], zero[2], -pr::rounded(lam[2] * zero[1])) + beta[0];
     int first, count;
     range(bi, first, count);
     over_particles(count, nth, [=](int, int lo, int hi) {
-      const pr::Multipliers mu = mul[bi];
-      const double c = c1d[bi];
       for (int k = first + lo; k < first + hi; k++) {
         const int i = order ? order[k] : k;
         double *fi = ff + 3 * i;
@@ -270,21 +260,16 @@ template <int D> void FixPfsphIntegrate::project_t(int mode)
         }
       }
     });
-  }
-  // the work rate of the correction, sum v . V (lambda x xhat + beta) = beta . sum V v +
-  // lambda . sum V xhat x v (a diagnostic of the energy balance: the threads may change its last
-  // bits, never the trajectory)
-  double p = 0.0;
-  for (int bi = 0; bi < nb_all; bi++)
     for (int t = 0; t < nt1; t++) {
       const double *mine = pw_all + 6 * (nt1 * bi + t);
       if (D == 1) {
-        p += c1d[bi] * mine[0];
+        p += c * mine[0];
       } else {
-        for (int a = 0; a < D; a++) p += betas[bi][a] * mine[a];
-        for (int a = 0; a < 3; a++) p += lams[bi][a] * mine[3 + a];
+        for (int a = 0; a < D; a++) p += beta[a] * mine[a];
+        for (int a = 0; a < 3; a++) p += lam[a] * mine[3 + a];
       }
     }
+  }
   proj_power_ = p;
 }
 

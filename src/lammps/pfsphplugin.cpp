@@ -175,8 +175,8 @@ extern "C" __attribute__((visibility("default"))) void lammpsplugin_init(void *l
 #endif
   // (in the copy that registers the styles, so once)
   const char *sums = std::getenv("PFSPH_SUM_VECTORS");
-  if (pfsph::ExactSum::vectors_requested(sums) == -2 && ((LAMMPS *) lmp)->comm->me == 0)
-    utils::logmesg((LAMMPS *) lmp,
+  if (pfsph::ExactSum::vectors_requested(sums) == -2 && l->comm->me == 0)
+    utils::logmesg(l,
                    "pfsph: WARNING: PFSPH_SUM_VECTORS='{}' is not auto, wide or narrow; using auto ({} vectors on "
                    "this CPU)\n",
                    sums, pfsph::ExactSum::wide_vectors() ? "wide" : "128-bit");
