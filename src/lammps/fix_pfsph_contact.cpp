@@ -9,7 +9,6 @@
 #include "error.h"
 #include "force.h"
 #include "modify.h"
-#include "neigh_list.h"
 #include "neighbor.h"
 #include "utils.h"
 
@@ -84,61 +83,125 @@ void FixPfsphContact::init()
                "fix pfsph/contact: distance {:.6g} is not below the kernel support 2h = {:.6g}: bonded neighbours "
                "would be taken for contacts",
                d_, support_);
-  neighbor->add_request(this, NeighConst::REQ_FULL);
-}
-
-void FixPfsphContact::init_list(int /*id*/, NeighList *ptr)
-{
-  list_ = ptr;
+  // (no LAMMPS neighbour list: one within the pair's cutoff holds some 230 neighbours per particle
+  // at hratio 1.3, of which only those within d can touch; find_candidates bins by d + skin)
+  candidates_epoch_ = -1;
 }
 
 void FixPfsphContact::setup(int vflag)
 {
+  candidates_epoch_ = -1;
   post_force(vflag);
+}
+
+/* ----------------------------------------------------------------------
+   at each reneighbouring (the state's bond epoch): the pairs of the group closer than d + skin
+   whose reference distance is at least 2h, each particle's partners in ID order.  LAMMPS
+   reneighbours before any particle has moved skin/2 from its position then, so no other pair can
+   come within d before the next one (the guarantee of LAMMPS's own lists, with d for the cutoff).
+   Bins of at least d + skin over the owned and ghost particles of the group; a ghost shell of
+   2h + skin holds every partner (local)
+------------------------------------------------------------------------- */
+
+void FixPfsphContact::find_candidates()
+{
+  candidates_epoch_ = state_->bond_epoch();
+  const int nlocal = atom->nlocal, nall = nlocal + atom->nghost;
+  double **x = atom->x, **X0 = state_->x0();
+  const int *mask = atom->mask;
+  const tagint *tag = atom->tag;
+  const int D = pair_->dim();
+  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
+  const double reach = d_ + neighbor->skin, reach2 = reach * reach, s2 = support_ * support_;
+  cand_first_.assign(1, 0);
+  cand_i_.clear();
+  cand_j_.clear();
+  double lo[3] = {0.0, 0.0, 0.0}, hi[3] = {0.0, 0.0, 0.0};
+  int members = 0;
+  for (int i = 0; i < nall; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int a = 0; a < D; a++) {
+      lo[a] = members ? std::min(lo[a], x[i][a]) : x[i][a];
+      hi[a] = members ? std::max(hi[a], x[i][a]) : x[i][a];
+    }
+    members++;
+  }
+  if (members < 2) return;
+  // bins no smaller than the reach, and no more of them than about twice the particles (a sparse
+  // scene in a wide box): a particle's partners are then in its own and the adjacent bins
+  double size = reach;
+  long nbin[3] = {1, 1, 1};
+  for (;;) {
+    double total = 1.0;
+    for (int a = 0; a < D; a++) total *= 1.0 + std::floor((hi[a] - lo[a]) / size);
+    if (total <= 2.0 * members + 27.0) break;
+    size *= 1.25;
+  }
+  for (int a = 0; a < D; a++) nbin[a] = 1 + (long) ((hi[a] - lo[a]) / size);
+  auto bin_of = [&](const double *xi, long c[3]) {
+    for (int a = 0; a < 3; a++) c[a] = a < D ? std::min(nbin[a] - 1, (long) ((xi[a] - lo[a]) / size)) : 0;
+  };
+  bin_head_.assign(nbin[0] * nbin[1] * nbin[2], -1);
+  bin_next_.assign(nall, -1);
+  long c[3];
+  for (int i = nall - 1; i >= 0; i--) {
+    if (!(mask[i] & groupbit)) continue;
+    bin_of(x[i], c);
+    const long b = (c[2] * nbin[1] + c[1]) * nbin[0] + c[0];
+    bin_next_[i] = bin_head_[b];
+    bin_head_[b] = i;
+  }
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    touching_.clear();
+    bin_of(x[i], c);
+    long n[3];
+    for (n[2] = std::max(0L, c[2] - 1); n[2] <= std::min(nbin[2] - 1, c[2] + 1); n[2]++)
+      for (n[1] = std::max(0L, c[1] - 1); n[1] <= std::min(nbin[1] - 1, c[1] + 1); n[1]++)
+        for (n[0] = std::max(0L, c[0] - 1); n[0] <= std::min(nbin[0] - 1, c[0] + 1); n[0]++)
+          for (int j = bin_head_[(n[2] * nbin[1] + n[1]) * nbin[0] + n[0]]; j >= 0; j = bin_next_[j]) {
+            if (j == i) continue;
+            double r2 = 0.0;
+            for (int a = 0; a < D; a++) r2 += (x[i][a] - x[j][a]) * (x[i][a] - x[j][a]);
+            if (r2 >= reach2) continue;
+            // joined by a bond (reference distance below the support): the body's own business
+            double dX[3] = {X0[i][0] - X0[j][0], X0[i][1] - X0[j][1], X0[i][2] - X0[j][2]};
+            if (periodic) domain->minimum_image_big(FLERR, dX);
+            double R2 = 0.0;
+            for (int a = 0; a < D; a++) R2 += dX[a] * dX[a];
+            if (R2 < s2) continue;
+            touching_.emplace_back(tag[j], j);
+          }
+    if (touching_.empty()) continue;
+    // in the order of the partners' IDs, whatever order the particles have on this rank
+    std::sort(touching_.begin(), touching_.end());
+    cand_i_.push_back(i);
+    for (const auto &t : touching_) cand_j_.push_back(t.second);
+    cand_first_.push_back((int) cand_j_.size());
+  }
 }
 
 void FixPfsphContact::post_force(int /*vflag*/)
 {
   energy_ = pairs_ = 0.0;
   closest_ = 1.0;
-  if (!state_ || !state_->built() || !list_) return;
+  if (!state_ || !state_->built()) return;
   // (the ghosts are at this stage's positions: fix pfsph/integrate sends them before its own stages)
-  double **x = atom->x, **f = atom->f, **X0 = state_->x0();
-  const int *mask = atom->mask;
-  const tagint *tag = atom->tag;
+  double **x = atom->x, **f = atom->f;
   const int D = pair_->dim();
-  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
-  const double d2 = d_ * d_, s2 = support_ * support_;
-  for (int ii = 0; ii < list_->inum; ii++) {
-    const int i = list_->ilist[ii];
-    if (!(mask[i] & groupbit)) continue;
-    const int *jlist = list_->firstneigh[i];
-    touching_.clear();
-    for (int jj = 0; jj < list_->numneigh[i]; jj++) {
-      const int j = jlist[jj] & NEIGHMASK;
-      if (!(mask[j] & groupbit)) continue;
-      double r2 = 0.0;
-      for (int a = 0; a < D; a++) r2 += (x[i][a] - x[j][a]) * (x[i][a] - x[j][a]);
-      if (r2 >= d2) continue;
-      // joined by a bond (reference distance below the support): the body's own business
-      double dX[3] = {X0[i][0] - X0[j][0], X0[i][1] - X0[j][1], X0[i][2] - X0[j][2]};
-      if (periodic) domain->minimum_image_big(FLERR, dX);
-      double R2 = 0.0;
-      for (int a = 0; a < D; a++) R2 += dX[a] * dX[a];
-      if (R2 < s2) continue;
-      touching_.emplace_back(tag[j], j);
-    }
-    if (touching_.empty()) continue;
-    // in the order of the partners' IDs, whatever order the neighbour list has on this rank
-    std::sort(touching_.begin(), touching_.end());
+  const double d2 = d_ * d_;
+  if (candidates_epoch_ != state_->bond_epoch()) find_candidates();
+  for (size_t c = 0; c < cand_i_.size(); c++) {
+    const int i = cand_i_[c];
     double fi[3] = {0.0, 0.0, 0.0};
-    for (const auto &t : touching_) {
-      const int j = t.second;
+    for (int k = cand_first_[c]; k < cand_first_[c + 1]; k++) {
+      const int j = cand_j_[k];
       double del[3] = {0.0, 0.0, 0.0}, r2 = 0.0;
       for (int a = 0; a < D; a++) {
         del[a] = x[i][a] - x[j][a];
         r2 += del[a] * del[a];
       }
+      if (r2 >= d2) continue;
       const double r = std::sqrt(r2), over = d_ - r;
       // (two particles at one point: no direction, no force)
       const double fr = r > 0.0 ? k_ * over / r : 0.0;

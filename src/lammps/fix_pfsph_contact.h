@@ -29,24 +29,29 @@ class FixPfsphContact : public Fix {
   FixPfsphContact(class LAMMPS *, int, char **);
   int setmask() override;
   void init() override;
-  void init_list(int, class NeighList *) override;
   void setup(int) override;
   void post_force(int) override;
   double compute_scalar() override;
   double compute_vector(int) override;
 
  private:
+  void find_candidates();
   double kc_ = 0.25;            // stiffness factor (keyword stiffness)
   double distance_ = 0.0;       // contact distance (keyword distance; 0: the particle spacing)
   double k_ = 0.0, d_ = 0.0;    // in use (init)
   double support_ = 0.0;        // reference distance from which two particles are not bonded
-  class NeighList *list_ = nullptr;
   class PairPfsph *pair_ = nullptr;
   class FixPfsphState *state_ = nullptr;
-  double energy_ = 0.0;                             // rank-local contact energy of the last call
-  double pairs_ = 0.0;                              // rank-local particles in contact (counted from each side)
-  double closest_ = 0.0;                            // rank-local smallest r / d of a contact (1: none)
-  std::vector<std::pair<tagint, int>> touching_;    // scratch: one particle's contacts, by ID
+  double energy_ = 0.0;     // rank-local contact energy of the last call
+  double pairs_ = 0.0;      // rank-local particles in contact (counted from each side)
+  double closest_ = 0.0;    // rank-local smallest r / d of a contact (1: none)
+  // the pairs that can touch before the next reneighbouring (find_candidates): the owned particles
+  // cand_i_[c] with partners, whose local indices are cand_j_[cand_first_[c] .. cand_first_[c+1]),
+  // in ID order
+  std::vector<int> cand_i_, cand_first_, cand_j_;
+  long candidates_epoch_ = -1;                      // the state's bond epoch they were found at
+  std::vector<int> bin_head_, bin_next_;            // scratch: the bins' particle chains
+  std::vector<std::pair<tagint, int>> touching_;    // scratch: one particle's partners, by ID
 };
 
 }    // namespace LAMMPS_NS

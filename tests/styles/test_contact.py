@@ -13,23 +13,27 @@ from _physics_helpers import DX, NEOHOOKEAN, RHO, new_lmp
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR
 
 
-def _collision(dim, contact=True, scheme="verlet"):
-    """a 5^dim block at 2 m/s towards a block at rest 0.3 m away along x"""
+def _collision(dim, contact=True, scheme="verlet", skin=0.5, far=False, options=""):
+    """a 5^dim block at 2 m/s towards a block at rest 0.3 m away along x (skin: the neighbour
+    skin in particle spacings; far: a third block at rest 40 m away, created last; options: more
+    keywords of fix pfsph/integrate)"""
     if dim == 3:
-        head = """dimension 3
+        head = f"""dimension 3
 boundary s s s
 lattice sc 0.1
-region box block -1 14 -1 6 -1 6
+region box block -1 {404 if far else 14} -1 6 -1 6
 region a block 0 4 0 4 0 4
 region b block 8 12 0 4 0 4
+region c block 396 400 0 4 0 4
 """
     else:
-        head = """dimension 2
+        head = f"""dimension 2
 boundary s s p
 lattice sq 0.1
-region box block -1 14 -1 6 -0.5 0.5
+region box block -1 {404 if far else 14} -1 6 -0.5 0.5
 region a block 0 4 0 4 -0.5 0.5
 region b block 8 12 0 4 -0.5 0.5
+region c block 396 400 0 4 -0.5 0.5
 """
     lmp = new_lmp()
     lmp.commands_string(
@@ -38,14 +42,15 @@ atom_modify map array
 {head}create_box 1 box
 create_atoms 1 region a
 create_atoms 1 region b
+{"create_atoms 1 region c" if far else ""}
 group a region a
 group b region b
 mass 1 {RHO * DX**dim!r}
 pair_style pfsph
 pair_coeff * * {NEOHOOKEAN}
-neighbor {0.5 * DX} bin
+neighbor {skin * DX} bin
 velocity a set 2.0 0 0 units box
-fix step all pfsph/integrate scheme {scheme}
+fix step all pfsph/integrate scheme {scheme} {options}
 {"fix touch all pfsph/contact" if contact else ""}
 compute e all pfsph/global detectors no
 variable xa equal xcm(a,x)
@@ -93,6 +98,43 @@ def test_two_blocks_touch_and_part(dim, scheme):
         assert e[18] < 0.0, e[18]
     finally:
         lmp.close()
+
+
+def _state(lmp, n):
+    """positions and velocities of the first n particles by ID, after 0.3 s"""
+    lmp.command(f"run {int(round(0.3 / lmp.extract_global('dt')))}")
+    x = np.array(lmp.gather_atoms("x", 1, 3)).reshape(-1, 3)[:n]
+    v = np.array(lmp.gather_atoms("v", 1, 3)).reshape(-1, 3)[:n]
+    return x, v
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_pairs_found_at_reneighbouring_cover_the_skin(dim):
+    """The fix looks for its pairs only at LAMMPS's reneighbourings, within d + skin.  A skin of
+    three spacings (a rebuild every few dozen steps while the striker closes the gap at 2 m/s)
+    gives the same bits as half a spacing: a pair that came within d between two rebuilds and
+    was missed would change them.  So does a third body 40 m away, which spreads the particles
+    over some 10^4 bins of d + skin (the bins then widen) and touches nothing; that comparison is
+    made without D2, whose cap follows the integrator's estimate of the largest frequency of all
+    the particles together, which the third body moves in its third digit."""
+    n = 2 * 5**dim
+    runs = {}
+    for key, kw in {
+        "narrow": {},
+        "wide": {"skin": 3.0},
+        "narrow, no D2": {"options": "kappa2 0"},
+        "far, no D2": {"far": True, "options": "kappa2 0"},
+    }.items():
+        lmp = _collision(dim, **kw)
+        try:
+            runs[key] = _state(lmp, n)
+        finally:
+            lmp.close()
+    for ref, key in (("narrow", "wide"), ("narrow, no D2", "far, no D2")):
+        (x0, v0), (x, v) = runs[ref], runs[key]
+        # the blocks did collide (the struck block moves), so the comparison says something
+        assert v0[n // 2 :, 0].mean() > 1.0, v0[n // 2 :, 0].mean()
+        assert np.array_equal(x, x0) and np.array_equal(v, v0), (key, np.abs(x - x0).max(), np.abs(v - v0).max())
 
 
 def test_without_the_fix_the_blocks_pass_through_each_other():
