@@ -5,6 +5,7 @@
 #include "pair_pfsph.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "domain.h"
 #include "error.h"
 #include "force.h"
@@ -86,11 +87,52 @@ void FixPfsphContact::init()
   // (no LAMMPS neighbour list: one within the pair's cutoff holds some 230 neighbours per particle
   // at hratio 1.3, of which only those within d can touch; find_candidates bins by d + skin)
   candidates_epoch_ = -1;
+  warn_reneighbouring();
+}
+
+// the pairs are found at LAMMPS's reneighbourings: say so when these are not made before a
+// particle has moved skin/2 (neigh_modify), once per setting
+void FixPfsphContact::warn_reneighbouring()
+{
+  std::string what;
+  if (neighbor->build_once) what = "once yes";
+  else if (!neighbor->dist_check || neighbor->every > 1 || neighbor->delay > 0)
+    what = fmt::format("every {} delay {} check {}", neighbor->every, neighbor->delay,
+                       neighbor->dist_check ? "yes" : "no");
+  if (what == warned_neigh_) return;
+  warned_neigh_ = what;
+  if (what.empty() || comm->me != 0) return;
+  if (neighbor->build_once)
+    error->warning(FLERR,
+                   "fix pfsph/contact: with neigh_modify once yes LAMMPS does not reneighbour during a run, and the "
+                   "fix finds its pairs only then: no contact that was not there at the run's start can act; use "
+                   "neigh_modify once no every 1 delay 0 check yes");
+  else
+    error->warning(FLERR,
+                   "fix pfsph/contact: neigh_modify {}: the fix finds its pairs when LAMMPS reneighbours, and "
+                   "where that waits after a particle moved skin/2 a pair can come within the contact distance "
+                   "unseen; its force then starts late and deep, creating energy that the balance books as "
+                   "external work (W_ext) and cannot see; use neigh_modify every 1 delay 0 check yes",
+                   what);
+}
+
+void FixPfsphContact::post_run()
+{
+  // LAMMPS's count of builds made later than its rule allowed (every, delay): pairs may have been
+  // missed (docs/fix_pfsph_contact.md)
+  const bigint late = neighbor->ndanger - danger_at_setup_;
+  if (late > 0 && comm->me == 0)
+    error->warning(FLERR,
+                   "fix pfsph/contact: LAMMPS made {} dangerous neighbour builds in this run (a particle had moved "
+                   "more than skin/2 before one): contacts may have been missed; use neigh_modify every 1 delay 0 "
+                   "check yes",
+                   late);
 }
 
 void FixPfsphContact::setup(int vflag)
 {
   candidates_epoch_ = -1;
+  danger_at_setup_ = neighbor->ndanger;
   post_force(vflag);
 }
 

@@ -19,6 +19,7 @@
 
 #include "fix.h"
 
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -31,11 +32,13 @@ class FixPfsphContact : public Fix {
   void init() override;
   void setup(int) override;
   void post_force(int) override;
+  void post_run() override;
   double compute_scalar() override;
   double compute_vector(int) override;
 
  private:
   void find_candidates();
+  void warn_reneighbouring();
   double kc_ = 0.25;            // stiffness factor (keyword stiffness)
   double distance_ = 0.0;       // contact distance (keyword distance; 0: the particle spacing)
   double k_ = 0.0, d_ = 0.0;    // in use (init)
@@ -50,6 +53,8 @@ class FixPfsphContact : public Fix {
   // in ID order
   std::vector<int> cand_i_, cand_first_, cand_j_;
   long candidates_epoch_ = -1;                      // the state's bond epoch they were found at
+  bigint danger_at_setup_ = 0;                      // LAMMPS's dangerous builds before this run
+  std::string warned_neigh_;                        // the neigh_modify setting last warned about
   std::vector<int> bin_head_, bin_next_;            // scratch: the bins' particle chains
   std::vector<std::pair<tagint, int>> touching_;    // scratch: one particle's partners, by ID
 };

@@ -163,6 +163,7 @@ class FixPfsphIntegrate : public Fix {
   void find_bodies();
   int nbodies_ = 1;
   std::vector<tagint> body_ids_;    // the bodies' labels, ascending (the same on every rank)
+  std::string bodies_line_;         // the log line last printed about the bodies (find_bodies)
   double *body_ = nullptr;          // per atom: the index of its body (owned particles; moves with them)
   std::vector<double> label_;       // find_bodies' labels of the owned and ghost particles
   std::vector<int> body_order_;     // the owned particles grouped by body (projections of several)

@@ -151,22 +151,27 @@ void FixPfsphIntegrate::check_fix_work()
   fix_scale_ = std::max(fix_scale_, std::max(std::fabs(work), std::fabs(drop)));
   const double scale = std::fabs(E0_) + fix_scale_;
   if (!(scale > 0.0) || mismatch <= kFixWarn * scale) return;
-  std::string names;
+  std::string names, late;
   for (auto f : force_fixes_) names += fmt::format("{}{} ({})", names.empty() ? "" : ", ", f->id, f->style);
+  // a contact that LAMMPS's reneighbouring let come within its distance unseen acts late and deep
+  const bool waits = neighbor->build_once || !neighbor->dist_check || neighbor->every > 1 || neighbor->delay > 0;
+  for (auto f : force_fixes_)
+    if (waits && utils::strmatch(f->style, "^pfsph/contact"))
+      late = "; or a contact found late: neigh_modify every 1 delay 0 check yes";
   if (mismatch > kBalanceError * scale)
     error->all(FLERR,
                "fix pfsph/integrate: the force fixes {} did {:.4g} more work on the body by step {} than their "
                "energy went down by: the time step is too large for their stiffness (a stiff wall or spring); "
-               "lower cfl or make them softer",
-               names, mismatch, update->ntimestep);
+               "lower cfl or make them softer{}",
+               names, mismatch, update->ntimestep, late);
   if (!warned_fixes_) {
     warned_fixes_ = true;
     if (comm->me == 0)
       error->warning(FLERR,
                      "fix pfsph/integrate: the force fixes {} did {:.4g} more work by step {} than their energy "
                      "went down by ({:.3g} of |E0| + their largest work): the time step may be too large for their "
-                     "stiffness",
-                     names, mismatch, update->ntimestep, mismatch / scale);
+                     "stiffness{}",
+                     names, mismatch, update->ntimestep, mismatch / scale, late);
   }
 }
 

@@ -82,8 +82,6 @@ void FixPfsphIntegrate::find_bodies()
   MPI_Allgatherv(mine.data(), n, MPI_LMP_TAGINT, all.data(), counts.data(), starts.data(), MPI_LMP_TAGINT, world);
   std::sort(all.begin(), all.end());
   all.erase(std::unique(all.begin(), all.end()), all.end());
-  const int before = nbodies_;
-  const bool first = body_ids_.empty();
   body_ids_ = all;
   grouped_epoch_ = -1;    // (body_ changed: group again)
   nbodies_ = std::max((int) all.size(), 1);
@@ -95,14 +93,31 @@ void FixPfsphIntegrate::find_bodies()
   for (int i = 0; i < nlocal; i++)
     body_[i] = (double) (std::lower_bound(body_ids_.begin(), body_ids_.end(), (tagint) label_[i]) - body_ids_.begin());
   const auto contacts = modify->get_fix_by_style("^pfsph/contact$");
-  const std::string contact =
+  std::string contact =
       contacts.empty() ? std::string("they pass through each other: add fix pfsph/contact (docs/fix_pfsph_contact.md)")
       : contacts[0]->igroup == 0 ? std::string("fix pfsph/contact acts between them")
                                  : fmt::format("fix pfsph/contact acts between the particles of its group {} only",
                                                group->names[contacts[0]->igroup]);
-  if (comm->me == 0 && nbodies_ > 1 && (first || before != nbodies_))
-    utils::logmesg(lmp, "pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): {}{}\n",
-                   nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "", contact);
+  if (!contacts.empty() && contacts[0]->igroup != 0 && nbodies_ > 1 && nbodies_ <= (1 << 16)) {
+    // how many bodies the group reaches into: one alone can touch only itself
+    std::vector<int> in(nbodies_, 0), in_all(nbodies_, 0);
+    for (int i = 0; i < nlocal; i++)
+      if (atom->mask[i] & contacts[0]->groupbit) in[(int) body_[i]] = 1;
+    MPI_Allreduce(in.data(), in_all.data(), nbodies_, MPI_INT, MPI_MAX, world);
+    const int reached = std::accumulate(in_all.begin(), in_all.end(), 0);
+    contact += fmt::format(", which holds particles of {} of the {} bodies{}", reached, nbodies_,
+                           reached < 2 ? " (so no contact between bodies acts)" : "");
+  }
+  // (printed when it changes: the number of bodies, or a contact fix defined between runs)
+  const std::string line =
+      nbodies_ < 2
+          ? std::string()
+          : fmt::format("pfsph/integrate: the particles form {} separate bodies (no chain of bonds joins them): "
+                        "{}{}\n",
+                        nbodies_, angmom_ ? "the projection keeps each one's momentum and angular momentum; " : "",
+                        contact);
+  if (comm->me == 0 && !line.empty() && line != bodies_line_) utils::logmesg(lmp, line);
+  bodies_line_ = line;
 }
 
 // the owned particles grouped by body, in local order within each (projections of several

@@ -5,6 +5,8 @@ equal and opposite), no particle of one comes closer than half the contact dista
 the other, the struck block leaves faster than the striker, and the energy balance is not
 positive (the fix's work is in W_ext, its energy drop matches it)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -13,10 +15,10 @@ from _physics_helpers import DX, NEOHOOKEAN, RHO, new_lmp
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR
 
 
-def _collision(dim, contact=True, scheme="verlet", skin=0.5, far=False, options=""):
+def _collision(dim, contact=True, scheme="verlet", skin=0.5, far=False, options="", log=None):
     """a 5^dim block at 2 m/s towards a block at rest 0.3 m away along x (skin: the neighbour
     skin in particle spacings; far: a third block at rest 40 m away, created last; options: more
-    keywords of fix pfsph/integrate)"""
+    keywords of fix pfsph/integrate; log: a log file)"""
     if dim == 3:
         head = f"""dimension 3
 boundary s s s
@@ -35,7 +37,12 @@ region a block 0 4 0 4 -0.5 0.5
 region b block 8 12 0 4 -0.5 0.5
 region c block 396 400 0 4 -0.5 0.5
 """
-    lmp = new_lmp()
+    if log is None:
+        lmp = new_lmp()
+    else:
+        from lammps import lammps
+
+        lmp = lammps(cmdargs=["-log", str(log), "-screen", "none", "-nocite"])
     lmp.commands_string(
         f"""units si
 atom_modify map array
@@ -135,6 +142,65 @@ def test_the_pairs_found_at_reneighbouring_cover_the_skin(dim):
         # the blocks did collide (the struck block moves), so the comparison says something
         assert v0[n // 2 :, 0].mean() > 1.0, v0[n // 2 :, 0].mean()
         assert np.array_equal(x, x0) and np.array_equal(v, v0), (key, np.abs(x - x0).max(), np.abs(v - v0).max())
+
+
+def test_reneighbouring_that_waits_is_warned(tmp_path):
+    """The fix finds its pairs when LAMMPS reneighbours.  neigh_modify settings that let a particle
+    move more than skin/2 before that are a warning at set-up.  With check no the contact then
+    starts late and deep inside d, and its force does more work than its energy accounts for: the
+    integrator's check of the force fixes stops the run and names the neighbour settings.  The
+    builds LAMMPS itself counts as dangerous (every 10 here) are a warning at the run's end, and
+    once yes finds no contact at all (the blocks pass through each other).  The default (every 1
+    delay 0 check yes) gives none of these."""
+    settings = {
+        "default": "",
+        "check no": "neigh_modify every 20 delay 0 check no",
+        "once": "neigh_modify once yes",
+        "late": "neigh_modify every 10 delay 0 check yes",
+    }
+    out, err, vb = {}, {}, {}
+    for key, line in settings.items():
+        log = tmp_path / f"{key.replace(' ', '_')}.log"
+        lmp = _collision(3, log=log)
+        try:
+            lmp.command(line)
+            try:
+                lmp.command(f"run {int(round(0.3 / lmp.extract_global('dt')))}")
+            except Exception as e:
+                err[key] = str(e)
+            vb[key] = lmp.extract_variable("vb")
+        finally:
+            lmp.close()
+        out[key] = log.read_text()
+    assert "WARNING" not in out["default"] and "default" not in err, (err, out["default"][-2000:])
+    assert "neigh_modify every 20 delay 0 check no: the fix finds its pairs when LAMMPS reneighbours" in out["check no"]
+    assert re.search(
+        r"force fixes touch \(pfsph/contact\) did .* more work .* a contact found late", err.get("check no", "")
+    ), err
+    assert "with neigh_modify once yes LAMMPS does not reneighbour during a run" in out["once"]
+    assert vb["once"] == 0.0 < vb["default"], vb  # the struck block never felt the striker
+    assert re.search(r"LAMMPS made \d+ dangerous neighbour builds in this run", out["late"]), out["late"][-2000:]
+
+
+def test_a_group_of_one_body_is_named_in_the_log(tmp_path):
+    """Both particles of a contact must be in the fix's group: with the struck block's group only,
+    the log's bodies line says the group reaches one of the two bodies and that no contact between
+    bodies acts, and the striker passes through (the struck block never moves)."""
+    log = tmp_path / "log.lammps"
+    lmp = _collision(3, contact=False, log=log)
+    try:
+        lmp.command("group b region b")
+        lmp.command("fix touch b pfsph/contact")
+        lmp.command(f"run {int(round(0.6 / lmp.extract_global('dt')))}")
+        assert lmp.extract_variable("vb") == 0.0
+        assert lmp.extract_variable("xa") > lmp.extract_variable("xb")
+    finally:
+        lmp.close()
+    assert re.search(
+        r"fix pfsph/contact acts between the particles of its group b only, which holds particles of 1 of the "
+        r"2 bodies \(so no contact between bodies acts\)",
+        log.read_text(),
+    )
 
 
 def test_without_the_fix_the_blocks_pass_through_each_other():
