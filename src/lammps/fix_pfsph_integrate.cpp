@@ -365,7 +365,7 @@ double FixPfsphIntegrate::d2_margin(double alpha, double x4) const
 void FixPfsphIntegrate::check_stability()
 {
   namespace sc = pfsph::scheme;
-  const auto sp = pair->spectrum();
+  const auto sp = pair->spectrum(nbodies_ > 1 ? body_ : nullptr, nbodies_);
   const double hc = pair->h() / pair->cmax();
   y1_ = kOmegaMargin * sp.omega_max * hc;    // per unit cfl
   const double d41 = sp.d4_rate * hc;        // per unit cfl and unit kappa4
@@ -517,11 +517,11 @@ void FixPfsphIntegrate::setup_pre_reverse(int /*eflag*/, int /*vflag*/)
                           "projection (angmom no)\n");
     told_periodic_ = true;
   }
+  find_bodies();
   check_stability();
   for (auto bc : bcs) bc->prepare();
   apply_bc();
   pair->evaluate(true);
-  find_bodies();
   project(AT_X);
   const bool kept = restore_kept_force();
   keep_internal_force();

@@ -74,7 +74,9 @@ class PairPfsph : public Pair {
     double omega_max = 0.0;
     double d4_rate = 0.0;
   };
-  Spectrum spectrum();
+  // body[i]: owned particle i's body index in [0, nbodies) (fix pfsph/integrate): each body's
+  // estimate is its own, and the largest is returned (nullptr: one body)
+  Spectrum spectrum(const double *body = nullptr, int nbodies = 1);
   // the D2 switch and the sensor value of owned particle i at the last evaluation
   double switch_of(int i) const;
   double theta_of(int i, int slot = pfsph::layout::kSlotTheta) const;
@@ -183,9 +185,10 @@ class PairPfsph : public Pair {
   template <int D, bool IMG> void gradients(double *const *u, const pfsph::Mat<D> &init, double **out, bool zero_rest);
   template <int D> void detectors_t(double **out);
   template <int D> void tally_virial_t();
-  template <int D, bool IMG> Spectrum spectrum_t();
+  template <int D, bool IMG> Spectrum spectrum_t(const double *body, int nbodies);
   Spectrum spectrum_;
   bool spectrum_ready_ = false;
+  int spectrum_bodies_ = 0;    // the number of bodies of that estimate
   std::vector<pfsph::Plane> symmetry_planes();
 };
 

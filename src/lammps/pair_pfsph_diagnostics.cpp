@@ -128,20 +128,26 @@ double start_value(const double *X0, const double *lo, double dx, int a)
 }
 }    // namespace
 
-PairPfsph::Spectrum PairPfsph::spectrum()
+PairPfsph::Spectrum PairPfsph::spectrum(const double *body, int nbodies)
 {
   require_bonds("the stability estimate");
-  if (!spectrum_ready_) {
+  if (!body) nbodies = 1;
+  if (!spectrum_ready_ || spectrum_bodies_ != nbodies) {
     const bool img = state_->images().any();
-    if (dim_ == 1) spectrum_ = img ? spectrum_t<1, true>() : spectrum_t<1, false>();
-    else if (dim_ == 2) spectrum_ = img ? spectrum_t<2, true>() : spectrum_t<2, false>();
-    else spectrum_ = img ? spectrum_t<3, true>() : spectrum_t<3, false>();
+    if (dim_ == 1) spectrum_ = img ? spectrum_t<1, true>(body, nbodies) : spectrum_t<1, false>(body, nbodies);
+    else if (dim_ == 2) spectrum_ = img ? spectrum_t<2, true>(body, nbodies) : spectrum_t<2, false>(body, nbodies);
+    else spectrum_ = img ? spectrum_t<3, true>(body, nbodies) : spectrum_t<3, false>(body, nbodies);
     spectrum_ready_ = true;
+    spectrum_bodies_ = nbodies;
   }
   return spectrum_;
 }
 
-template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
+/* each body's power iteration apart (no bond joins two bodies, so the operators are blocks of
+   one body each): its own start vector, normalisation and Rayleigh quotient, so that a body's
+   estimate does not depend on the others (a body far away would otherwise move it by mixing into
+   the unconverged iterate); the largest over the bodies is the scene's */
+template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t(const double *body, int nbodies)
 {
   const int nlocal = atom->nlocal;
   double **F = state_->defgrad();
@@ -157,60 +163,85 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
   }
   std::vector<double> u(3 * (size_t) std::max(nlocal, 1), 0.0), ku(u.size(), 0.0);
   auto mass = [&](int i) { return vol[i] * mat_[atom->type[i]].rho0(); };
-  pfsph::ExactSum sums(2);
+  auto body_of = [&](int i) { return body ? (int) body[i] : 0; };
+  // the owned particles grouped by body
+  std::vector<int> order(nlocal), start(nbodies + 1, 0);
+  for (int i = 0; i < nlocal; i++) start[body_of(i) + 1]++;
+  for (int b = 0; b < nbodies; b++) start[b + 1] += start[b];
+  {
+    std::vector<int> at(start.begin(), start.end() - 1);
+    for (int i = 0; i < nlocal; i++) order[at[body_of(i)]++] = i;
+  }
+  std::vector<pfsph::ExactSum> sums(nbodies, pfsph::ExactSum(2));
   std::vector<double> terms(2 * (size_t) std::max(nlocal, 1));
-  // <u, u>_M and <u, Ku>_M over the body
-  auto rayleigh = [&](double &uu, double &uku) {
-    for (int i = 0; i < nlocal; i++) {
-      double a = 0.0, b = 0.0;
-      for (int c = 0; c < D; c++) {
-        a += mass(i) * u[3 * i + c] * u[3 * i + c];
-        b += mass(i) * u[3 * i + c] * ku[3 * i + c];
+  std::vector<int64_t> mine, all;
+  // <u, u>_M and <u, Ku>_M of each body (one reduction for all)
+  auto rayleigh = [&](std::vector<double> &uu, std::vector<double> &uku) {
+    for (int b = 0; b < nbodies; b++) {
+      const int n = start[b + 1] - start[b];
+      for (int k = 0; k < n; k++) {
+        const int i = order[start[b] + k];
+        double x = 0.0, y = 0.0;
+        for (int c = 0; c < D; c++) {
+          x += mass(i) * u[3 * i + c] * u[3 * i + c];
+          y += mass(i) * u[3 * i + c] * ku[3 * i + c];
+        }
+        terms[2 * k] = x;
+        terms[2 * k + 1] = y;
       }
-      terms[2 * i] = a;
-      terms[2 * i + 1] = b;
+      sums[b].add_all(terms.data(), n, 1);
     }
-    sums.add_all(terms.data(), nlocal, 1);
-    const int64_t *l = sums.limbs();
-    std::vector<int64_t> all(sums.size());
-    MPI_Allreduce(l, all.data(), (int) all.size(), MPI_INT64_T, MPI_SUM, world);
-    double out[2];
-    sums.finish(all.data(), out);
-    uu = out[0];
-    uku = out[1];
+    const size_t width = sums[0].size();
+    mine.resize(width * nbodies);
+    all.resize(width * nbodies);
+    for (int b = 0; b < nbodies; b++) std::copy(sums[b].limbs(), sums[b].limbs() + width, mine.begin() + width * b);
+    MPI_Allreduce(mine.data(), all.data(), (int) all.size(), MPI_INT64_T, MPI_SUM, world);
+    uu.resize(nbodies);
+    uku.resize(nbodies);
+    for (int b = 0; b < nbodies; b++) {
+      double out[2];
+      sums[b].finish(all.data() + width * b, out);
+      uu[b] = out[0];
+      uku[b] = out[1];
+    }
   };
   pfsph::Evaluation ev = evaluation();
   const double zero[3] = {0.0, 0.0, 0.0};
   ev.body = zero;
   ev.power = nullptr;
   ev.want_dF = false;
-  // the body's mass, for a probe displacement of kProbeStrain dx rms
+  // each body's mass, for a probe displacement of kProbeStrain dx rms
   for (int i = 0; i < nlocal; i++) {
     for (int c = 0; c < D; c++) u[3 * i + c] = 1.0;
   }
-  double mtot, unused;
-  rayleigh(mtot, unused);
-  mtot /= D;
-  // the origin of the lattice indices of the start vector
+  std::vector<double> mtot, uu, uku;
+  rayleigh(mtot, uku);
+  for (auto &m : mtot) m /= D;
+  // each body's origin of the lattice indices of its start vector
   double **X0 = state_->x0();
-  double lo[3];
-  state_->lowest_x0(lo);
+  std::vector<double> lo(3 * (size_t) nbodies, 1.0e300), lo_all(lo.size());
+  for (int i = 0; i < nlocal; i++)
+    for (int a = 0; a < 3; a++) lo[3 * body_of(i) + a] = std::min(lo[3 * body_of(i) + a], X0[i][a]);
+  MPI_Allreduce(lo.data(), lo_all.data(), (int) lo.size(), MPI_DOUBLE, MPI_MIN, world);
   Spectrum sp;
   for (int op = 0; op < 2; op++) {
     for (int i = 0; i < nlocal; i++)
-      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(X0[i], lo, dx_, c);
+      for (int c = 0; c < D; c++) u[3 * i + c] = start_value(X0[i], &lo_all[3 * body_of(i)], dx_, c);
     double lambda = 0.0;
     for (int it = 0; it < kPowerIterations; it++) {
-      double uu, uku;
       ku.assign(ku.size(), 0.0);
       rayleigh(uu, uku);
-      const double scale = 1.0 / std::sqrt(uu);    // normalise: <u, u>_M = 1
-      for (auto &x : u) x *= scale;
+      // normalise each body: <u, u>_M = 1
+      for (int i = 0; i < nlocal; i++) {
+        const double scale = 1.0 / std::sqrt(uu[body_of(i)]);
+        for (int c = 0; c < 3; c++) u[3 * i + c] *= scale;
+      }
       if (op == 0) {
         // K u = -f / (m eps) for the deformation x = X + eps dx u
-        const double eps = kProbeStrain * dx_ * std::sqrt(mtot);
-        for (int i = 0; i < nlocal; i++)
+        for (int i = 0; i < nlocal; i++) {
+          const double eps = kProbeStrain * dx_ * std::sqrt(mtot[body_of(i)]);
           for (int c = 0; c < 3; c++) uvec[i][c] = c < D ? eps * u[3 * i + c] : 0.0;
+        }
         forward(Comm_::DISPLACEMENT);
         const pfsph::BondStreams b = state_->bonds();
         for (int i = 0; i < nlocal; i++)
@@ -220,8 +251,10 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
         ev.template stress_pass<D>(nullptr, pmax);
         forward(Comm_::STRESS_ONLY);
         ev.template flux_pass<D, IMG>();
-        for (int i = 0; i < nlocal; i++)
+        for (int i = 0; i < nlocal; i++) {
+          const double eps = kProbeStrain * dx_ * std::sqrt(mtot[body_of(i)]);
           for (int c = 0; c < D; c++) ku[3 * i + c] = -f[i][c] / (mass(i) * eps);
+        }
       } else {
         // the D4 rate per unit kappa4: -f / m for the velocity u and no stress
         pfsph::jst::Settings d4;
@@ -240,7 +273,7 @@ template <int D, bool IMG> PairPfsph::Spectrum PairPfsph::spectrum_t()
           for (int c = 0; c < D; c++) ku[3 * i + c] = -f[i][c] / mass(i);
       }
       rayleigh(uu, uku);
-      lambda = uku;
+      lambda = *std::max_element(uku.begin(), uku.end());
       u.swap(ku);
     }
     if (op == 0) sp.omega_max = std::sqrt(std::max(lambda, 0.0));

@@ -122,8 +122,9 @@ def test_the_pairs_found_at_reneighbouring_cover_the_skin(dim):
     gives the same bits as half a spacing: a pair that came within d between two rebuilds and
     was missed would change them.  So does a third body 40 m away, which spreads the particles
     over some 10^4 bins of d + skin (the bins then widen) and touches nothing; that comparison is
-    made without D2, whose cap follows the integrator's estimate of the largest frequency of all
-    the particles together, which the third body moves in its third digit."""
+    made without D2, whose cap follows the largest of the bodies' estimated frequencies: the third
+    body's, the same as the struck block's but for the rounding of its positions, can be that
+    largest one in its last bits (with D2 the runs then agree to round-off)."""
     n = 2 * 5**dim
     runs = {}
     for key, kw in {
@@ -131,6 +132,7 @@ def test_the_pairs_found_at_reneighbouring_cover_the_skin(dim):
         "wide": {"skin": 3.0},
         "narrow, no D2": {"options": "kappa2 0"},
         "far, no D2": {"far": True, "options": "kappa2 0"},
+        "far": {"far": True},
     }.items():
         lmp = _collision(dim, **kw)
         try:
@@ -142,6 +144,11 @@ def test_the_pairs_found_at_reneighbouring_cover_the_skin(dim):
         # the blocks did collide (the struck block moves), so the comparison says something
         assert v0[n // 2 :, 0].mean() > 1.0, v0[n // 2 :, 0].mean()
         assert np.array_equal(x, x0) and np.array_equal(v, v0), (key, np.abs(x - x0).max(), np.abs(v - v0).max())
+    # with D2: each body's frequency is estimated apart (its own power iteration), so the third
+    # body moves the cap by rounding only (one power iteration over all the particles moved the
+    # struck block by 8e-5 m)
+    (x0, v0), (x, v) = runs["narrow"], runs["far"]
+    assert np.abs(x - x0).max() < 1e-10 and np.abs(v - v0).max() < 1e-8, (np.abs(x - x0).max(), np.abs(v - v0).max())
 
 
 def test_reneighbouring_that_waits_is_warned(tmp_path):
