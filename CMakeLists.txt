@@ -78,9 +78,11 @@ set(PFSPH_PLUGIN_SOURCES
   src/lammps/fix_pfsph_state_build.cpp
   src/lammps/fix_pfsph_state_store.cpp
   src/lammps/fix_pfsph_state_reverse.cpp
+  src/lammps/fix_pfsph_state_check.cpp
   src/lammps/pair_pfsph.cpp
   src/lammps/pair_pfsph_diagnostics.cpp
   src/lammps/pair_pfsph_comm.cpp
+  src/lammps/pair_pfsph_commands.cpp
   src/lammps/fix_pfsph_integrate.cpp
   src/lammps/fix_pfsph_integrate_balance.cpp
   src/lammps/fix_pfsph_integrate_bodies.cpp

@@ -80,11 +80,7 @@ void FixPfsphState::init()
 {
   if (!force->pair_match("^pfsph", 0))
     error->all(FLERR, "fix PFSPH_STATE: pair_style pfsph is not defined (it owns this fix)");
-  if (built_ && atom->natoms != natoms_built)
-    error->all(FLERR,
-               "pfsph: the number of particles changed from {} to {} after the reference "
-               "configuration was built; particles cannot be added to or removed from a pfsph body",
-               natoms_built, atom->natoms);
+  check_count();
   // the correction data of the ghosts, once, at the first run (the bonds' own search finds the
   // neighbours of the reference configuration: find_partners)
   // and, where the store may go without stream B, the ghosts' rows in chunks (communicate_rows)
@@ -250,6 +246,7 @@ void FixPfsphState::check_configuration(const BuildSettings &s) const
   if (!built_) return;
   if (dim_ != s.dim)
     error->all(FLERR, "pair_style pfsph: the bonds were built for dim {}, the pair style now says dim {}", dim_, s.dim);
+  if (std::fabs(s.h - h_built) > 1.0e-12 * h_built) check_masses();    // (a mass changed: say that)
   if (std::fabs(s.h - h_built) > 1.0e-12 * h_built)
     error->all(FLERR,
                "pair_style pfsph: h = {:.10g} differs from the h = {:.10g} the bonds were built with; "
@@ -350,13 +347,22 @@ void FixPfsphState::map_partners()
                  "that holds the body's whole motion",
                  atom->natoms - now, update->ntimestep, nall, pair[0], pair[1], where);
     }
+    if (atom->natoms < natoms_built)
+      error->all(FLERR,
+                 "pfsph: {} particle(s) were removed from the body by step {} (delete_atoms, fix evaporate), "
+                 "and {} bond partner(s) are gone with them: particle {} lost its partner {}; particles cannot "
+                 "be removed from a pfsph body",
+                 natoms_built - atom->natoms, update->ntimestep, nall, pair[0], pair[1]);
     error->all(FLERR,
                "pfsph: {} bond partner(s) missing at step {}: particle {} lost its partner {}. "
                "The partner is farther away than the ghost cutoff ({:.6g}), which follows the "
                "longest bond only from one reneighbouring to the next; increase it with "
                "'comm_modify cutoff <length>' or the pair_style keyword 'stretch', reneighbour "
-               "more often, or check whether the body has broken apart",
-               nall, update->ntimestep, pair[0], pair[1], comm->get_comm_cutoff());
+               "more often, or check whether the body has broken apart{}",
+               nall, update->ntimestep, pair[0], pair[1], comm->get_comm_cutoff(),
+               update->setupflag ? "; at a set-up, after commands between runs: were particles deleted (and "
+                                   "others created in their place)? Particles cannot be removed from a pfsph body"
+                                 : "");
   }
 }
 

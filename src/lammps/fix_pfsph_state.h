@@ -81,6 +81,11 @@ class FixPfsphState : public Fix {
 
   bool built() const { return built_; }
   bool partners_current() const;
+  // at every set-up (collective): the particles, their IDs and masses are those the bonds were
+  // built for, else an error names the command that changed them (fix_pfsph_state_check.cpp)
+  void check_body();
+  void check_count() const;
+  void check_masses() const;
   int dim() const { return dim_; }
   // incremented whenever the partners' local indices are remapped (reneighbouring, build)
   long bond_epoch() const { return bond_epoch_; }
@@ -245,6 +250,7 @@ class FixPfsphState : public Fix {
   void rewrite_rows(bigint live);
   static constexpr int kHoleFraction = 16;    // holes tolerated: 1/16 of the bonds
   void map_partners();
+  void report_first(bool mine, tagint *ids, double &value) const;
   int pack_reference(int i, double *buf) const;
   int unpack_reference(int i, const double *buf);
   int pack_bonds(int i, double *buf, bool restart) const;

@@ -256,6 +256,7 @@ void PairPfsph::init_style()
   // every particle is a pfsph particle, and its force the body's own: fix pfsph/integrate would
   // take another style's forces as the body's internal ones (the projection cancels their net force
   // and torque on each body, the energy balance misses their work)
+  check_commands();
   if (force->pair != this)
     error->all(FLERR,
                "pair_style pfsph cannot be a sub-style of pair_style {}: fix pfsph/integrate would take the "
@@ -400,6 +401,7 @@ void PairPfsph::compute(int eflag, int vflag)
                eflag_atom ? "energy" : "virial", eflag_atom ? "pe" : "stress",
                eflag_atom ? "compute pfsph/atom energy vol (a particle's energy is V psi)"
                           : "compute pfsph/atom Pxx ... Pzz pressure (the first Piola-Kirchhoff stress)");
+  if (update->setupflag && state_) state_->check_body();
   evaluate(eflag_global && (update->setupflag || energy_in_compute_));
 }
 

@@ -50,6 +50,8 @@ class PairPfsph : public Pair {
   void settings(int, char **) override;
   void coeff(int, char **) override;
   void init_style() override;
+  // LAMMPS commands that would give wrong physics silently (pair_pfsph_commands.cpp)
+  void check_commands();
   double init_one(int, int) override;
   int pack_forward_comm(int, int *, double *, int, int *) override;
   void unpack_forward_comm(int, int, double *) override;
@@ -189,6 +191,7 @@ class PairPfsph : public Pair {
   Spectrum spectrum_;
   bool spectrum_ready_ = false;
   int spectrum_bodies_ = 0;    // the number of bodies of that estimate
+  bool warned_exclude_ = false;
   std::vector<pfsph::Plane> symmetry_planes();
 };
 
