@@ -121,12 +121,14 @@ void FixPfsphContact::post_run()
   // LAMMPS's count of builds made later than its rule allowed (every, delay): pairs may have been
   // missed (docs/fix_pfsph_contact.md)
   const bigint late = neighbor->ndanger - danger_at_setup_;
+  const bool rule = neighbor->every == 1 && neighbor->delay == 0 && neighbor->dist_check;
   if (late > 0 && comm->me == 0)
     error->warning(FLERR,
                    "fix pfsph/contact: LAMMPS made {} dangerous neighbour builds in this run (a particle had moved "
-                   "more than skin/2 before one): contacts may have been missed; use neigh_modify every 1 delay 0 "
-                   "check yes",
-                   late);
+                   "more than skin/2 before one): contacts may have been missed; {}",
+                   late,
+                   rule ? "particles move more than skin/2 in one step: use a larger neighbor skin"
+                        : "use neigh_modify every 1 delay 0 check yes");
 }
 
 void FixPfsphContact::setup(int vflag)
