@@ -297,8 +297,15 @@ void FixPfsphState::map_partners()
       plocal[i][k] = atom->sametag[j] >= 0 ? domain->closest_image(i, j) : j;
     }
   }
-  int nall = 0;
-  MPI_Allreduce(&nmissing, &nall, 1, MPI_INT, MPI_SUM, world);
+  // and, in the same reduction, each particle's first bond within 2h of it in the reference
+  // configuration (renumbered atom IDs would rewire the bonds here, also inside 'run N pre no',
+  // whose set-up checks no bond: check_body)
+  tagint far_ids[2] = {0, 0};
+  double far = 0.0;
+  long counts[2] = {nmissing, far_bonds(true, far_ids, far)}, totals[2] = {0, 0};
+  MPI_Allreduce(counts, totals, 2, MPI_LONG, MPI_SUM, world);
+  if (totals[1] && !totals[0]) report_far_bonds(totals[1], counts[1] > 0, far_ids, far);
+  const int nall = (int) totals[0];
   if (!nall) reach_bonds();
   if (nall) {
     // report the first missing bond of the lowest rank that has one, on every rank

@@ -138,8 +138,9 @@ class FixPfsphState : public Fix {
   double pressure_peak_ = 0.0;
   IntegratorStep integrator_step_;
   std::vector<pfsph::Plane> planes_built;
-  long bond_epoch_ = 0;     // changes whenever the partners' local indices may have changed
-  long build_epoch_ = 0;    // changes when the bond rows are built or read again
+  long bond_epoch_ = 0;        // changes whenever the partners' local indices may have changed
+  long build_epoch_ = 0;       // changes when the bond rows are built or read again
+  long checked_epoch_ = -1;    // the bond epoch whose bond lengths check_body checked
 
   double **X0 = nullptr;
   std::vector<double> share_;    // energy_shares(), of the particle order of share_epoch_, share_n_
@@ -251,6 +252,8 @@ class FixPfsphState : public Fix {
   static constexpr int kHoleFraction = 16;    // holes tolerated: 1/16 of the bonds
   void map_partners();
   void report_first(bool mine, tagint *ids, double &value) const;
+  long far_bonds(bool first_only, tagint *first, double &far) const;
+  void report_far_bonds(long all, bool mine, tagint *first, double far) const;
   int pack_reference(int i, double *buf) const;
   int unpack_reference(int i, const double *buf);
   int pack_bonds(int i, double *buf, bool restart) const;

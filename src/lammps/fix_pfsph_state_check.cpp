@@ -14,6 +14,7 @@
 #include "error.h"
 #include "update.h"
 
+#include <algorithm>
 #include <cmath>
 
 using namespace LAMMPS_NS;
@@ -38,17 +39,30 @@ void FixPfsphState::check_body()
                       "(a command before 'run N pre no', which skips that); use 'run N' (pre yes) after commands "
                       "that change the particles");
   check_masses();
-  // every bond within the kernel support of the reference configuration (at every set-up: a
-  // renumbering before 'run N pre no' changes no count and sends no ghost; one pass over the
-  // bonds, a small part of a set-up); the first of the lowest rank that has one reports
-  const int nlocal = atom->nlocal;
+  // every bond within the kernel support of the reference configuration, once after each mapping
+  // of the partners by ID (which is where renumbered IDs would rewire the bonds: a set-up of
+  // 'run N pre no' maps nothing, its local indices still point at the old partners); the first
+  // of the lowest rank that has one reports
+  if (checked_epoch_ == bond_epoch_) return;
+  checked_epoch_ = bond_epoch_;
+  tagint first[2] = {0, 0};
+  double far = 0.0;
+  const long bad = far_bonds(false, first, far);
+  long all = 0;
+  MPI_Allreduce(&bad, &all, 1, MPI_LONG, MPI_SUM, world);
+  if (all) report_far_bonds(all, bad > 0, first, far);
+}
+
+// the owned particles' bonds (or only each one's first: the mapping's quick test during a run)
+// whose partners are farther than 2h from them in the reference configuration, with the first
+// of them (local)
+long FixPfsphState::far_bonds(bool first_only, tagint *first, double &far) const
+{
   const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
   const double reach2 = std::pow(2.0 * h_built * (1.0 + 1.0e-9), 2);
   long bad = 0;
-  tagint first[2] = {0, 0};
-  double far = 0.0;
-  for (int i = 0; i < nlocal; i++)
-    for (int k = 0; k < npartner_[i]; k++) {
+  for (int i = 0; i < atom->nlocal; i++)
+    for (int k = 0; k < (first_only ? std::min(npartner_[i], 1) : npartner_[i]); k++) {
       const int j = plocal[i][k];
       if (j < 0) continue;    // (missing partners are map_partners' report)
       double dX[3] = {0.0, 0.0, 0.0};
@@ -59,17 +73,20 @@ void FixPfsphState::check_body()
       const double R2 = dX[0] * dX[0] + dX[1] * dX[1] + dX[2] * dX[2];
       if (!(R2 <= reach2) && bad++ == 0) first[0] = atom->tag[i], first[1] = partner_[i][k], far = std::sqrt(R2);
     }
-  long all = 0;
-  MPI_Allreduce(&bad, &all, 1, MPI_LONG, MPI_SUM, world);
-  if (!all) return;
-  report_first(bad > 0, first, far);
+  return bad;
+}
+
+// the error for bonds that far_bonds found (all: their global count; mine: this rank has one)
+void FixPfsphState::report_far_bonds(long all, bool mine, tagint *first, double far) const
+{
+  report_first(mine, first, far);
   error->all(FLERR,
-             "pfsph: {} bond(s) join particles farther apart in the reference configuration than the kernel "
+             "pfsph: {}{} bond(s) join particles farther apart in the reference configuration than the kernel "
              "support 2h = {:.6g} (particle {} and its partner {}, {:.6g} apart): the atom IDs changed since the "
              "bonds were built, and a bond names its partner by ID (reset_atoms id renumbers; so does "
              "delete_atoms with its default compress yes, even when it deletes none: use compress no, and "
              "particles cannot be removed from a pfsph body)",
-             all, 2.0 * h_built, first[0], first[1], far);
+             update->setupflag ? "" : "at least ", all, 2.0 * h_built, first[0], first[1], far);
 }
 
 // the IDs and the number of the first offender, on every rank, from the lowest rank that has one

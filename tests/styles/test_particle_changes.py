@@ -34,7 +34,8 @@ def _state(lmp):
     [
         # renumbering: the bonds would join the wrong particles
         ("reset_atoms id sort yes", r"bond\(s\) join particles farther apart in the reference configuration"),
-        ("reset_atoms id\nrun 2 pre no", r"the atom IDs changed since the bonds were built"),
+        # inside 'run N pre no', whose set-up maps nothing: at its first reneighbouring
+        ("reset_atoms id\nrun 300 pre no", r"at least \d+ bond\(s\) join particles farther apart"),
         # compress yes renumbers even when nothing is deleted
         ("delete_atoms overlap 0.001 all all", r"the atom IDs changed since the bonds were built"),
         # a mass (or a density) of a built body
