@@ -218,7 +218,7 @@ def parse_log(path: PathLike) -> dict:
             + _F
             + r"\), kappa4 = "
             + _F
-            + r", kappa2 = "
+            + r"(?: \(off\))?(?:, kappaj = [-+0-9.eE]+)?, kappa2 = "
             + _F
             + r" \((?:off|sensor (?:([a-z]+) )?"
             + _F

@@ -486,15 +486,16 @@ void FixPfsphIntegrate::check_stability()
   const std::string sensor = fmt::format("sensor {} {:.3g}", pfsph::jst::kSensorFormNames[jst_.form], jst_.sensor);
   const std::string summary =
       notes +
-      fmt::format("pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}, {}"
-                  "kappa2 = {:.6g} ({}), angmom {}, dstrain {}, c_p = {:.6g}, h = {:.6g}\n"
-                  "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl {:.3g}, "
-                  "D2 cap {:.3g}\n",
-                  sc::kNames[scheme_], dt_base_, alpha, dt_base_ * pair->cmax() / pair->dx(), k4,
-                  jst_.kappaj > 0.0 ? fmt::format("kappaj = {:.6g}, ", jst_.kappaj) : std::string(), jst_.kappa2,
-                  jst_.kappa2 > 0.0 ? sensor : std::string("off"), angmom_ ? "yes" : "no",
-                  dstrain_ > 0.0 ? fmt::format("{:.3g}", dstrain_) : std::string("none"), pair->cmax(), pair->h(),
-                  alpha * y1_, alpha * k4 * d41, max_cfl_, jst_.d2_cap);
+      fmt::format(
+          "pfsph/integrate: scheme {}, dt = {:.6g} (dt c_p/h = {:.3g}, dt c_p/dx = {:.3g}), kappa4 = {:.6g}{}, {}"
+          "kappa2 = {:.6g} ({}), angmom {}, dstrain {}, c_p = {:.6g}, h = {:.6g}\n"
+          "pfsph/integrate: stability: dt omega_max = {:.3g}, dt D4 rate = {:.3g}, largest stable cfl {:.3g}, "
+          "D2 cap {:.3g}\n",
+          sc::kNames[scheme_], dt_base_, alpha, dt_base_ * pair->cmax() / pair->dx(), k4, k4 > 0.0 ? "" : " (off)",
+          jst_.kappaj > 0.0 ? fmt::format("kappaj = {:.6g}, ", jst_.kappaj) : std::string(), jst_.kappa2,
+          jst_.kappa2 > 0.0 ? sensor : std::string("off"), angmom_ ? "yes" : "no",
+          dstrain_ > 0.0 ? fmt::format("{:.3g}", dstrain_) : std::string("none"), pair->cmax(), pair->h(), alpha * y1_,
+          alpha * k4 * d41, max_cfl_, jst_.d2_cap);
   if (comm->me == 0 && summary != last_summary_) utils::logmesg(lmp, summary);
   last_summary_ = summary;
 }
@@ -695,6 +696,5 @@ double FixPfsphIntegrate::compute_vector(int n)
   if (n == 2) return jst_.kappa4;
   if (n == 3) return jst_.kappa2;
   if (n == 4) return max_cfl_;
-  if (n == 5) return rate_max_;
-  return jst_.kappaj;
+  return n == 5 ? rate_max_ : jst_.kappaj;
 }

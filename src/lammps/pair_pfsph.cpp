@@ -310,7 +310,7 @@ void PairPfsph::init_style()
   h_ = settings_.h > 0.0 ? settings_.h : settings_.hratio * dx_;
   // LAMMPS rebuilds the ghosts whenever a particle has moved skin/2; the bonds need no rebuild, so a
   // skin of a fraction of the spacing keeps rebuilds rare (the default skin of units si is 1 mm)
-  if (neighbor->skin < 0.1 * dx_ && !warned_skin_ && comm->me == 0) {
+  if (neighbor->skin < 0.1 * dx_ && !neighbor->build_once && !warned_skin_ && comm->me == 0) {
     warned_skin_ = true;
     error->warning(FLERR,
                    "pair pfsph: the neighbor skin {:.3g} is {:.2g} of the particle spacing {:.4g}: LAMMPS rebuilds the "

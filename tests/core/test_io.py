@@ -145,6 +145,12 @@ def test_thermo_and_log(tmp_path):
     log.write_text(LOG.replace("kappa2 = 0.3 (sensor difference 0.1)", "kappa2 = 0 (off)"))
     off = io.parse_log(log)["pfsph"]
     assert off["kappa2"] == 0.0 and off["sensor"] is None and off["sensor_form"] is None and off["angmom"] == "yes"
+    # kappa4 0 is "(off)" too, and a kappaj between kappa4 and kappa2 is read past
+    log.write_text(LOG.replace("kappa4 = 0.03125, kappa2 = 0.3", "kappa4 = 0 (off), kappaj = 0.01, kappa2 = 0.3"))
+    k4 = io.parse_log(log)["pfsph"]
+    assert (
+        k4["kappa4"] == 0.0 and k4["kappa2"] == 0.3 and k4["sensor_form"] == "difference" and k4["scheme"] == "verlet"
+    )
     assert rec["error"].startswith("ERROR: something")
 
 
