@@ -40,6 +40,7 @@ FixPfsphIntegrate::FixPfsphIntegrate(LAMMPS *lmp, int narg, char **arg) : Fix(lm
                "(hold particles with fix pfsph/velocity)",
                arg[1]);
   time_integrate = 1;
+  force_reneighbor = 1;    // (at a run's first step after a command that moved particles: start_step)
   restart_global = 1;
   scalar_flag = 1;
   vector_flag = 1;
@@ -599,7 +600,7 @@ void FixPfsphIntegrate::keep_internal_force()
 
 void FixPfsphIntegrate::initial_integrate(int /*vflag*/)
 {
-  if (loop_start_ < 0.0) loop_start_ = MPI_Wtime();
+  start_step();
   settle_setup_energy();
   if (dstrain_ > 0.0) take_limited_step();
   const double dt = update->dt;
@@ -693,8 +694,7 @@ double FixPfsphIntegrate::compute_vector(int n)
 {
   if (n == 0) return update->dt;
   if (n == 1) return update->dt * pair->cmax() / pair->h();
-  if (n == 2) return jst_.kappa4;
-  if (n == 3) return jst_.kappa2;
+  if (n == 2 || n == 3) return n == 2 ? jst_.kappa4 : jst_.kappa2;
   if (n == 4) return max_cfl_;
   return n == 5 ? rate_max_ : jst_.kappaj;
 }

@@ -164,11 +164,15 @@ class FixPfsphIntegrate : public Fix {
   int nbodies_ = 1;
   std::vector<tagint> body_ids_;    // the bodies' labels, ascending (the same on every rank)
   std::string bodies_line_;         // the log line last printed about the bodies (find_bodies)
-  double *body_ = nullptr;          // per atom: the index of its body (owned particles; moves with them)
-  std::vector<double> label_;       // find_bodies' labels of the owned and ghost particles
-  std::vector<int> body_order_;     // the owned particles grouped by body (projections of several)
-  std::vector<int> body_start_;     // where each body's particles begin in it (nbodies_ + 1)
-  long grouped_epoch_ = -1;         // the state's bond epoch of that grouping (-1: none)
+  bigint run_first_ = -1;           // the first step of the run start_step last saw
+  void start_step();
+  uint64_t owned_signature() const;
+  uint64_t owned_at_end_ = 0;      // owned_signature() at the end of the last run
+  double *body_ = nullptr;         // per atom: the index of its body (owned particles; moves with them)
+  std::vector<double> label_;      // find_bodies' labels of the owned and ghost particles
+  std::vector<int> body_order_;    // the owned particles grouped by body (projections of several)
+  std::vector<int> body_start_;    // where each body's particles begin in it (nbodies_ + 1)
+  long grouped_epoch_ = -1;        // the state's bond epoch of that grouping (-1: none)
   void group_by_body();
   void report_communication() const;
   double fix_power_ = 0.0;    // rank-local power of the force fixes at the last evaluation

@@ -444,6 +444,7 @@ void FixPfsphIntegrate::post_run()
   }
   fkeep_step_ = update->ntimestep;
   fkeep_hash_ = state_hash();
+  owned_at_end_ = owned_signature();
 }
 
 // a hash of the bits of (tag, x, v, F) of every particle, independent of their order and of the

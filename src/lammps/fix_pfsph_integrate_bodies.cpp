@@ -17,9 +17,11 @@
 #include "error.h"
 #include "group.h"
 #include "modify.h"
+#include "update.h"
 #include "utils.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <vector>
@@ -144,4 +146,38 @@ int FixPfsphIntegrate::pack_forward_comm(int n, int *list, double *buf, int /*pb
 void FixPfsphIntegrate::unpack_forward_comm(int n, int first, double *buf)
 {
   for (int ii = 0; ii < n; ii++) label_[first + ii] = buf[ii];
+}
+
+// at each step's start, the first step of a run: the particle count, and, after 'run N pre no'
+// (which makes no set-up and builds no neighbour list), what a command between runs did on several
+// ranks.  If it only sent the ghosts again (write_restart with no particle changing rank), LAMMPS
+// reneighbours at this step and the bonds are mapped to the new ghosts.  If particles changed rank
+// (balance, or an exchange inside write_restart or displace_atoms), their forces are gone: LAMMPS
+// does not carry forces with migrating atoms, so that is an error
+void FixPfsphIntegrate::start_step()
+{
+  const bool set_up = setup_energy_pending_;    // (set by setup(), cleared at the first step after it)
+  if (loop_start_ < 0.0) loop_start_ = MPI_Wtime();
+  next_reneighbor = -1;
+  if (update->firststep == run_first_) return;
+  run_first_ = update->firststep;
+  state->check_count();
+  int stale = state->partners_current() ? 0 : 1, moved = owned_signature() != owned_at_end_, any[2], all[2];
+  any[0] = stale, any[1] = moved;
+  MPI_Allreduce(any, all, 2, MPI_INT, MPI_MAX, world);
+  if (set_up || !all[0]) return;
+  if (all[1])
+    error->all(FLERR,
+               "fix pfsph/integrate: particles changed processors since the last run (balance, or write_restart "
+               "or displace_atoms on several ranks), and 'run N pre no' keeps the forces of before, which LAMMPS "
+               "does not carry with migrating particles; use 'run N' (pre yes) after such commands");
+  next_reneighbor = update->ntimestep;
+}
+
+// the owned particles in their local order (an exchange that moved any between the ranks changes it)
+uint64_t FixPfsphIntegrate::owned_signature() const
+{
+  uint64_t h = (uint64_t) atom->nlocal * 0x9E3779B97F4A7C15ULL;
+  for (int i = 0; i < atom->nlocal; i++) h = (h ^ (uint64_t) atom->tag[i]) * 0x100000001B3ULL;
+  return h;
 }

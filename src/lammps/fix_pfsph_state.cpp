@@ -367,8 +367,10 @@ void FixPfsphState::map_partners()
                "'comm_modify cutoff <length>' or the pair_style keyword 'stretch', reneighbour "
                "more often, or check whether the body has broken apart{}",
                nall, update->ntimestep, pair[0], pair[1], comm->get_comm_cutoff(),
-               update->setupflag ? "; at a set-up, after commands between runs: were particles deleted (and "
-                                   "others created in their place)? Particles cannot be removed from a pfsph body"
+               update->setupflag ? "; at a set-up, after commands between runs: were the atoms renumbered "
+                                   "(reset_atoms id, or delete_atoms with its default compress yes, even when it "
+                                   "deletes none: a bond names its partner by ID), or particles deleted (and others "
+                                   "created in their place)? Neither can be done to a pfsph body"
                                  : "");
   }
 }

@@ -32,12 +32,6 @@ void FixPfsphState::check_body()
 {
   if (!built_) return;
   check_count();
-  int stale = partners_current() ? 0 : 1, any = 0;
-  MPI_Allreduce(&stale, &any, 1, MPI_INT, MPI_MAX, world);
-  if (any)
-    error->all(FLERR, "pfsph: the particles changed since LAMMPS last sorted them into owned and ghost particles "
-                      "(a command before 'run N pre no', which skips that); use 'run N' (pre yes) after commands "
-                      "that change the particles");
   check_masses();
   // every bond within the kernel support of the reference configuration, once after each mapping
   // of the partners by ID (which is where renumbered IDs would rewire the bonds: a set-up of
@@ -69,7 +63,12 @@ long FixPfsphState::far_bonds(bool first_only, tagint *first, double &far) const
       if (dim_ == 1) pfsph::derived_bond_vector<1>(images_, X0[i], X0[j], pcode_[i][k], dX);
       else if (dim_ == 2) pfsph::derived_bond_vector<2>(images_, X0[i], X0[j], pcode_[i][k], dX);
       else pfsph::derived_bond_vector<3>(images_, X0[i], X0[j], pcode_[i][k], dX);
-      if (periodic) domain->minimum_image_big(FLERR, dX);
+      // a bond across a periodic face: its partner's X0 is the owner's, a box length away, and the
+      // box may have changed since the build (fix deform): not a test of the IDs, left out
+      bool across = false;
+      for (int a = 0; periodic && a < dim_; a++)
+        across = across || (domain->periodicity[a] && std::fabs(dX[a]) > 0.5 * domain->prd[a]);
+      if (across) continue;
       const double R2 = dX[0] * dX[0] + dX[1] * dX[1] + dX[2] * dX[2];
       if (!(R2 <= reach2) && bad++ == 0) first[0] = atom->tag[i], first[1] = partner_[i][k], far = std::sqrt(R2);
     }

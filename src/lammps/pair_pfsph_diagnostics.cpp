@@ -66,13 +66,15 @@ void PairPfsph::detectors(double **out)
   require_bonds("the detectors");
   // between runs, after a command that moved particles between processors or rebuilt the
   // ghosts, the bonds' partner indices and LAMMPS's ghost lists are those of the last run
+  state_->check_count();
   int stale = state_->partners_current() ? 0 : 1, any = 0;
   MPI_Allreduce(&stale, &any, 1, MPI_INT, MPI_MAX, world);
   if (any)
     error->all(FLERR, "pair pfsph: the detectors (compute pfsph/atom hourglass or psmooth, compute pfsph/global "
                       "elements 11-14) need the ghost particles of the current step, and particles were moved "
                       "between processors or the ghosts rebuilt since the last run (displace_atoms, balance, "
-                      "change_box, write_restart, ...): do 'run 0 post no' before evaluating them");
+                      "change_box, write_restart, ...): do 'run 0 post no' before evaluating them, or give the "
+                      "compute 'detectors no'");
   if (dim_ == 1) detectors_t<1>(out);
   else if (dim_ == 2) detectors_t<2>(out);
   else detectors_t<3>(out);

@@ -158,3 +158,50 @@ def test_lammps_balancer_itself_moves_positions(tmp_path):
     d = np.abs(shift - before)
     assert np.count_nonzero(d) > 0
     assert np.all(d <= np.spacing(np.abs(before)) + np.spacing(4.0))
+
+
+PRE_NO = """units si
+atom_modify map array
+boundary s s s
+processors 2 1 1
+read_data {data}
+mass 1 1.0
+pair_style pfsph
+pair_coeff * * neohookean rho 1000 E 1e6 nu 0.3
+neighbor 0.04 bin
+variable vx atom 2.0*(y-0.35)
+variable vy atom -2.0*(x-0.35)
+velocity all set v_vx v_vy 0.5 units box
+fix step all pfsph/integrate
+run 20
+{between}
+run 40 {opts}
+write_dump all custom final.dump id x y z vx vy vz modify sort id format float %.17g
+"""
+
+
+@pytest.mark.mpi
+def test_balance_before_run_pre_no_is_an_error(tmp_path):
+    """'run N pre no' makes no set-up: after a balance moved particles between the ranks their
+    forces are gone (LAMMPS does not carry forces with migrating atoms) and the bonds' partner
+    indices point at the old ghosts; the run ran on with wrong forces (1.2e-3 m off the run without
+    the balance after 40 steps).  It is an error; with pre yes the run keeps every bit."""
+    data = tmp_path / "block.data"
+    write_block_data(data, (8, 8, 8), 0.1, box=((-0.2, 1.0), (-0.2, 1.0), (-0.2, 1.0)), mass=1.0)
+    finals = {}
+    for name, between, opts in (
+        ("plain", "", ""),
+        ("balanced", "balance 1.0 x 0.3", ""),
+        ("pre-no", "balance 1.0 x 0.3", "pre no post no"),
+    ):
+        wd = tmp_path / name
+        wd.mkdir()
+        rc, out = run_lmp(PRE_NO.format(data=data, between=between, opts=opts), np=2, cwd=wd, timeout=180)
+        if name == "pre-no":
+            assert rc != 0 and re.search(
+                r"particles changed processors since the last run .* use 'run N' \(pre yes\)", out
+            ), out[-3000:]
+            continue
+        assert rc == 0 and not error_lines(out), f"{name} failed (rc {rc}):\n{out[-3000:]}"
+        finals[name] = read_dump(wd / "final.dump")[0].sorted("id").data
+    assert np.array_equal(finals["plain"], finals["balanced"]), np.abs(finals["plain"] - finals["balanced"]).max()

@@ -43,7 +43,7 @@ def _state(lmp):
         # removing particles, also before 'run N pre no', which skips init and the neighbour build
         (
             "region cut block INF 0.15 INF INF INF INF units box\ndelete_atoms region cut compress no\nrun 2 pre no",
-            r"16 particle\(s\) were removed from the body by step \d+ \(delete_atoms, fix evaporate\)",
+            r"the number of particles changed from 64 to 48",
         ),
         (
             "region all block INF INF INF INF INF INF units box\nfix gone all evaporate 5 1 all 4711",
@@ -53,7 +53,7 @@ def _state(lmp):
         (
             "region cut block INF 0.05 INF 0.05 INF INF units box\ndelete_atoms region cut compress no\n"
             "create_atoms 1 single 0.0 0.0 0.0 units box",
-            r"bond partner\(s\) missing .* were particles deleted \(and others created in their place\)\?",
+            r"bond partner\(s\) missing .* were the atoms renumbered .* or particles deleted \(and others created in their place\)\?",
         ),
         # formulation pF: positions moved without F
         (
