@@ -37,10 +37,11 @@ def cp_of(E=E_MOD, nu=NU, rho=RHO):
     return np.sqrt((lam + 2.0 * mu) / rho)
 
 
-def new_lmp():
+def new_lmp(log=None):
+    """an in-process LAMMPS instance without screen output; its log goes to ``log`` (a path) or nowhere"""
     from lammps import lammps
 
-    return lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    return lammps(cmdargs=["-log", str(log) if log is not None else "none", "-screen", "none", "-nocite"])
 
 
 def block_commands(dim, n, material=NEOHOOKEAN, pair_opts="", box1d_dim=2, dx=DX, vol2=None):

@@ -246,12 +246,13 @@ void FixPfsphState::check_configuration(const BuildSettings &s) const
   if (!built_) return;
   if (dim_ != s.dim)
     error->all(FLERR, "pair_style pfsph: the bonds were built for dim {}, the pair style now says dim {}", dim_, s.dim);
-  if (std::fabs(s.h - h_built) > 1.0e-12 * h_built) check_masses();    // (a mass changed: say that)
-  if (std::fabs(s.h - h_built) > 1.0e-12 * h_built)
+  if (std::fabs(s.h - h_built) > 1.0e-12 * h_built) {
+    check_masses();    // (a changed mass changes the spacing, and so h: name the mass)
     error->all(FLERR,
                "pair_style pfsph: h = {:.10g} differs from the h = {:.10g} the bonds were built with; "
                "hratio and h cannot change after the first run",
                s.h, h_built);
+  }
   bool same = s.planes.size() == planes_built.size();
   for (size_t p = 0; same && p < s.planes.size(); p++)
     same = s.planes[p].axis == planes_built[p].axis && s.planes[p].coord == planes_built[p].coord &&

@@ -31,8 +31,7 @@ void FixPfsphState::check_count() const
 void FixPfsphState::check_body()
 {
   if (!built_) return;
-  check_count();
-  check_masses();
+  check_masses();    // (the count: init, which comes before every set-up)
   // every bond within the kernel support of the reference configuration, once after each mapping
   // of the partners by ID (which is where renumbered IDs would rewire the bonds: a set-up of
   // 'run N pre no' maps nothing, its local indices still point at the old partners); the first

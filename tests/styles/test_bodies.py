@@ -29,12 +29,7 @@ region box block 0 13 0 5 -0.5 0.5
 region a block 0 5 0 5 -0.5 0.5
 region b block 8 13 0 5 -0.5 0.5
 """
-    if log is None:
-        lmp = new_lmp()
-    else:
-        from lammps import lammps
-
-        lmp = lammps(cmdargs=["-log", str(log), "-screen", "none", "-nocite"])
+    lmp = new_lmp(log)
     lmp.commands_string(
         f"""units si
 atom_modify map array sort 0 0.0

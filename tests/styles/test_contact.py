@@ -37,12 +37,7 @@ region a block 0 4 0 4 -0.5 0.5
 region b block 8 12 0 4 -0.5 0.5
 region c block 396 400 0 4 -0.5 0.5
 """
-    if log is None:
-        lmp = new_lmp()
-    else:
-        from lammps import lammps
-
-        lmp = lammps(cmdargs=["-log", str(log), "-screen", "none", "-nocite"])
+    lmp = new_lmp(log)
     lmp.commands_string(
         f"""units si
 atom_modify map array

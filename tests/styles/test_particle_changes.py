@@ -7,7 +7,7 @@ changes nothing (delete_atoms with compress no that deletes no particle) changes
 import numpy as np
 import pytest
 
-from _physics_helpers import make_block
+from _physics_helpers import block_commands, make_block, new_lmp
 
 
 def _block():
@@ -110,12 +110,8 @@ def test_rerun_under_pF_is_an_error(tmp_path):
 
 
 def test_neigh_modify_exclude_is_a_warning(tmp_path):
-    from _physics_helpers import block_commands
-
-    from lammps import lammps
-
     log = tmp_path / "log.lammps"
-    lmp = lammps(cmdargs=["-log", str(log), "-screen", "none", "-nocite"])
+    lmp = new_lmp(log)
     try:
         lmp.commands_string(
             block_commands(2, 6)
