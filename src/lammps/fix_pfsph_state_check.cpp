@@ -3,8 +3,9 @@
  * reference volume V = m / rho0, so LAMMPS commands between runs that renumber the atoms
  * (reset_atoms id; delete_atoms, whose compress yes renumbers the rest even when it deletes
  * none), add or remove particles, or change a mass or a density would rewire the bonds or make
- * pfsph's masses differ from LAMMPS's, silently.  Called before the set-up's evaluation, also of
- * 'run N pre no', which skips init() and the neighbour build (docs/lammps_commands.md). */
+ * pfsph's masses differ from LAMMPS's, silently.  check_body runs before each set-up's evaluation;
+ * 'run N pre no' makes no set-up, and there the mapping's quick test (map_partners, far_bonds) and
+ * fix pfsph/integrate's first step (start_step) stand in (docs/lammps_commands.md). */
 
 #include "fix_pfsph_state.h"
 
